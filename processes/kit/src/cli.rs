@@ -1,0 +1,61 @@
+//! Command line shared by every process; the launcher passes the same flags to all of them.
+
+use clap::{Parser, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Mode {
+    /// Wall-clock pacing: the plant and the haptic loop run on absolute-deadline timers.
+    Realtime,
+    /// Virtual time: the plant steps only when the whole chain has answered its state.
+    Lockstep,
+}
+
+impl Mode {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Realtime => "realtime",
+            Mode::Lockstep => "lockstep",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Parser)]
+#[command(version, about = "acts process (normally started by scripts/launch.sh)")]
+pub struct Args {
+    /// Scenario configuration (TOML).
+    #[arg(long, default_value = "config/hover.toml")]
+    pub config: PathBuf,
+    /// Session id: isolates this session's shared memory from every other session.
+    #[arg(long, default_value = "default")]
+    pub session: String,
+    /// Clock mode.
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    pub mode: Mode,
+    /// Session length in seconds of simulated time (overrides the config's duration_s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Output directory (monitor only).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+impl Args {
+    pub fn parse_for(process: &str) -> Self {
+        let name: &'static str = Box::leak(format!("acts-{process}").into_boxed_str());
+        let m = <Args as clap::CommandFactory>::command().name(name).get_matches();
+        <Args as clap::FromArgMatches>::from_arg_matches(&m).unwrap_or_else(|e| e.exit())
+    }
+
+    /// Loads and validates the config named by `--config`, applying `--duration`.
+    pub fn load_config(&self) -> Result<acts_config::Config, String> {
+        let mut cfg = acts_config::Config::load(&self.config).map_err(|e| e.to_string())?;
+        if let Some(d) = self.duration {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(format!("--duration {d}: must be a positive number of seconds"));
+            }
+            cfg.duration_s = d;
+        }
+        Ok(cfg)
+    }
+}

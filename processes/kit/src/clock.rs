@@ -1,0 +1,103 @@
+//! Monotonic time and the absolute-deadline timer.
+//!
+//! The 1 kHz loops sleep with `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` to the next
+//! deadline (never a relative sleep, never a WaitSet interval: those round to whole ms), and
+//! optionally spin for the last `spin_ns` (shared/notes.md: p99 <= 0.1 us at ~7% CPU).
+
+/// CLOCK_MONOTONIC in nanoseconds (~19 ns per call here).
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own; CLOCK_MONOTONIC always exists.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleeps until the absolute CLOCK_MONOTONIC instant `deadline_ns` (retries on EINTR).
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: the timespec is valid for the call; a null remainder is allowed with
+        // TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// Periodic absolute-deadline timer.
+#[derive(Debug, Clone)]
+pub struct PeriodicTimer {
+    period_ns: u64,
+    spin_ns: u64,
+    next_ns: u64,
+}
+
+impl PeriodicTimer {
+    /// First deadline one period from now.
+    pub fn new(period_ns: u64, spin_ns: u64) -> Self {
+        Self {
+            period_ns,
+            spin_ns,
+            next_ns: now_ns() + period_ns,
+        }
+    }
+
+    /// Waits for the next deadline and returns it (the cycle's release time). When the loop
+    /// has fallen more than a period behind, deadlines are skipped rather than bunched up.
+    pub fn wait(&mut self) -> u64 {
+        let deadline = self.next_ns;
+        if self.spin_ns > 0 {
+            sleep_until_ns(deadline.saturating_sub(self.spin_ns));
+            while now_ns() < deadline {
+                std::hint::spin_loop();
+            }
+        } else {
+            sleep_until_ns(deadline);
+        }
+        self.next_ns += self.period_ns;
+        let now = now_ns();
+        if now > self.next_ns {
+            let behind = (now - self.next_ns) / self.period_ns + 1;
+            self.next_ns += behind * self.period_ns;
+        }
+        deadline
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn monotonic_and_sleeps_at_least_to_the_deadline() {
+        let a = now_ns();
+        let d = a + 2_000_000;
+        sleep_until_ns(d);
+        let b = now_ns();
+        assert!(b >= d, "woke {} ns early", d - b);
+    }
+
+    #[test]
+    fn timer_releases_on_the_period_grid() {
+        let mut t = PeriodicTimer::new(1_000_000, 0);
+        let r0 = t.wait();
+        let r1 = t.wait();
+        // Releases are on the grid even if a wake-up was late.
+        assert_eq!((r1 - r0) % 1_000_000, 0);
+        assert!(now_ns() >= r1);
+    }
+}

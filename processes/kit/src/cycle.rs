@@ -1,0 +1,230 @@
+//! The cycle loop: `wait -> (process steps and publishes) -> finish`, in both clock modes.
+//!
+//! - [`Pacing::Timer`]: absolute-deadline timer (realtime haptic and plant). The release time
+//!   of a cycle is its deadline on the period grid.
+//! - [`Pacing::OnInput`]: the cycle starts when a new sample arrives on the trigger input
+//!   (generator, controller; in lockstep also haptic and plant). Its release time is that
+//!   sample's publish time, so lateness is the wake-up latency of the hop.
+//!
+//! Every cycle records wake-up lateness, compute time (wake to `finish`), the age of the oldest
+//! input at wake-up and deadline misses (release to `finish` beyond the deadline); a snapshot
+//! goes to the monitor every `stats_interval` and a final one at [`CycleLoop::close`].
+
+use crate::clock::{PeriodicTimer, now_ns};
+use crate::ipc::{InputPort, Output};
+use crate::shutdown::Shutdown;
+use crate::stats::CycleRecorder;
+use acts_shm_types::{CycleStats, FLAG_END, FLAG_STALE_INPUT, Header, InputStamp, MAX_INPUTS};
+use std::time::Duration;
+
+pub enum Pacing<'a> {
+    Timer { period_ns: u64, spin_ns: u64 },
+    /// `kick_first`: run the first cycle at once, without waiting (the plant publishes its
+    /// initial state before any actuation exists).
+    OnInput {
+        trigger: &'a dyn InputPort,
+        kick_first: bool,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Cycle {
+    pub index: u64,
+    pub release_ns: u64,
+    pub wake_ns: u64,
+    /// Some input carries the end-of-session flag: run this cycle, then stop.
+    pub end: bool,
+}
+
+pub enum Wake {
+    Cycle(Cycle),
+    Shutdown,
+}
+
+pub struct CycleLoop<'a> {
+    pacing: Pacing<'a>,
+    timer: Option<PeriodicTimer>,
+    inputs: Vec<&'a dyn InputPort>,
+    pub recorder: CycleRecorder,
+    stats_out: Output<CycleStats>,
+    shutdown: Shutdown,
+    stats_interval_ns: u64,
+    last_stats_ns: u64,
+    last_trigger_seq: Option<u64>,
+    kicked: bool,
+    index: u64,
+}
+
+/// How a cycle went, as the process saw it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Outcome {
+    pub stale_input: bool,
+    pub step_error: bool,
+}
+
+impl<'a> CycleLoop<'a> {
+    pub fn new(
+        pacing: Pacing<'a>,
+        inputs: Vec<&'a dyn InputPort>,
+        recorder: CycleRecorder,
+        stats_out: Output<CycleStats>,
+        shutdown: Shutdown,
+        stats_interval: Duration,
+    ) -> Self {
+        let timer = match &pacing {
+            Pacing::Timer { period_ns, spin_ns } => Some(PeriodicTimer::new(*period_ns, *spin_ns)),
+            Pacing::OnInput { .. } => None,
+        };
+        Self {
+            pacing,
+            timer,
+            inputs,
+            recorder,
+            stats_out,
+            shutdown,
+            stats_interval_ns: stats_interval.as_nanos() as u64,
+            last_stats_ns: now_ns(),
+            last_trigger_seq: None,
+            kicked: false,
+            index: 0,
+        }
+    }
+
+    fn any_end(&self) -> bool {
+        self.inputs
+            .iter()
+            .any(|i| i.header().is_some_and(|h| h.flags & FLAG_END != 0))
+    }
+
+    /// Waits for the next cycle. Input errors are returned; a shutdown request wins.
+    pub fn wait(&mut self) -> Result<Wake, String> {
+        if self.shutdown.requested() {
+            return Ok(Wake::Shutdown);
+        }
+        let release_ns = match &self.pacing {
+            Pacing::Timer { .. } => {
+                let t = self.timer.as_mut().map(|t| t.wait()).unwrap_or_else(now_ns);
+                for i in &self.inputs {
+                    i.refresh()?;
+                }
+                t
+            }
+            Pacing::OnInput {
+                trigger,
+                kick_first,
+            } => {
+                if *kick_first && !self.kicked {
+                    self.kicked = true;
+                    now_ns()
+                } else {
+                    loop {
+                        trigger.refresh()?;
+                        if let Some(h) = trigger.header()
+                            && Some(h.seq) != self.last_trigger_seq
+                        {
+                            self.last_trigger_seq = Some(h.seq);
+                            break h.publish_ns;
+                        }
+                        if self.shutdown.requested() {
+                            return Ok(Wake::Shutdown);
+                        }
+                        trigger.wait_notified(Duration::from_millis(50))?;
+                    }
+                }
+            }
+        };
+        let wake_ns = now_ns();
+        if let Pacing::OnInput { trigger, .. } = &self.pacing {
+            for i in &self.inputs {
+                if !std::ptr::addr_eq(*i as *const dyn InputPort, *trigger as *const dyn InputPort)
+                {
+                    i.refresh()?;
+                }
+            }
+        }
+        let c = Cycle {
+            index: self.index,
+            release_ns,
+            wake_ns,
+            end: self.any_end(),
+        };
+        self.index += 1;
+        Ok(Wake::Cycle(c))
+    }
+
+    /// Age of the oldest input sample at wake-up (None before any arrived).
+    pub fn input_age_ns(&self, c: &Cycle) -> Option<u64> {
+        self.inputs
+            .iter()
+            .filter_map(|i| i.header())
+            .map(|h| c.wake_ns.saturating_sub(h.publish_ns))
+            .max()
+    }
+
+    /// Header for an output of this cycle: tick, the stamps of all inputs, the origin carried
+    /// from `origin` (the operator command's stamp), the end flag and the stale flag.
+    pub fn header(&self, c: &Cycle, tick: u64, origin: Option<&Header>, stale: bool) -> Header {
+        let mut h = Header {
+            tick,
+            ..Default::default()
+        };
+        if let Some(o) = origin {
+            h.origin_ns = o.origin_ns;
+            h.origin_seq = o.origin_seq;
+        }
+        let mut n = 0;
+        for i in self.inputs.iter().take(MAX_INPUTS) {
+            h.inputs[n] = i.stamp().unwrap_or(InputStamp::default());
+            n += 1;
+        }
+        h.input_count = n as u32;
+        if c.end {
+            h.flags |= FLAG_END;
+        }
+        if stale {
+            h.flags |= FLAG_STALE_INPUT;
+        }
+        h
+    }
+
+    /// Closes a cycle: records its figures and publishes a snapshot when one is due.
+    pub fn finish(&mut self, c: &Cycle, outcome: Outcome) {
+        let done = now_ns();
+        let age = self.input_age_ns(c);
+        self.recorder.record(c.release_ns, c.wake_ns, done, age);
+        if outcome.stale_input {
+            self.recorder.stale_cycles += 1;
+        }
+        if outcome.step_error {
+            self.recorder.step_errors += 1;
+        }
+        if done.saturating_sub(self.last_stats_ns) >= self.stats_interval_ns {
+            self.last_stats_ns = done;
+            self.publish_stats(false);
+        }
+    }
+
+    fn publish_stats(&mut self, final_: bool) {
+        let snap = self.recorder.snapshot(final_);
+        let mut h = Header::default();
+        if final_ {
+            h.flags |= FLAG_END;
+        }
+        if let Err(e) = self.stats_out.publish(h, |s| *s = snap) {
+            tracing::warn!("stats: {e}");
+        }
+    }
+
+    /// Publishes the final statistics; call once before the process exits.
+    pub fn close(mut self) -> CycleRecorder {
+        self.publish_stats(true);
+        tracing::info!(
+            cycles = self.recorder.cycles,
+            misses = self.recorder.deadline_misses,
+            stale = self.recorder.stale_cycles,
+            "{} finished",
+            self.recorder.name
+        );
+        self.recorder
+    }
+}

@@ -1,0 +1,391 @@
+//! iceoryx2 ports under a per-session prefix.
+//!
+//! Every service is a publish-subscribe service with [`Header`] as user header plus an event
+//! service of the same name: the publisher notifies after each send so that input-driven
+//! processes sleep in the kernel instead of polling. QoS depends on the clock mode:
+//! - lockstep: no safe overflow and `RetryUntilDelivered`: a slow monitor slows the session
+//!   down instead of losing samples, which keeps recordings and outcomes deterministic;
+//! - realtime: safe overflow: a slow reader loses its oldest samples, a writer never blocks.
+//!
+//! Isolation: the iceoryx2 global prefix is `acts_<session>_`, so every /dev/shm and
+//! /tmp/iceoryx2 entry of a session carries the session id and two sessions never meet.
+
+use crate::Mode;
+use crate::clock::now_ns;
+use acts_shm_types::{Header, InputStamp};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use std::cell::{Cell, RefCell};
+use std::fmt::Debug;
+use std::time::Duration;
+
+/// Largest buffer a subscriber may ask for (the monitor's).
+const MAX_BUFFER: usize = 1024;
+/// Buffer of a control process's subscriber: it only ever needs the latest sample.
+pub const CONTROL_BUFFER: usize = 4;
+
+/// The iceoryx2 prefix of a session.
+pub fn session_prefix(session: &str) -> String {
+    format!("acts_{session}_")
+}
+
+/// Checks a session id: it becomes part of file names.
+pub fn validate_session(session: &str) -> Result<(), String> {
+    if session.is_empty()
+        || session.len() > 64
+        || !session
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
+    {
+        return Err(format!(
+            "--session {session:?}: use 1-64 characters from [A-Za-z0-9_-]"
+        ));
+    }
+    Ok(())
+}
+
+pub struct Session {
+    pub node: Node<ipc::Service>,
+    pub mode: Mode,
+    pub name: String,
+}
+
+impl Session {
+    /// Creates this process's node with iceoryx2's signal handling disabled (ctrlc owns the
+    /// signals) and the session prefix.
+    pub fn open(session: &str, process: &str, mode: Mode) -> Result<Self, String> {
+        validate_session(session)?;
+        set_log_level(LogLevel::Warn);
+        let mut config = Config::default();
+        config.global.prefix = FileName::new(session_prefix(session).as_bytes())
+            .map_err(|e| format!("session prefix for {session:?}: {e:?}"))?;
+        let node = NodeBuilder::new()
+            .name(&NodeName::new(process).map_err(|e| format!("node name {process:?}: {e:?}"))?)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))?;
+        Ok(Self {
+            node,
+            mode,
+            name: process.to_string(),
+        })
+    }
+
+    fn pubsub<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>, String>
+    {
+        let name: ServiceName = service
+            .try_into()
+            .map_err(|e| format!("service name {service:?}: {e:?}"))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .user_header::<Header>()
+            .enable_safe_overflow(self.mode == Mode::Realtime)
+            .subscriber_max_buffer_size(MAX_BUFFER)
+            .subscriber_max_borrowed_samples(4)
+            .history_size(0)
+            .max_publishers(1)
+            .max_subscribers(8)
+            .max_nodes(16)
+            .open_or_create()
+            .map_err(|e| format!("service {service}: {e:?}"))
+    }
+
+    fn event(
+        &self,
+        service: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, String> {
+        let name: ServiceName = service
+            .try_into()
+            .map_err(|e| format!("event name {service:?}: {e:?}"))?;
+        self.node
+            .service_builder(&name)
+            .event()
+            .max_nodes(16)
+            .max_listeners(8)
+            .max_notifiers(4)
+            .open_or_create()
+            .map_err(|e| format!("event service {service}: {e:?}"))
+    }
+
+    /// Subscribes to `service`; `buffer` samples are kept (take [`CONTROL_BUFFER`] unless you
+    /// must see every sample, as the monitor does).
+    pub fn subscribe<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        service: &str,
+        buffer: usize,
+    ) -> Result<Input<T>, String> {
+        let ps = self.pubsub::<T>(service)?;
+        let subscriber = ps
+            .subscriber_builder()
+            .buffer_size(buffer.clamp(1, MAX_BUFFER))
+            .create()
+            .map_err(|e| format!("subscriber of {service}: {e:?}"))?;
+        let listener = self
+            .event(service)?
+            .listener_builder()
+            .create()
+            .map_err(|e| format!("listener of {service}: {e:?}"))?;
+        Ok(Input {
+            service: service.to_string(),
+            factory: ps,
+            subscriber,
+            listener,
+            latest: RefCell::new(None),
+            received: Cell::new(0),
+            dropped: Cell::new(0),
+        })
+    }
+
+    /// Publishes on `service`; `subscribers` is how many readers the ready barrier waits for.
+    pub fn publish<T: Debug + ZeroCopySend + Default + 'static>(
+        &self,
+        service: &str,
+        subscribers: usize,
+    ) -> Result<Output<T>, String> {
+        let ps = self.pubsub::<T>(service)?;
+        let strategy = match self.mode {
+            Mode::Lockstep => BackpressureStrategy::RetryUntilDelivered,
+            Mode::Realtime => BackpressureStrategy::DiscardData,
+        };
+        let publisher = ps
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .backpressure_strategy(strategy)
+            .create()
+            .map_err(|e| format!("publisher of {service}: {e:?}"))?;
+        let notifier = self
+            .event(service)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| format!("notifier of {service}: {e:?}"))?;
+        Ok(Output {
+            service: service.to_string(),
+            factory: ps,
+            publisher,
+            notifier,
+            expected_subscribers: subscribers,
+            seq: 0,
+        })
+    }
+}
+
+/// A typed input that keeps its latest sample borrowed (zero-copy) until a newer one arrives.
+pub struct Input<T: Debug + ZeroCopySend + 'static> {
+    pub service: String,
+    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
+    subscriber: Subscriber<ipc::Service, T, Header>,
+    listener: Listener<ipc::Service>,
+    latest: RefCell<Option<Sample<ipc::Service, T, Header>>>,
+    received: Cell<u64>,
+    /// Samples that were overtaken before this process looked at them.
+    dropped: Cell<u64>,
+}
+
+/// What the cycle loop needs of any input, whatever its payload type.
+pub trait InputPort {
+    fn service(&self) -> &str;
+    /// Drains the subscriber and keeps the newest sample; true when a new one arrived.
+    fn refresh(&self) -> Result<bool, String>;
+    fn stamp(&self) -> Option<InputStamp>;
+    fn header(&self) -> Option<Header>;
+    /// Waits up to `timeout` for the publisher's notification.
+    fn wait_notified(&self, timeout: Duration) -> Result<(), String>;
+    fn has_publisher(&self) -> bool;
+}
+
+impl<T: Debug + ZeroCopySend + 'static> Input<T> {
+    /// The latest payload, if any arrived.
+    pub fn with<R>(&self, f: impl FnOnce(&T, &Header) -> R) -> Option<R> {
+        self.latest
+            .borrow()
+            .as_ref()
+            .map(|s| f(s.payload(), s.user_header()))
+    }
+
+    /// Takes every queued sample in order (the monitor sees each one).
+    pub fn drain(&self, mut f: impl FnMut(&T, &Header)) -> Result<usize, String> {
+        let mut n = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(s)) => {
+                    f(s.payload(), s.user_header());
+                    n += 1;
+                    self.received.set(self.received.get() + 1);
+                    *self.latest.borrow_mut() = Some(s);
+                }
+                Ok(None) => return Ok(n),
+                Err(e) => return Err(format!("receive on {}: {e:?}", self.service)),
+            }
+        }
+    }
+
+    pub fn received(&self) -> u64 {
+        self.received.get()
+    }
+
+    pub fn dropped(&self) -> u64 {
+        self.dropped.get()
+    }
+}
+
+impl<T: Debug + ZeroCopySend + 'static> InputPort for Input<T> {
+    fn service(&self) -> &str {
+        &self.service
+    }
+
+    fn refresh(&self) -> Result<bool, String> {
+        let mut fresh = false;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(s)) => {
+                    if fresh {
+                        self.dropped.set(self.dropped.get() + 1);
+                    }
+                    fresh = true;
+                    self.received.set(self.received.get() + 1);
+                    // Drop the previous sample before holding the next (borrow limit).
+                    *self.latest.borrow_mut() = Some(s);
+                }
+                Ok(None) => return Ok(fresh),
+                Err(e) => return Err(format!("receive on {}: {e:?}", self.service)),
+            }
+        }
+    }
+
+    fn stamp(&self) -> Option<InputStamp> {
+        self.header().map(|h| InputStamp {
+            seq: h.seq,
+            tick: h.tick,
+            publish_ns: h.publish_ns,
+        })
+    }
+
+    fn header(&self) -> Option<Header> {
+        self.latest.borrow().as_ref().map(|s| *s.user_header())
+    }
+
+    fn wait_notified(&self, timeout: Duration) -> Result<(), String> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map(|_| ())
+            .map_err(|e| format!("wait on {}: {e:?}", self.service))
+    }
+
+    fn has_publisher(&self) -> bool {
+        self.factory.dynamic_config().number_of_publishers() > 0
+    }
+}
+
+/// A typed output: loans a sample, lets the caller fill it in place, sends and notifies.
+pub struct Output<T: Debug + ZeroCopySend + Default + 'static> {
+    pub service: String,
+    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
+    publisher: Publisher<ipc::Service, T, Header>,
+    notifier: Notifier<ipc::Service>,
+    expected_subscribers: usize,
+    seq: u64,
+}
+
+impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
+    /// Fills a loaned sample with `fill` and sends it. The header's `seq` and `publish_ns` are
+    /// set here; `header` gives tick, origin, flags and input stamps.
+    pub fn publish(&mut self, mut header: Header, fill: impl FnOnce(&mut T)) -> Result<(), String> {
+        let mut sample = self
+            .publisher
+            .loan()
+            .map_err(|e| format!("loan on {}: {e:?}", self.service))?;
+        fill(sample.payload_mut());
+        header.seq = self.seq;
+        header.publish_ns = now_ns();
+        *sample.user_header_mut() = header;
+        sample
+            .send()
+            .map_err(|e| format!("send on {}: {e:?}", self.service))?;
+        self.seq += 1;
+        let _ = self.notifier.notify();
+        Ok(())
+    }
+
+    pub fn subscribers(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+
+    fn connect(&self) -> Result<bool, String> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| format!("connections of {}: {e:?}", self.service))?;
+        Ok(self.subscribers() >= self.expected_subscribers)
+    }
+}
+
+/// What the ready barrier needs of an output.
+pub trait OutputPort {
+    fn service(&self) -> &str;
+    fn ready(&self) -> Result<bool, String>;
+    fn describe(&self) -> String;
+}
+
+impl<T: Debug + ZeroCopySend + Default + 'static> OutputPort for Output<T> {
+    fn service(&self) -> &str {
+        &self.service
+    }
+    fn ready(&self) -> Result<bool, String> {
+        self.connect()
+    }
+    fn describe(&self) -> String {
+        format!(
+            "{} has {} of {} subscribers",
+            self.service,
+            self.subscribers(),
+            self.expected_subscribers
+        )
+    }
+}
+
+/// Waits until every output has its subscribers and every input its publisher: iceoryx2
+/// connects lazily and a sample sent before its reader exists is lost.
+pub fn ready_barrier(
+    outputs: &[&dyn OutputPort],
+    inputs: &[&dyn InputPort],
+    timeout: Duration,
+    shutdown: &crate::shutdown::Shutdown,
+) -> Result<(), String> {
+    let start = std::time::Instant::now();
+    loop {
+        let mut missing = Vec::new();
+        for o in outputs {
+            if !o.ready()? {
+                missing.push(o.describe());
+            }
+        }
+        for i in inputs {
+            if !i.has_publisher() {
+                missing.push(format!("{} has no publisher", i.service()));
+            }
+        }
+        if missing.is_empty() {
+            return Ok(());
+        }
+        if shutdown.requested() {
+            return Err("shutdown requested before the session started".into());
+        }
+        if start.elapsed() > timeout {
+            return Err(format!(
+                "ready barrier timed out after {:.1} s: {} (is every process of the session running?)",
+                timeout.as_secs_f64(),
+                missing.join("; ")
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}

@@ -1,0 +1,176 @@
+//! The process kit: what every acts process shares, so that none re-implements it.
+//!
+//! - [`cli`]: the common command line (`--config`, `--session`, `--mode`, `--duration`).
+//! - [`ipc`]: iceoryx2 node and typed ports under a per-session prefix, the ready barrier.
+//! - [`clock`]: CLOCK_MONOTONIC stamps and the absolute-deadline 1 kHz timer.
+//! - [`rt`]: real-time options (SCHED_FIFO, mlockall, affinity, timer slack, cpu_dma_latency).
+//! - [`stats`]: per-cycle lateness, compute time, input age and deadline misses in HDR histograms.
+//! - [`cycle`]: the cycle loop in both clock modes (realtime and lockstep).
+//! - [`shutdown`]: one shutdown path for Ctrl-C and SIGTERM.
+//!
+//! A process's `main` builds its pure algorithm, opens its ports, passes the ready barrier and
+//! then runs `wait -> step -> publish -> finish` cycles; statistics, logging and I/O stay here.
+
+pub mod cli;
+pub mod clock;
+pub mod cycle;
+pub mod ipc;
+pub mod rt;
+pub mod shutdown;
+pub mod stats;
+
+pub use cli::{Args, Mode};
+pub use cycle::{Cycle, CycleLoop, Pacing, Wake};
+pub use ipc::{Input, InputPort, Output, Session};
+
+use std::process::ExitCode;
+
+/// Starts logging: `ACTS_LOG` (or `RUST_LOG`) holds an env filter, `info` by default.
+pub fn init_logging(process: &str) {
+    use tracing_subscriber::EnvFilter;
+    let filter = std::env::var("ACTS_LOG")
+        .or_else(|_| std::env::var("RUST_LOG"))
+        .unwrap_or_else(|_| "info".to_string());
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(EnvFilter::new(filter))
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .try_init();
+    tracing::debug!(process, "logging started");
+}
+
+/// Runs a process body and turns its error into a message and a non-zero exit code.
+pub fn main_with(process: &str, body: impl FnOnce(Args) -> Result<(), String>) -> ExitCode {
+    init_logging(process);
+    let args = Args::parse_for(process);
+    match body(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{process}: {e}");
+            eprintln!("acts-{process}: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Everything a process has after start-up: arguments, validated config, its iceoryx2 node,
+/// the shutdown flag and the real-time options in force.
+pub struct Process {
+    pub name: String,
+    pub args: Args,
+    pub config: acts_config::Config,
+    pub session: Session,
+    pub shutdown: shutdown::Shutdown,
+    pub rt: rt::RtGuard,
+}
+
+impl Process {
+    /// `timed`: this process runs its own timer in realtime mode (haptic, plant).
+    pub fn start(name: &str, args: Args, timed: bool) -> Result<Self, String> {
+        let shutdown = shutdown::Shutdown::install()?;
+        let config = args.load_config()?;
+        let session = Session::open(&args.session, name, args.mode)?;
+        let rt = if args.mode == Mode::Realtime {
+            rt::apply(&config.realtime, timed)
+        } else {
+            rt::RtGuard::default()
+        };
+        tracing::info!(
+            session = %args.session,
+            mode = args.mode.as_str(),
+            scenario = %config.scenario,
+            "{name} started"
+        );
+        Ok(Self {
+            name: name.to_string(),
+            args,
+            config,
+            session,
+            shutdown,
+            rt,
+        })
+    }
+
+    pub fn timing(&self) -> &acts_config::Timing {
+        let p = &self.config.processes;
+        match self.name.as_str() {
+            "haptic" => &p.haptic,
+            "generator" => &p.generator,
+            "controller" => &p.controller,
+            _ => &p.plant,
+        }
+    }
+
+    /// This process's statistics output (read by the monitor).
+    pub fn stats_output(&self) -> Result<Output<acts_shm_types::CycleStats>, String> {
+        self.session.publish(
+            &format!("{}{}", acts_shm_types::service::STATS_PREFIX, self.name),
+            1,
+        )
+    }
+
+    /// Ticks of the session: one plant state per plant step.
+    pub fn session_ticks(&self) -> u64 {
+        (self.config.duration_s / self.config.plant.dt).round() as u64
+    }
+
+    pub fn cycle_loop<'a>(
+        &self,
+        pacing: Pacing<'a>,
+        inputs: Vec<&'a dyn InputPort>,
+        stats_out: Output<acts_shm_types::CycleStats>,
+    ) -> CycleLoop<'a> {
+        let t = self.timing();
+        let mut rec = stats::CycleRecorder::new(&self.name, t.period_us, t.deadline_us);
+        rec.rt_flags = self.rt.flags;
+        CycleLoop::new(
+            pacing,
+            inputs,
+            rec,
+            stats_out,
+            self.shutdown.clone(),
+            std::time::Duration::from_secs_f64(self.config.monitor.stats_interval_ms / 1e3),
+        )
+    }
+
+    /// Pacing of a timed process: its own timer in realtime, the trigger in lockstep.
+    pub fn timed_or<'a>(&self, trigger: &'a dyn InputPort, kick_first: bool) -> Pacing<'a> {
+        match self.args.mode {
+            Mode::Realtime => Pacing::Timer {
+                period_ns: (self.timing().period_us * 1e3) as u64,
+                spin_ns: (self.config.realtime.spin_us * 1e3) as u64,
+            },
+            Mode::Lockstep => Pacing::OnInput {
+                trigger,
+                kick_first,
+            },
+        }
+    }
+
+    pub fn barrier(
+        &self,
+        outputs: &[&dyn ipc::OutputPort],
+        inputs: &[&dyn InputPort],
+    ) -> Result<(), String> {
+        ipc::ready_barrier(
+            outputs,
+            inputs,
+            std::time::Duration::from_secs(20),
+            &self.shutdown,
+        )
+    }
+}
+
+/// Subscriber counts of the fixed topology (design.md): who reads each service.
+pub mod topology {
+    /// haptic, generator, controller, monitor.
+    pub const PLANT_STATE_READERS: usize = 4;
+    /// generator, monitor.
+    pub const HAPTIC_COMMAND_READERS: usize = 2;
+    /// controller, monitor.
+    pub const REFERENCE_READERS: usize = 2;
+    /// plant, monitor.
+    pub const ACTUATION_READERS: usize = 2;
+    /// The processes whose statistics the monitor collects.
+    pub const PROCESSES: [&str; 4] = ["haptic", "generator", "controller", "plant"];
+}

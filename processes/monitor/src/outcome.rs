@@ -1,0 +1,365 @@
+//! Outcome of a session, from the plant's ground truth and the generator's reference.
+//!
+//! Pure: fed one sample at a time, in any interleaving of the two streams (states and
+//! references are matched by tick). Position error is |p - p_ref| (m), orientation error the
+//! angle of R_ref^T R (deg). Clearance is the plant's distance to the nearest obstacle.
+
+use acts_config::Config;
+use acts_shm_types::{PlantState, Reference};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+const RING: usize = 512;
+
+/// Deviation figures of one disturbance phase (section 5.2).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PhaseRecovery {
+    pub name: String,
+    pub start_s: f64,
+    pub end_s: f64,
+    /// Largest deviation while the disturbance acted.
+    pub max_position_m: f64,
+    pub max_orientation_deg: f64,
+    /// Largest deviation in the check window ending settle_time after the phase.
+    pub settled_position_m: f64,
+    pub settled_orientation_deg: f64,
+    /// Last time after the end at which the deviation exceeded the bounds, minus the end.
+    pub settle_s: f64,
+    pub recovered: bool,
+    /// Whether the session ran long enough to judge.
+    pub observed: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    dt: f64,
+    goal_position: Option<([f64; 3], [f64; 3])>,
+    goal_rotation: Option<(UnitQuaternion<f64>, f64)>,
+    settle_pos: f64,
+    settle_deg: f64,
+    settle_time: f64,
+    ring: Vec<Option<(u64, Vector3<f64>, UnitQuaternion<f64>)>>,
+    pub ticks: u64,
+    pub tracked: u64,
+    sum_sq: f64,
+    pub max_orientation_error_deg: f64,
+    pub max_position_error_m: f64,
+    pub tension_min_n: f64,
+    pub tension_max_n: f64,
+    pub collision_ticks: u64,
+    pub collisions: u64,
+    in_contact: bool,
+    pub min_obstacle_distance_m: f64,
+    pub min_clearance_payload_m: f64,
+    pub min_clearance_cable_m: f64,
+    pub min_clearance_uav_m: f64,
+    pub dib_active_ticks: u64,
+    pub dib_intervals: Vec<(f64, f64)>,
+    dib_open: Option<f64>,
+    pub max_feedback_force_n: f64,
+    pub time_to_goal_s: Option<f64>,
+    pub phases: Vec<PhaseRecovery>,
+    pub first_time_s: Option<f64>,
+    pub last_time_s: f64,
+}
+
+impl Outcome {
+    pub fn new(cfg: &Config) -> Self {
+        let d = &cfg.disturbances;
+        let mut phases = Vec::new();
+        if d.preset == "paper" {
+            for (k, name) in ["D1", "D2", "D3", "D4"].iter().enumerate() {
+                let start = d.start_s + k as f64 * (d.phase_s + d.gap_s);
+                phases.push(PhaseRecovery {
+                    name: name.to_string(),
+                    start_s: start,
+                    end_s: start + d.phase_s,
+                    ..Default::default()
+                });
+            }
+        }
+        let g = &cfg.goal;
+        Self {
+            dt: cfg.plant.dt,
+            goal_position: g.position.map(|p| (p, g.half_extents)),
+            goal_rotation: g.rpy_deg.map(|r| {
+                (
+                    UnitQuaternion::from_euler_angles(
+                        r[0].to_radians(),
+                        r[1].to_radians(),
+                        r[2].to_radians(),
+                    ),
+                    g.orientation_tolerance_deg,
+                )
+            }),
+            settle_pos: cfg.monitor.settle_position_m,
+            settle_deg: cfg.monitor.settle_orientation_deg,
+            settle_time: cfg.monitor.settle_time_s,
+            ring: vec![None; RING],
+            ticks: 0,
+            tracked: 0,
+            sum_sq: 0.0,
+            max_orientation_error_deg: 0.0,
+            max_position_error_m: 0.0,
+            tension_min_n: f64::INFINITY,
+            tension_max_n: f64::NEG_INFINITY,
+            collision_ticks: 0,
+            collisions: 0,
+            in_contact: false,
+            min_obstacle_distance_m: f64::INFINITY,
+            min_clearance_payload_m: f64::INFINITY,
+            min_clearance_cable_m: f64::INFINITY,
+            min_clearance_uav_m: f64::INFINITY,
+            dib_active_ticks: 0,
+            dib_intervals: Vec::new(),
+            dib_open: None,
+            max_feedback_force_n: 0.0,
+            time_to_goal_s: None,
+            phases,
+            first_time_s: None,
+            last_time_s: 0.0,
+        }
+    }
+
+    fn quat(q: &[f64; 4]) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]))
+    }
+
+    /// One plant state (ground truth).
+    pub fn on_state(&mut self, tick: u64, s: &PlantState) {
+        let m = s.count as usize;
+        let t = &s.truth;
+        self.ticks += 1;
+        self.first_time_s.get_or_insert(s.time_s);
+        self.last_time_s = s.time_s;
+        for &x in &t.tension[..m] {
+            self.tension_min_n = self.tension_min_n.min(x);
+            self.tension_max_n = self.tension_max_n.max(x);
+        }
+        let contact = s.collision != 0;
+        if contact {
+            self.collision_ticks += 1;
+            if !self.in_contact {
+                self.collisions += 1;
+            }
+        }
+        self.in_contact = contact;
+        let cp = s.clearance_payload;
+        let cc = s.clearance_cable[..m].iter().cloned().fold(f64::INFINITY, f64::min);
+        let cu = s.clearance_uav[..m].iter().cloned().fold(f64::INFINITY, f64::min);
+        self.min_clearance_payload_m = self.min_clearance_payload_m.min(cp);
+        self.min_clearance_cable_m = self.min_clearance_cable_m.min(cc);
+        self.min_clearance_uav_m = self.min_clearance_uav_m.min(cu);
+        self.min_obstacle_distance_m = self.min_obstacle_distance_m.min(cp.min(cc).min(cu));
+
+        let p = Vector3::from(t.payload_position);
+        let q = Self::quat(&t.payload_orientation);
+        if self.time_to_goal_s.is_none() && self.at_goal(&p, &q) {
+            self.time_to_goal_s = Some(s.time_s);
+        }
+        self.ring[(tick as usize) % RING] = Some((tick, p, q));
+    }
+
+    fn at_goal(&self, p: &Vector3<f64>, q: &UnitQuaternion<f64>) -> bool {
+        if self.goal_position.is_none() && self.goal_rotation.is_none() {
+            return false;
+        }
+        let pos_ok = self.goal_position.is_none_or(|(c, h)| {
+            (0..3).all(|i| (p[i] - c[i]).abs() <= h[i])
+        });
+        let rot_ok = self
+            .goal_rotation
+            .is_none_or(|(g, tol)| g.angle_to(q).to_degrees() <= tol);
+        pos_ok && rot_ok
+    }
+
+    /// One reference; compared with the state of the same tick.
+    pub fn on_reference(&mut self, tick: u64, r: &Reference) {
+        let time = tick as f64 * self.dt;
+        let active = r.diag.dib_active_trn != 0 || r.diag.dib_active_rot != 0;
+        if active {
+            self.dib_active_ticks += 1;
+            self.dib_open.get_or_insert(time);
+        } else if let Some(t0) = self.dib_open.take() {
+            self.dib_intervals.push((t0, time));
+        }
+        let Some(Some((k, p, q))) = self.ring.get((tick as usize) % RING).copied() else {
+            return;
+        };
+        if k != tick {
+            return;
+        }
+        let p_ref = Vector3::from(r.position);
+        let q_ref = UnitQuaternion::from_euler_angles(r.rpy[0], r.rpy[1], r.rpy[2]);
+        let e_p = (p - p_ref).norm();
+        let e_r = q_ref.angle_to(&q).to_degrees();
+        self.tracked += 1;
+        self.sum_sq += e_p * e_p;
+        self.max_position_error_m = self.max_position_error_m.max(e_p);
+        self.max_orientation_error_deg = self.max_orientation_error_deg.max(e_r);
+        for ph in &mut self.phases {
+            if time >= ph.start_s && time < ph.end_s {
+                ph.max_position_m = ph.max_position_m.max(e_p);
+                ph.max_orientation_deg = ph.max_orientation_deg.max(e_r);
+            }
+            let after = time - ph.end_s;
+            if after >= 0.0 && after < self.settle_time {
+                if e_p > self.settle_pos || e_r > self.settle_deg {
+                    ph.settle_s = after;
+                }
+                if after >= self.settle_time - 0.5 {
+                    ph.settled_position_m = ph.settled_position_m.max(e_p);
+                    ph.settled_orientation_deg = ph.settled_orientation_deg.max(e_r);
+                    ph.observed = after >= self.settle_time - 2.5 * self.dt;
+                }
+            }
+        }
+    }
+
+    /// The operator's felt force (haptic command record).
+    pub fn on_feedback(&mut self, force: &[f64; 3]) {
+        let f = Vector3::from(*force).norm();
+        if f.is_finite() {
+            self.max_feedback_force_n = self.max_feedback_force_n.max(f);
+        }
+    }
+
+    /// Closes open intervals and judges the disturbance phases.
+    pub fn finish(&mut self) {
+        if let Some(t0) = self.dib_open.take() {
+            self.dib_intervals.push((t0, self.last_time_s));
+        }
+        for ph in &mut self.phases {
+            ph.recovered = ph.observed
+                && ph.settled_position_m <= self.settle_pos
+                && ph.settled_orientation_deg <= self.settle_deg;
+        }
+    }
+
+    pub fn rms_tracking_error_m(&self) -> f64 {
+        if self.tracked == 0 {
+            0.0
+        } else {
+            (self.sum_sq / self.tracked as f64).sqrt()
+        }
+    }
+
+    pub fn dib_active_s(&self) -> f64 {
+        self.dib_active_ticks as f64 * self.dt
+    }
+
+    pub fn has_goal(&self) -> bool {
+        self.goal_position.is_some() || self.goal_rotation.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(p: [f64; 3], tension: f64, t: f64) -> PlantState {
+        let mut s = PlantState {
+            count: 8,
+            time_s: t,
+            clearance_payload: f64::MAX,
+            ..Default::default()
+        };
+        s.truth.payload_position = p;
+        s.truth.payload_orientation = [1.0, 0.0, 0.0, 0.0];
+        s.truth.tension[..8].fill(tension);
+        s.clearance_cable[..8].fill(f64::MAX);
+        s.clearance_uav[..8].fill(f64::MAX);
+        s
+    }
+
+    fn reference(p: [f64; 3]) -> Reference {
+        Reference {
+            count: 8,
+            position: p,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn rms_error_and_tension_range() {
+        let cfg = Config::default();
+        let mut o = Outcome::new(&cfg);
+        // 3 cm off for half the ticks, exact otherwise: RMS = 0.03 / sqrt(2).
+        for k in 0..100u64 {
+            let dz = if k % 2 == 0 { 0.03 } else { 0.0 };
+            o.on_state(k, &state([0.0, 0.0, 4.0 + dz], 2.0 + k as f64 * 0.01, k as f64 * 1e-3));
+            o.on_reference(k, &reference([0.0, 0.0, 4.0]));
+        }
+        o.finish();
+        assert!((o.rms_tracking_error_m() - 0.03 / 2f64.sqrt()).abs() < 1e-12);
+        assert_eq!(o.tension_min_n, 2.0);
+        assert!((o.tension_max_n - 2.99).abs() < 1e-12);
+        assert_eq!(o.tracked, 100);
+    }
+
+    #[test]
+    fn references_arriving_before_states_are_not_matched_wrongly() {
+        let cfg = Config::default();
+        let mut o = Outcome::new(&cfg);
+        o.on_reference(5, &reference([0.0, 0.0, 4.0]));
+        assert_eq!(o.tracked, 0);
+    }
+
+    #[test]
+    fn collisions_count_contact_events() {
+        let cfg = Config::default();
+        let mut o = Outcome::new(&cfg);
+        for k in 0..10u64 {
+            let mut s = state([0.0; 3], 1.0, 0.0);
+            s.collision = (k == 2 || k == 3 || k == 7) as u32;
+            o.on_state(k, &s);
+        }
+        assert_eq!(o.collisions, 2);
+        assert_eq!(o.collision_ticks, 3);
+    }
+
+    #[test]
+    fn disturbance_recovery_is_judged_at_the_settle_window() {
+        let mut cfg = Config::default();
+        cfg.disturbances.preset = "paper".into();
+        cfg.disturbances.start_s = 1.0;
+        cfg.disturbances.phase_s = 1.0;
+        cfg.disturbances.gap_s = 5.0;
+        let mut o = Outcome::new(&cfg);
+        let dt = cfg.plant.dt;
+        let n = ((cfg.disturbances.end_s() + 5.0) / dt) as u64 + 2;
+        for k in 0..n {
+            let t = k as f64 * dt;
+            // D1 pushes 10 cm, decays below 2 cm 1.4 s after the end; D2 never comes back.
+            let dx = if (1.0..2.0).contains(&t) {
+                0.1
+            } else if (2.0..7.0).contains(&t) {
+                0.1 * (-(t - 2.0) * 1.15).exp()
+            } else if t >= 7.0 {
+                0.05
+            } else {
+                0.0
+            };
+            o.on_state(k, &state([dx, 0.0, 4.0], 2.0, t));
+            o.on_reference(k, &reference([0.0, 0.0, 4.0]));
+        }
+        o.finish();
+        let d1 = &o.phases[0];
+        assert!(d1.observed && d1.recovered, "{d1:?}");
+        assert!((d1.max_position_m - 0.1).abs() < 1e-9);
+        // 0.1 exp(-1.15 s) = 0.02 at s = ln(5) / 1.15 = 1.40 s.
+        assert!((d1.settle_s - 5f64.ln() / 1.15).abs() < 2e-3, "{d1:?}");
+        assert!(!o.phases[1].recovered);
+    }
+
+    #[test]
+    fn goal_box_reached_time() {
+        let mut cfg = Config::default();
+        cfg.goal.position = Some([1.0, 0.0, 4.0]);
+        cfg.goal.half_extents = [0.1, 0.1, 0.1];
+        let mut o = Outcome::new(&cfg);
+        for k in 0..100u64 {
+            o.on_state(k, &state([k as f64 * 0.01, 0.0, 4.0], 1.0, k as f64 * 0.1));
+        }
+        assert!((o.time_to_goal_s.unwrap() - 9.0).abs() < 1e-9);
+    }
+}

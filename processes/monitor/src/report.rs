@@ -1,0 +1,225 @@
+//! report.json and report.txt: the contract of design.md ("Reports").
+
+use crate::outcome::Outcome;
+use acts_shm_types::{CycleStats, Percentiles};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+
+/// Everything a report is made of.
+pub struct ReportInput<'a> {
+    pub scenario: &'a str,
+    pub mode: &'a str,
+    pub duration_s: f64,
+    pub uavs: usize,
+    pub stats: &'a BTreeMap<String, CycleStats>,
+    pub machine_floor: Percentiles,
+    pub outcome: &'a Outcome,
+    pub infeasible_tensions: u64,
+    pub samples_seen: &'a BTreeMap<String, u64>,
+    pub meta: Value,
+    pub ended: &'a str,
+}
+
+fn pct(p: &Percentiles) -> Value {
+    json!({ "p50": p.p50, "p99": p.p99, "p999": p.p999, "max": p.max })
+}
+
+fn finite_or_null(x: f64) -> Value {
+    if x.is_finite() && x < f64::MAX / 2.0 {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+pub fn to_json(r: &ReportInput) -> Value {
+    let mut procs = serde_json::Map::new();
+    for name in acts_kit::topology::PROCESSES {
+        let v = match r.stats.get(name) {
+            Some(s) => json!({
+                "period_us": s.period_us,
+                "deadline_us": s.deadline_us,
+                "cycles": s.cycles,
+                "deadline_misses": s.deadline_misses,
+                "stale_cycles": s.stale_cycles,
+                "step_errors": s.step_errors,
+                "wake_lateness_us": pct(&s.wake_lateness),
+                "compute_us": pct(&s.compute),
+                "input_age_us": pct(&s.input_age),
+                "rt_options": acts_kit::rt::describe(s.rt_flags),
+                "final": s.final_ != 0,
+            }),
+            None => Value::Null,
+        };
+        procs.insert(name.to_string(), v);
+    }
+    let chain = r
+        .stats
+        .get("haptic")
+        .map(|s| s.chain_latency)
+        .unwrap_or_default();
+    let o = r.outcome;
+    let goal_reached = if o.has_goal() {
+        json!(o.time_to_goal_s.is_some())
+    } else {
+        Value::Null
+    };
+    let phases: Vec<Value> = o
+        .phases
+        .iter()
+        .map(|p| {
+            json!({
+                "name": p.name, "start_s": p.start_s, "end_s": p.end_s,
+                "max_position_error_m": p.max_position_m,
+                "max_orientation_error_deg": p.max_orientation_deg,
+                "settled_position_error_m": p.settled_position_m,
+                "settled_orientation_error_deg": p.settled_orientation_deg,
+                "settle_s": p.settle_s, "observed": p.observed, "recovered": p.recovered,
+            })
+        })
+        .collect();
+    json!({
+        "scenario": r.scenario,
+        "mode": r.mode,
+        "duration_s": r.duration_s,
+        "uavs": r.uavs,
+        "ended": r.ended,
+        "processes": procs,
+        "chain_latency_us": pct(&chain),
+        "chain_latency_samples": chain.count,
+        "machine_floor_us": pct(&r.machine_floor),
+        "outcome": {
+            "goal_reached": goal_reached,
+            "time_to_goal_s": o.time_to_goal_s,
+            "min_obstacle_distance_m": finite_or_null(o.min_obstacle_distance_m),
+            "min_clearance_payload_m": finite_or_null(o.min_clearance_payload_m),
+            "min_clearance_cable_m": finite_or_null(o.min_clearance_cable_m),
+            "min_clearance_uav_m": finite_or_null(o.min_clearance_uav_m),
+            "collisions": o.collisions,
+            "collision_ticks": o.collision_ticks,
+            "tension_min_n": finite_or_null(o.tension_min_n),
+            "tension_max_n": finite_or_null(o.tension_max_n),
+            "max_orientation_error_deg": o.max_orientation_error_deg,
+            "max_position_error_m": o.max_position_error_m,
+            "payload_rms_tracking_error_m": o.rms_tracking_error_m(),
+            "dib_active_s": o.dib_active_s(),
+            "dib_intervals_s": o.dib_intervals,
+            "max_feedback_force_n": o.max_feedback_force_n,
+            "infeasible_tension_distributions": r.infeasible_tensions,
+            "disturbances": phases,
+            "ticks_evaluated": o.tracked,
+        },
+        "samples_seen": r.samples_seen,
+        "meta": r.meta,
+    })
+}
+
+fn f(x: &Value) -> String {
+    match x {
+        Value::Number(n) => {
+            let v = n.as_f64().unwrap_or(0.0);
+            if v.fract() == 0.0 && v.abs() < 1e12 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.3}")
+            }
+        }
+        Value::Null => "-".into(),
+        Value::Bool(b) => b.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// The same figures for a person.
+pub fn to_text(j: &Value) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "acts session: scenario {}, mode {}, {} s, {} UAVs, ended: {}\n\n",
+        f(&j["scenario"]).trim_matches('"'),
+        f(&j["mode"]).trim_matches('"'),
+        f(&j["duration_s"]),
+        f(&j["uavs"]),
+        f(&j["ended"]).trim_matches('"')
+    ));
+    s.push_str("timing (us)       cycles  misses  lateness p50/p99/p99.9/max     compute p50/p99/max    input age p50/p99\n");
+    let row = |name: &str, p: &Value| -> String {
+        if p.is_null() {
+            return format!("{name:<16} (no statistics received)\n");
+        }
+        let l = &p["wake_lateness_us"];
+        let c = &p["compute_us"];
+        let a = &p["input_age_us"];
+        format!(
+            "{name:<16} {:>7} {:>7}  {:>7} {:>7} {:>7} {:>8}   {:>6} {:>6} {:>7}   {:>7} {:>7}\n",
+            f(&p["cycles"]),
+            f(&p["deadline_misses"]),
+            f(&l["p50"]),
+            f(&l["p99"]),
+            f(&l["p999"]),
+            f(&l["max"]),
+            f(&c["p50"]),
+            f(&c["p99"]),
+            f(&c["max"]),
+            f(&a["p50"]),
+            f(&a["p99"])
+        )
+    };
+    for name in acts_kit::topology::PROCESSES {
+        s.push_str(&row(name, &j["processes"][name]));
+    }
+    let mf = &j["machine_floor_us"];
+    s.push_str(&format!(
+        "{:<16} {:>7} {:>7}  {:>7} {:>7} {:>7} {:>8}   (bare 1 kHz timer, same session)\n",
+        "machine floor",
+        "",
+        "",
+        f(&mf["p50"]),
+        f(&mf["p99"]),
+        f(&mf["p999"]),
+        f(&mf["max"])
+    ));
+    let cl = &j["chain_latency_us"];
+    s.push_str(&format!(
+        "chain latency (operator command -> plant state at the haptic loop): p50 {} p99 {} p99.9 {} max {} us\n\n",
+        f(&cl["p50"]),
+        f(&cl["p99"]),
+        f(&cl["p999"]),
+        f(&cl["max"])
+    ));
+    let o = &j["outcome"];
+    s.push_str("outcome\n");
+    for (k, label) in [
+        ("payload_rms_tracking_error_m", "payload RMS tracking error (m)"),
+        ("max_position_error_m", "max position error (m)"),
+        ("max_orientation_error_deg", "max orientation error (deg)"),
+        ("tension_min_n", "tension min (N)"),
+        ("tension_max_n", "tension max (N)"),
+        ("infeasible_tension_distributions", "infeasible tension distributions"),
+        ("collisions", "collisions"),
+        ("min_obstacle_distance_m", "min obstacle distance (m)"),
+        ("goal_reached", "goal reached"),
+        ("time_to_goal_s", "time to goal (s)"),
+        ("dib_active_s", "DIB active (s)"),
+        ("max_feedback_force_n", "max feedback force (N)"),
+    ] {
+        s.push_str(&format!("  {label:<36} {}\n", f(&o[k])));
+    }
+    if let Some(ph) = o["disturbances"].as_array()
+        && !ph.is_empty()
+    {
+        s.push_str("\ndisturbance  max dev (m / deg)   after settle window (m / deg)  settle (s)  recovered\n");
+        for p in ph {
+            s.push_str(&format!(
+                "  {:<10} {:>7} / {:<7}     {:>7} / {:<7}            {:>6}     {}\n",
+                f(&p["name"]).trim_matches('"'),
+                f(&p["max_position_error_m"]),
+                f(&p["max_orientation_error_deg"]),
+                f(&p["settled_position_error_m"]),
+                f(&p["settled_orientation_error_deg"]),
+                f(&p["settle_s"]),
+                f(&p["recovered"])
+            ));
+        }
+    }
+    s
+}
