@@ -131,7 +131,11 @@ impl Payload {
     pub fn inertia(&self) -> [f64; 3] {
         let [a, b, c] = self.size;
         let k = self.mass / 12.0;
-        [k * (b * b + c * c), k * (a * a + c * c), k * (a * a + b * b)]
+        [
+            k * (b * b + c * c),
+            k * (a * a + c * c),
+            k * (a * a + b * b),
+        ]
     }
 }
 
@@ -283,9 +287,9 @@ pub struct Controller {
     /// UAV outer loop gains k2 (position) and k1 (velocity), section 4.3.2.
     pub uav_kp: f64,
     pub uav_kd: f64,
-    /// UAV inner loop gains k_p and k_d (Eq. 44).
-    pub attitude_kp: f64,
-    pub attitude_kd: f64,
+    /// UAV inner loop gains k_p and k_d (Eq. 44): [roll pitch yaw].
+    pub attitude_kp: [f64; 3],
+    pub attitude_kd: [f64; 3],
     pub max_tilt_deg: f64,
     /// After this long without fresh inputs the controller commands its safe state.
     pub hold_ms: f64,
@@ -295,12 +299,15 @@ impl Default for Controller {
     fn default() -> Self {
         Self {
             alpha: 0.5,
-            payload_kp: [4.0, 4.0, 4.0, 6.0, 6.0, 6.0],
-            payload_kd: [4.0, 4.0, 4.0, 4.9, 4.9, 4.9],
-            uav_kp: 16.0,
-            uav_kd: 8.0,
-            attitude_kp: 400.0,
-            attitude_kd: 40.0,
+            // 4 rad/s in translation, 6 rad/s in rotation, critically damped (kd = 2 sqrt(kp)).
+            // Stiff enough that the 5 N step of D1 moves the payload < 10 cm and < 10 deg.
+            payload_kp: [16.0, 16.0, 16.0, 36.0, 36.0, 36.0],
+            payload_kd: [8.0, 8.0, 8.0, 12.0, 12.0, 12.0],
+            // Outer loop at 5 rad/s, critically damped; inner loop 7x faster in roll/pitch.
+            uav_kp: 25.0,
+            uav_kd: 10.0,
+            attitude_kp: [1225.0, 1225.0, 225.0],
+            attitude_kd: [70.0, 70.0, 30.0],
             max_tilt_deg: 45.0,
             hold_ms: 50.0,
         }
@@ -664,7 +671,10 @@ impl Config {
         if f.azimuth_deg.len() != m {
             return Err(err(
                 "system.formation.azimuth_deg",
-                format!("{} values given, need one per cable ({m})", f.azimuth_deg.len()),
+                format!(
+                    "{} values given, need one per cable ({m})",
+                    f.azimuth_deg.len()
+                ),
             ));
         }
         all_positive("system.formation.cable_length", &f.cable_length)?;
@@ -711,7 +721,10 @@ impl Config {
         positive("limits.velocity_max", l.velocity_max)?;
         positive("limits.acceleration_max", l.acceleration_max)?;
         positive("limits.angular_velocity_max", l.angular_velocity_max)?;
-        positive("limits.angular_acceleration_max", l.angular_acceleration_max)?;
+        positive(
+            "limits.angular_acceleration_max",
+            l.angular_acceleration_max,
+        )?;
         positive("limits.elevation_rate_max", l.elevation_rate_max)?;
         positive(
             "limits.elevation_acceleration_max",
@@ -724,14 +737,17 @@ impl Config {
         let c = &self.controller;
         finite("controller.alpha", c.alpha)?;
         if !(0.0..=1.0).contains(&c.alpha) {
-            return Err(err("controller.alpha", format!("{} must be in [0, 1]", c.alpha)));
+            return Err(err(
+                "controller.alpha",
+                format!("{} must be in [0, 1]", c.alpha),
+            ));
         }
         all_positive("controller.payload_kp", &c.payload_kp)?;
         all_positive("controller.payload_kd", &c.payload_kd)?;
         positive("controller.uav_kp", c.uav_kp)?;
         positive("controller.uav_kd", c.uav_kd)?;
-        positive("controller.attitude_kp", c.attitude_kp)?;
-        positive("controller.attitude_kd", c.attitude_kd)?;
+        all_positive("controller.attitude_kp", &c.attitude_kp)?;
+        all_positive("controller.attitude_kd", &c.attitude_kd)?;
         positive("controller.max_tilt_deg", c.max_tilt_deg)?;
         if c.max_tilt_deg >= 90.0 {
             return Err(err(
@@ -744,7 +760,10 @@ impl Config {
         let p = &self.plant;
         positive("plant.dt", p.dt)?;
         if p.dt > 0.01 {
-            return Err(err("plant.dt", format!("{} s is too coarse (max 0.01)", p.dt)));
+            return Err(err(
+                "plant.dt",
+                format!("{} s is too coarse (max 0.01)", p.dt),
+            ));
         }
         if p.substeps == 0 {
             return Err(err("plant.substeps", "0 must be at least 1"));
@@ -868,7 +887,10 @@ impl Config {
         }
         if let Some(r) = &g.rpy_deg {
             all_finite("goal.rpy_deg", r)?;
-            positive("goal.orientation_tolerance_deg", g.orientation_tolerance_deg)?;
+            positive(
+                "goal.orientation_tolerance_deg",
+                g.orientation_tolerance_deg,
+            )?;
         }
         Ok(())
     }
@@ -924,10 +946,7 @@ mod tests {
             field_of("[processes.haptic]\nperiod_us = 1000.0\ndeadline_us = 2000.0\n"),
             "processes.haptic.deadline_us"
         );
-        assert_eq!(
-            field_of("[controller]\nalpha = 1.5\n"),
-            "controller.alpha"
-        );
+        assert_eq!(field_of("[controller]\nalpha = 1.5\n"), "controller.alpha");
         assert_eq!(field_of("[plant]\ndt = 0.0\n"), "plant.dt");
     }
 
@@ -955,6 +974,38 @@ mod tests {
     fn nan_is_rejected() {
         let e = Config::parse("[initial]\nposition = [0.0, nan, 4.0]\n").unwrap_err();
         assert_eq!(e.field, "initial.position[1]");
+    }
+
+    #[test]
+    fn shipped_scenarios_are_valid() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let path = e.unwrap().path();
+            if path.extension().is_some_and(|x| x == "toml") {
+                let c = Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(c.uavs(), 8, "{}", path.display());
+                n += 1;
+            }
+        }
+        assert!(n >= 2);
+        let d = Config::load(&dir.join("disturbances.toml")).unwrap();
+        assert_eq!(d.disturbances.preset, "paper");
+        // D4 must have ended, plus the settle time, before the session does.
+        assert!(d.duration_s >= d.disturbances.end_s() + d.monitor.settle_time_s);
+        // The shipped formation is the default one.
+        let h = Config::load(&dir.join("hover.toml")).unwrap();
+        for (a, b) in h
+            .system
+            .formation
+            .attachments
+            .iter()
+            .zip(&Config::default().system.formation.attachments)
+        {
+            for k in 0..3 {
+                assert!((a[k] - b[k]).abs() < 1e-4);
+            }
+        }
     }
 
     #[test]

@@ -19,8 +19,14 @@ impl HoverReference {
         let r = rotation_from_rpy(&rpy);
         let n = formation.n_des_world(&r);
         let m = formation.m;
-        let anchors = anchor_positions(&position, &r, &formation.pb[..m], &n[..m], &formation.rho[..m])
-            .unwrap_or([Vector3::zeros(); MAX_CABLES]);
+        let anchors = anchor_positions(
+            &position,
+            &r,
+            &formation.pb[..m],
+            &n[..m],
+            &formation.rho[..m],
+        )
+        .unwrap_or([Vector3::zeros(); MAX_CABLES]);
         Self {
             formation,
             position,

@@ -21,7 +21,10 @@ impl Mode {
 }
 
 #[derive(Debug, Clone, Parser)]
-#[command(version, about = "acts process (normally started by scripts/launch.sh)")]
+#[command(
+    version,
+    about = "acts process (normally started by scripts/launch.sh)"
+)]
 pub struct Args {
     /// Scenario configuration (TOML).
     #[arg(long, default_value = "config/hover.toml")]
@@ -43,7 +46,9 @@ pub struct Args {
 impl Args {
     pub fn parse_for(process: &str) -> Self {
         let name: &'static str = Box::leak(format!("acts-{process}").into_boxed_str());
-        let m = <Args as clap::CommandFactory>::command().name(name).get_matches();
+        let m = <Args as clap::CommandFactory>::command()
+            .name(name)
+            .get_matches();
         <Args as clap::FromArgMatches>::from_arg_matches(&m).unwrap_or_else(|e| e.exit())
     }
 
@@ -52,7 +57,9 @@ impl Args {
         let mut cfg = acts_config::Config::load(&self.config).map_err(|e| e.to_string())?;
         if let Some(d) = self.duration {
             if !(d.is_finite() && d > 0.0) {
-                return Err(format!("--duration {d}: must be a positive number of seconds"));
+                return Err(format!(
+                    "--duration {d}: must be a positive number of seconds"
+                ));
             }
             cfg.duration_s = d;
         }

@@ -18,7 +18,10 @@ use acts_shm_types::{CycleStats, FLAG_END, FLAG_STALE_INPUT, Header, InputStamp,
 use std::time::Duration;
 
 pub enum Pacing<'a> {
-    Timer { period_ns: u64, spin_ns: u64 },
+    Timer {
+        period_ns: u64,
+        spin_ns: u64,
+    },
     /// `kick_first`: run the first cycle at once, without waiting (the plant publishes its
     /// initial state before any actuation exists).
     OnInput {

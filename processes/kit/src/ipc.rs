@@ -80,8 +80,10 @@ impl Session {
     fn pubsub<T: Debug + ZeroCopySend + 'static>(
         &self,
         service: &str,
-    ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>, String>
-    {
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
+        String,
+    > {
         let name: ServiceName = service
             .try_into()
             .map_err(|e| format!("service name {service:?}: {e:?}"))?;
@@ -182,7 +184,8 @@ impl Session {
 /// A typed input that keeps its latest sample borrowed (zero-copy) until a newer one arrives.
 pub struct Input<T: Debug + ZeroCopySend + 'static> {
     pub service: String,
-    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
+    factory:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
     subscriber: Subscriber<ipc::Service, T, Header>,
     listener: Listener<ipc::Service>,
     latest: RefCell<Option<Sample<ipc::Service, T, Header>>>,
@@ -289,7 +292,8 @@ impl<T: Debug + ZeroCopySend + 'static> InputPort for Input<T> {
 /// A typed output: loans a sample, lets the caller fill it in place, sends and notifies.
 pub struct Output<T: Debug + ZeroCopySend + Default + 'static> {
     pub service: String,
-    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
+    factory:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
     publisher: Publisher<ipc::Service, T, Header>,
     notifier: Notifier<ipc::Service>,
     expected_subscribers: usize,
@@ -298,7 +302,8 @@ pub struct Output<T: Debug + ZeroCopySend + Default + 'static> {
 
 impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
     /// Fills a loaned sample with `fill` and sends it. The header's `seq` and `publish_ns` are
-    /// set here; `header` gives tick, origin, flags and input stamps.
+    /// set here; `header` gives tick, origin, flags and input stamps. An `origin_ns` of
+    /// `u64::MAX` makes this sample the origin of a chain (its own stamp).
     pub fn publish(&mut self, mut header: Header, fill: impl FnOnce(&mut T)) -> Result<(), String> {
         let mut sample = self
             .publisher
@@ -307,6 +312,11 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
         fill(sample.payload_mut());
         header.seq = self.seq;
         header.publish_ns = now_ns();
+        if header.origin_ns == u64::MAX {
+            // An origin sample (operator command): its own stamp starts the chain.
+            header.origin_ns = header.publish_ns;
+            header.origin_seq = header.seq;
+        }
         *sample.user_header_mut() = header;
         sample
             .send()

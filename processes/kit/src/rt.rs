@@ -17,7 +17,8 @@ pub fn apply(rt: &Realtime, timed: bool) -> RtGuard {
     let mut g = RtGuard::default();
     if rt.timer_slack_ns > 0 {
         // SAFETY: prctl with PR_SET_TIMERSLACK takes an integer argument and touches no memory.
-        let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, rt.timer_slack_ns as libc::c_ulong) };
+        let rc =
+            unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, rt.timer_slack_ns as libc::c_ulong) };
         if rc == 0 {
             g.flags |= shm::RT_TIMER_SLACK;
         } else {
@@ -47,7 +48,10 @@ pub fn apply(rt: &Realtime, timed: bool) -> RtGuard {
         if rc == 0 {
             g.flags |= shm::RT_SCHED_FIFO;
         } else {
-            tracing::warn!("SCHED_FIFO {prio} refused: {}", std::io::Error::last_os_error());
+            tracing::warn!(
+                "SCHED_FIFO {prio} refused: {}",
+                std::io::Error::last_os_error()
+            );
         }
     }
     if timed && rt.cpu >= 0 {
@@ -62,12 +66,19 @@ pub fn apply(rt: &Realtime, timed: bool) -> RtGuard {
         if rc == 0 {
             g.flags |= shm::RT_AFFINITY;
         } else {
-            tracing::warn!("affinity to cpu {} refused: {}", rt.cpu, std::io::Error::last_os_error());
+            tracing::warn!(
+                "affinity to cpu {} refused: {}",
+                rt.cpu,
+                std::io::Error::last_os_error()
+            );
         }
     }
     if timed && rt.cpu_dma_latency {
         use std::io::Write;
-        match std::fs::OpenOptions::new().write(true).open("/dev/cpu_dma_latency") {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/cpu_dma_latency")
+        {
             Ok(mut f) => {
                 if f.write_all(&0i32.to_ne_bytes()).is_ok() {
                     g.flags |= shm::RT_CPU_DMA_LATENCY;

@@ -89,7 +89,13 @@ impl CycleRecorder {
 
     /// One finished cycle: `release_ns` is when it was due (timer instant or the publish time
     /// of its trigger), `wake_ns` when it started, `done_ns` when its output was sent.
-    pub fn record(&mut self, release_ns: u64, wake_ns: u64, done_ns: u64, input_age_ns: Option<u64>) {
+    pub fn record(
+        &mut self,
+        release_ns: u64,
+        wake_ns: u64,
+        done_ns: u64,
+        input_age_ns: Option<u64>,
+    ) {
         self.cycles += 1;
         self.lateness.record_ns(wake_ns.saturating_sub(release_ns));
         self.compute.record_ns(done_ns.saturating_sub(wake_ns));

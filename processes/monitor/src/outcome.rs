@@ -131,9 +131,13 @@ impl Outcome {
         self.ticks += 1;
         self.first_time_s.get_or_insert(s.time_s);
         self.last_time_s = s.time_s;
-        for &x in &t.tension[..m] {
-            self.tension_min_n = self.tension_min_n.min(x);
-            self.tension_max_n = self.tension_max_n.max(x);
+        // Tick 0 is the initial state, published before the first physics step: its
+        // tensions are not solved yet (zero), so they are not a measurement.
+        if tick > 0 {
+            for &x in &t.tension[..m] {
+                self.tension_min_n = self.tension_min_n.min(x);
+                self.tension_max_n = self.tension_max_n.max(x);
+            }
         }
         let contact = s.collision != 0;
         if contact {
@@ -144,8 +148,14 @@ impl Outcome {
         }
         self.in_contact = contact;
         let cp = s.clearance_payload;
-        let cc = s.clearance_cable[..m].iter().cloned().fold(f64::INFINITY, f64::min);
-        let cu = s.clearance_uav[..m].iter().cloned().fold(f64::INFINITY, f64::min);
+        let cc = s.clearance_cable[..m]
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let cu = s.clearance_uav[..m]
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         self.min_clearance_payload_m = self.min_clearance_payload_m.min(cp);
         self.min_clearance_cable_m = self.min_clearance_cable_m.min(cc);
         self.min_clearance_uav_m = self.min_clearance_uav_m.min(cu);
@@ -163,9 +173,9 @@ impl Outcome {
         if self.goal_position.is_none() && self.goal_rotation.is_none() {
             return false;
         }
-        let pos_ok = self.goal_position.is_none_or(|(c, h)| {
-            (0..3).all(|i| (p[i] - c[i]).abs() <= h[i])
-        });
+        let pos_ok = self
+            .goal_position
+            .is_none_or(|(c, h)| (0..3).all(|i| (p[i] - c[i]).abs() <= h[i]));
         let rot_ok = self
             .goal_rotation
             .is_none_or(|(g, tol)| g.angle_to(q).to_degrees() <= tol);
@@ -286,12 +296,15 @@ mod tests {
         // 3 cm off for half the ticks, exact otherwise: RMS = 0.03 / sqrt(2).
         for k in 0..100u64 {
             let dz = if k % 2 == 0 { 0.03 } else { 0.0 };
-            o.on_state(k, &state([0.0, 0.0, 4.0 + dz], 2.0 + k as f64 * 0.01, k as f64 * 1e-3));
+            o.on_state(
+                k,
+                &state([0.0, 0.0, 4.0 + dz], 2.0 + k as f64 * 0.01, k as f64 * 1e-3),
+            );
             o.on_reference(k, &reference([0.0, 0.0, 4.0]));
         }
         o.finish();
         assert!((o.rms_tracking_error_m() - 0.03 / 2f64.sqrt()).abs() < 1e-12);
-        assert_eq!(o.tension_min_n, 2.0);
+        assert!((o.tension_min_n - 2.01).abs() < 1e-12); // tick 0 is not a measurement
         assert!((o.tension_max_n - 2.99).abs() < 1e-12);
         assert_eq!(o.tracked, 100);
     }

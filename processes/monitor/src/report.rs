@@ -189,12 +189,18 @@ pub fn to_text(j: &Value) -> String {
     let o = &j["outcome"];
     s.push_str("outcome\n");
     for (k, label) in [
-        ("payload_rms_tracking_error_m", "payload RMS tracking error (m)"),
+        (
+            "payload_rms_tracking_error_m",
+            "payload RMS tracking error (m)",
+        ),
         ("max_position_error_m", "max position error (m)"),
         ("max_orientation_error_deg", "max orientation error (deg)"),
         ("tension_min_n", "tension min (N)"),
         ("tension_max_n", "tension max (N)"),
-        ("infeasible_tension_distributions", "infeasible tension distributions"),
+        (
+            "infeasible_tension_distributions",
+            "infeasible tension distributions",
+        ),
         ("collisions", "collisions"),
         ("min_obstacle_distance_m", "min obstacle distance (m)"),
         ("goal_reached", "goal reached"),

@@ -1,0 +1,381 @@
+//! acts-launch: starts every process of one session, shows progress, supervises them and
+//! cleans up. Normally run through `scripts/launch.sh`.
+//!
+//! Supervision: children are polled every 10 ms; if one exits before the session is over (a
+//! crash, a SIGKILL, an error) the others get SIGTERM, then SIGKILL after a grace period, and
+//! the launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the launcher stops the
+//! session the same way (the report is still written). At the end every shared-memory entry of
+//! the session (prefix `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
+
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+const PROCESSES: [&str; 5] = ["monitor", "plant", "controller", "generator", "haptic"];
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "launch",
+    version,
+    about = "Run one acts session: haptic, generator, controller and plant processes plus the monitor"
+)]
+struct Args {
+    /// Scenario configuration (TOML).
+    #[arg(long, default_value = "config/hover.toml")]
+    config: PathBuf,
+    /// realtime: wall-clock pacing (hardware in the loop); lockstep: virtual time, deterministic.
+    #[arg(long, default_value = "lockstep", value_parser = ["realtime", "lockstep"])]
+    mode: String,
+    /// Session length in seconds of simulated time (default: the config's duration_s).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Output directory for the report and the logs (default: runs/<scenario>-<mode>-<time>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Directory of the process binaries (default: beside this executable).
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+    /// Session id (default: derived from the pid and the time); isolates shared memory.
+    #[arg(long)]
+    session: Option<String>,
+    /// No progress bar (logs only).
+    #[arg(long)]
+    quiet: bool,
+}
+
+struct Proc {
+    name: &'static str,
+    child: Child,
+    done: Option<std::process::ExitStatus>,
+}
+
+fn describe(status: &std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    if let Some(sig) = status.signal() {
+        let name = match sig {
+            9 => "SIGKILL",
+            15 => "SIGTERM",
+            11 => "SIGSEGV",
+            6 => "SIGABRT",
+            2 => "SIGINT",
+            _ => "signal",
+        };
+        format!("killed by {name} ({sig})")
+    } else {
+        format!("exit code {}", status.code().unwrap_or(-1))
+    }
+}
+
+fn signal(child: &Child, sig: i32) {
+    // SAFETY: kill() on a pid we spawned and have not yet reaped; no memory is touched.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, sig);
+    }
+}
+
+/// Removes every iceoryx2 entry of the session.
+fn cleanup(prefix: &str) -> usize {
+    fn walk(dir: &Path, prefix: &str, n: &mut usize) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let path = e.path();
+            let name = e.file_name().to_string_lossy().to_string();
+            let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
+            if name.starts_with(prefix) {
+                let ok = if is_dir {
+                    std::fs::remove_dir_all(&path).is_ok()
+                } else {
+                    std::fs::remove_file(&path).is_ok()
+                };
+                if ok {
+                    *n += 1;
+                }
+            } else if is_dir {
+                walk(&path, prefix, n);
+            }
+        }
+    }
+    let mut n = 0;
+    walk(Path::new("/dev/shm"), prefix, &mut n);
+    walk(Path::new("/tmp/iceoryx2"), prefix, &mut n);
+    n
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("launch: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: Args) -> Result<ExitCode, String> {
+    let cfg = acts_config::Config::load(&args.config).map_err(|e| e.to_string())?;
+    let duration = match args.duration {
+        Some(d) if !(d.is_finite() && d > 0.0) => {
+            return Err(format!(
+                "--duration {d}: must be a positive number of seconds"
+            ));
+        }
+        Some(d) => d,
+        None => cfg.duration_s,
+    };
+    let bin_dir = match &args.bin_dir {
+        Some(d) => d.clone(),
+        None => std::env::current_exe()
+            .map_err(|e| format!("cannot locate the binaries: {e}"))?
+            .parent()
+            .map(Path::to_path_buf)
+            .ok_or("cannot locate the binaries")?,
+    };
+    for name in PROCESSES {
+        let b = bin_dir.join(format!("acts-{name}"));
+        if !b.exists() {
+            return Err(format!(
+                "{} not found: build with `cargo build --release` or pass --bin-dir",
+                b.display()
+            ));
+        }
+    }
+    let start_unix = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let session = args
+        .session
+        .clone()
+        .unwrap_or_else(|| format!("s{}x{}", std::process::id(), start_unix % 100_000));
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/{}-{}-{}",
+            cfg.scenario, args.mode, start_unix
+        ))
+    });
+    let logs = out.join("logs");
+    std::fs::create_dir_all(&logs)
+        .map_err(|e| format!("--out {}: cannot create: {e}", out.display()))?;
+    let _ = std::fs::remove_file(out.join("report.json"));
+    let prefix = format!("acts_{session}_");
+    cleanup(&prefix);
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let s = stop.clone();
+        ctrlc::set_handler(move || s.store(true, Ordering::SeqCst))
+            .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+    }
+    eprintln!(
+        "acts: session {session}, scenario {} ({}), {} UAVs, mode {}, {duration} s -> {}",
+        cfg.scenario,
+        args.config.display(),
+        cfg.uavs(),
+        args.mode,
+        out.display()
+    );
+
+    let mut procs: Vec<Proc> = Vec::new();
+    let progress = Arc::new(AtomicU64::new(0));
+    let mut reader = None;
+    for name in PROCESSES {
+        let log = std::fs::File::create(logs.join(format!("{name}.log")))
+            .map_err(|e| format!("log file for {name}: {e}"))?;
+        let mut cmd = Command::new(bin_dir.join(format!("acts-{name}")));
+        cmd.arg("--config")
+            .arg(&args.config)
+            .arg("--session")
+            .arg(&session)
+            .arg("--mode")
+            .arg(&args.mode)
+            .arg("--duration")
+            .arg(duration.to_string())
+            .env("ACTS_START_UNIX_S", start_unix.to_string())
+            .stdin(Stdio::null())
+            .stderr(log);
+        if name == "monitor" {
+            cmd.arg("--out").arg(&out).stdout(Stdio::piped());
+        } else {
+            cmd.stdout(Stdio::null());
+        }
+        // Children ignore the terminal's Ctrl-C: the launcher stops them in order.
+        // SAFETY: setpgid in the child before exec only changes its process group.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            cmd.pre_exec(|| {
+                libc::setpgid(0, 0);
+                Ok(())
+            });
+        }
+        let mut child = cmd
+            .spawn()
+            .map_err(|e| format!("cannot start acts-{name}: {e}"))?;
+        if name == "monitor"
+            && let Some(stdout) = child.stdout.take()
+        {
+            let pr = progress.clone();
+            reader = Some(std::thread::spawn(move || {
+                for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                    if let Some(rest) = line.strip_prefix("progress ")
+                        && let Some(t) = rest.split_whitespace().next()
+                        && let Ok(t) = t.parse::<f64>()
+                    {
+                        pr.store((t * 1000.0) as u64, Ordering::Relaxed);
+                    }
+                }
+            }));
+        }
+        procs.push(Proc {
+            name,
+            child,
+            done: None,
+        });
+    }
+
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new((duration * 1000.0) as u64);
+        b.set_style(
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {msg} simulated")
+                .map_err(|e| e.to_string())?,
+        );
+        b
+    };
+    let started = Instant::now();
+    let mut failure: Option<String> = None;
+    let mut interrupted = false;
+    let mut last_progress = (0u64, Instant::now());
+    loop {
+        for p in procs.iter_mut().filter(|p| p.done.is_none()) {
+            if let Ok(Some(st)) = p.child.try_wait() {
+                p.done = Some(st);
+                if !st.success() && failure.is_none() && !interrupted {
+                    failure = Some(format!(
+                        "process `{}` died ({}); see {}",
+                        p.name,
+                        describe(&st),
+                        logs.join(format!("{}.log", p.name)).display()
+                    ));
+                }
+            }
+        }
+        let ms = progress.load(Ordering::Relaxed);
+        bar.set_position(ms.min((duration * 1000.0) as u64));
+        bar.set_message(format!("{:.1}/{duration} s", ms as f64 / 1000.0));
+        if ms != last_progress.0 {
+            last_progress = (ms, Instant::now());
+        }
+        if procs.iter().all(|p| p.done.is_some()) {
+            break;
+        }
+        if stop.load(Ordering::Relaxed) && !interrupted {
+            interrupted = true;
+            bar.println("acts: stopping the session (Ctrl-C)");
+        }
+        // A stalled session: nothing advanced for 60 s (a dead peer in lockstep, a hang).
+        if failure.is_none() && !interrupted && last_progress.1.elapsed() > Duration::from_secs(60)
+        {
+            failure = Some("the session made no progress for 60 s".into());
+        }
+        if failure.is_some() || interrupted {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+
+    if failure.is_some() || interrupted {
+        // Stop order: the control processes first, the monitor last so it can write its report.
+        for p in procs
+            .iter()
+            .filter(|p| p.done.is_none() && p.name != "monitor")
+        {
+            signal(&p.child, libc::SIGTERM);
+        }
+        let grace = Instant::now();
+        while grace.elapsed() < Duration::from_secs(3) {
+            let mut alive = false;
+            for p in procs.iter_mut().filter(|p| p.done.is_none()) {
+                match p.child.try_wait() {
+                    Ok(Some(st)) => p.done = Some(st),
+                    _ => alive |= p.name != "monitor",
+                }
+            }
+            if !alive {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        for p in procs
+            .iter()
+            .filter(|p| p.done.is_none() && p.name == "monitor")
+        {
+            signal(&p.child, libc::SIGTERM);
+        }
+        let grace = Instant::now();
+        while grace.elapsed() < Duration::from_secs(5)
+            && procs
+                .iter_mut()
+                .any(|p| p.done.is_none() && !matches!(p.child.try_wait(), Ok(Some(_))))
+        {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        for p in procs.iter_mut() {
+            if p.done.is_none() && !matches!(p.child.try_wait(), Ok(Some(_))) {
+                signal(&p.child, libc::SIGKILL);
+                p.done = p.child.wait().ok();
+            }
+        }
+    }
+    // Reap every child (PID 1 here does not reap orphans).
+    for p in procs.iter_mut() {
+        let _ = p.child.wait();
+    }
+    if let Some(r) = reader {
+        let _ = r.join();
+    }
+    bar.finish_and_clear();
+    let removed = cleanup(&prefix);
+    tracing_free_note(removed);
+    let wall = started.elapsed().as_secs_f64();
+
+    let report = out.join("report.txt");
+    if let Ok(text) = std::fs::read_to_string(&report) {
+        println!("{text}");
+    }
+    if let Some(f) = failure {
+        eprintln!("acts: session failed: {f}");
+        return Ok(ExitCode::FAILURE);
+    }
+    if interrupted {
+        eprintln!(
+            "acts: session interrupted after {wall:.1} s; partial report in {}",
+            out.display()
+        );
+        return Ok(ExitCode::from(130));
+    }
+    if !out.join("report.json").exists() {
+        eprintln!("acts: the monitor wrote no report; see {}", logs.display());
+        return Ok(ExitCode::FAILURE);
+    }
+    eprintln!(
+        "acts: done in {wall:.1} s wall ({:.2} simulated s per wall s); report: {}",
+        duration / wall,
+        out.join("report.json").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn tracing_free_note(removed: usize) {
+    if removed > 0 && std::env::var("ACTS_LOG").is_ok_and(|v| v.contains("debug")) {
+        eprintln!("acts: removed {removed} leftover shared-memory entries");
+    }
+}

@@ -1,0 +1,222 @@
+//! Obstacles for evaluation and their clearance to the system (distances from parry 0.31,
+//! through rapier's re-export).
+//!
+//! World frame, metres. Parts of the system: (a) the payload box, (b) each cable as the segment
+//! B_i -> A_i, (c) each UAV as a sphere of radius `UavParams::radius` centred at its centre of
+//! mass. Clearance = minimum distance to any obstacle (+inf without obstacles); a part touches
+//! an obstacle when its distance is <= 0 (parry reports 0 for touching or overlapping shapes).
+//! Brute force over parts x obstacles, no allocation per query.
+
+use nalgebra::{Isometry3, Vector3};
+use rapier3d_f64::math::Pose;
+use rapier3d_f64::parry::query;
+use rapier3d_f64::parry::shape::{Ball, Capsule, Cuboid, Segment, Shape};
+
+use crate::conv::{iso_to_r, pose_to_r, vec_to_r};
+use crate::error::PlantError;
+use crate::params::{MAX_UAVS, check_finite, check_pos, check_vec_finite, check_vec_pos};
+use crate::state::PlantState;
+
+/// One obstacle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Obstacle {
+    /// Box with the given half extents, placed by `pose` (box frame to world).
+    Cuboid {
+        /// Half extents along the box axes (m).
+        half_extents: Vector3<f64>,
+        /// Box frame to world.
+        pose: Isometry3<f64>,
+    },
+    /// Sphere.
+    Sphere {
+        /// Centre (m, world).
+        center: Vector3<f64>,
+        /// Radius (m).
+        radius: f64,
+    },
+    /// Capsule: all points within `radius` of the segment a-b.
+    Capsule {
+        /// First end of the axis (m, world).
+        a: Vector3<f64>,
+        /// Second end of the axis (m, world).
+        b: Vector3<f64>,
+        /// Radius (m).
+        radius: f64,
+    },
+}
+
+impl Obstacle {
+    /// Checks the geometry; `index` names the obstacle in the error.
+    pub fn validate(&self, index: usize) -> Result<(), PlantError> {
+        let f = |s: &str| format!("obstacles[{index}].{s}");
+        match self {
+            Obstacle::Cuboid { half_extents, pose } => {
+                check_vec_pos(&f("half_extents"), half_extents)?;
+                check_vec_finite(&f("pose.translation"), &pose.translation.vector)?;
+                let q = pose.rotation.coords;
+                for k in 0..4 {
+                    check_finite(&f("pose.rotation"), q[k])?;
+                }
+                Ok(())
+            }
+            Obstacle::Sphere { center, radius } => {
+                check_vec_finite(&f("center"), center)?;
+                check_pos(&f("radius"), *radius)
+            }
+            Obstacle::Capsule { a, b, radius } => {
+                check_vec_finite(&f("a"), a)?;
+                check_vec_finite(&f("b"), b)?;
+                check_pos(&f("radius"), *radius)
+            }
+        }
+    }
+
+    /// The parry shape and its pose.
+    pub(crate) fn shape(&self) -> (Pose, ObstacleShape) {
+        match self {
+            Obstacle::Cuboid { half_extents, pose } => (
+                iso_to_r(pose),
+                ObstacleShape::Cuboid(Cuboid::new(vec_to_r(half_extents))),
+            ),
+            Obstacle::Sphere { center, radius } => (
+                Pose::from_translation(vec_to_r(center)),
+                ObstacleShape::Ball(Ball::new(*radius)),
+            ),
+            Obstacle::Capsule { a, b, radius } => (
+                Pose::IDENTITY,
+                ObstacleShape::Capsule(Capsule::new(vec_to_r(a), vec_to_r(b), *radius)),
+            ),
+        }
+    }
+}
+
+/// parry shape of an obstacle.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum ObstacleShape {
+    Cuboid(Cuboid),
+    Ball(Ball),
+    Capsule(Capsule),
+}
+
+impl ObstacleShape {
+    pub(crate) fn as_shape(&self) -> &dyn Shape {
+        match self {
+            ObstacleShape::Cuboid(s) => s,
+            ObstacleShape::Ball(s) => s,
+            ObstacleShape::Capsule(s) => s,
+        }
+    }
+}
+
+/// Minimum distances of the system's parts to the obstacles (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clearance {
+    /// Active count m.
+    pub m: usize,
+    /// Payload box.
+    pub payload: f64,
+    /// Cable segments B_i -> A_i (first m valid).
+    pub cable: [f64; MAX_UAVS],
+    /// UAV spheres (first m valid).
+    pub uav: [f64; MAX_UAVS],
+    /// Minimum over all parts.
+    pub min: f64,
+    /// Some part touches or overlaps an obstacle (`min <= 0`).
+    pub collision: bool,
+}
+
+/// Obstacles prepared for distance queries.
+#[derive(Debug, Clone)]
+pub struct ObstacleSet {
+    shapes: Vec<(Pose, ObstacleShape)>,
+}
+
+impl ObstacleSet {
+    /// Validates and converts the obstacles.
+    pub fn new(obstacles: &[Obstacle]) -> Result<Self, PlantError> {
+        for (i, o) in obstacles.iter().enumerate() {
+            o.validate(i)?;
+        }
+        Ok(Self {
+            shapes: obstacles.iter().map(Obstacle::shape).collect(),
+        })
+    }
+
+    /// Number of obstacles.
+    pub fn len(&self) -> usize {
+        self.shapes.len()
+    }
+
+    /// True without obstacles.
+    pub fn is_empty(&self) -> bool {
+        self.shapes.is_empty()
+    }
+
+    fn min_distance(&self, pose: &Pose, shape: &dyn Shape) -> f64 {
+        let mut d = f64::INFINITY;
+        for (op, os) in &self.shapes {
+            // Every pair used here (box, segment, ball vs box, ball, capsule) is supported by
+            // parry's dispatcher; NaN would flag an unsupported pair rather than hide it.
+            let di = query::distance(pose, shape, op, os.as_shape())
+                .map(|r| r.distance)
+                .unwrap_or(f64::NAN);
+            d = d.min(di);
+        }
+        d
+    }
+
+    /// Distance of a box (half extents, centre position, rotation) to the nearest obstacle.
+    pub fn box_distance(
+        &self,
+        half_extents: &Vector3<f64>,
+        position: &Vector3<f64>,
+        orientation: &nalgebra::UnitQuaternion<f64>,
+    ) -> f64 {
+        let shape = Cuboid::new(vec_to_r(half_extents));
+        self.min_distance(&pose_to_r(position, orientation), &shape)
+    }
+
+    /// Distance of the segment a-b to the nearest obstacle.
+    pub fn segment_distance(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+        let shape = Segment::new(vec_to_r(a), vec_to_r(b));
+        self.min_distance(&Pose::IDENTITY, &shape)
+    }
+
+    /// Distance of a sphere to the nearest obstacle.
+    pub fn sphere_distance(&self, center: &Vector3<f64>, radius: f64) -> f64 {
+        let shape = Ball::new(radius);
+        self.min_distance(&Pose::from_translation(vec_to_r(center)), &shape)
+    }
+
+    /// Clearance of a plant state (truth or measured) with the given payload half extents and
+    /// UAV sphere radius.
+    pub fn clearance(
+        &self,
+        state: &PlantState,
+        payload_half_extents: &Vector3<f64>,
+        uav_radius: f64,
+    ) -> Clearance {
+        let m = state.m.min(MAX_UAVS);
+        let mut c = Clearance {
+            m,
+            payload: self.box_distance(
+                payload_half_extents,
+                &state.payload.position,
+                &state.payload.orientation,
+            ),
+            cable: [f64::INFINITY; MAX_UAVS],
+            uav: [f64::INFINITY; MAX_UAVS],
+            min: f64::INFINITY,
+            collision: false,
+        };
+        let mut min = c.payload;
+        for i in 0..m {
+            c.cable[i] = self.segment_distance(&state.cable[i].attachment, &state.uav[i].anchor);
+            c.uav[i] = self.sphere_distance(&state.uav[i].position, uav_radius);
+            min = min.min(c.cable[i]).min(c.uav[i]);
+        }
+        c.min = min;
+        c.collision = min <= 0.0;
+        c
+    }
+}

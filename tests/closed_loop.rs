@@ -1,0 +1,173 @@
+//! End-to-end: the closed loop through all processes (issue "the closed loop flies").
+//! Lockstep sessions with short durations; numbers from the paper (section 5) and physics.
+
+use acts_tests::*;
+use std::time::{Duration, Instant};
+
+fn hover() -> std::path::PathBuf {
+    repo().join("config/hover.toml")
+}
+
+fn assert_tensions_in_bounds(r: &serde_json::Value) {
+    let tmin = num(r, "outcome.tension_min_n");
+    let tmax = num(r, "outcome.tension_max_n");
+    assert!(
+        tmin >= 0.1 && tmax <= 10.0,
+        "tensions [{tmin}, {tmax}] N outside [0.1, 10]"
+    );
+}
+
+#[test]
+fn hover_lockstep_holds_the_pose_and_is_deterministic() {
+    let _g = serial();
+    let secs = 4.0;
+    let a = session(&hover(), "lockstep", Some(secs), &out_dir("hover_a"));
+    assert_eq!(a["ended"], "completed");
+    assert_eq!(a["uavs"], 8);
+    let rms = num(&a, "outcome.payload_rms_tracking_error_m");
+    assert!(rms < 0.01, "payload RMS error {rms} m (mark: 1 cm)");
+    let rot = num(&a, "outcome.max_orientation_error_deg");
+    assert!(rot < 0.3, "orientation error {rot} deg (mark: 0.3 deg)");
+    assert_tensions_in_bounds(&a);
+    assert_eq!(num(&a, "outcome.collisions"), 0.0);
+    let ticks = (secs * 1000.0) as u64;
+    for p in ["haptic", "generator", "controller", "plant"] {
+        assert_eq!(
+            a["processes"][p]["cycles"].as_u64(),
+            Some(ticks),
+            "{p} cycles: {}",
+            a["processes"][p]
+        );
+    }
+    // Same seed, same outcome: lockstep is deterministic to the last bit.
+    let b = session(&hover(), "lockstep", Some(secs), &out_dir("hover_b"));
+    assert_eq!(a["outcome"], b["outcome"]);
+}
+
+#[test]
+fn disturbances_are_rejected_and_the_payload_recovers() {
+    let _g = serial();
+    // The paper's D1-D4 with shorter phases (3 s instead of 10 s); gaps stay 5 s.
+    let cfg = config_variant("disturbances.toml", "disturbances_short", |c| {
+        c.disturbances.start_s = 1.0;
+        c.disturbances.phase_s = 3.0;
+        c.duration_s = c.disturbances.end_s() + c.monitor.settle_time_s + 0.5;
+    });
+    let r = session(&cfg, "lockstep", None, &out_dir("disturbances"));
+    assert_tensions_in_bounds(&r);
+    let phases = r["outcome"]["disturbances"].as_array().unwrap();
+    assert_eq!(phases.len(), 4);
+    for p in phases {
+        let name = p["name"].as_str().unwrap();
+        // Bounded while the force acts (a 5 N push on a 1.5 kg payload held by 8 cables).
+        assert!(num(p, "max_position_error_m") < 0.5, "{name}: {p}");
+        assert!(num(p, "max_orientation_error_deg") < 20.0, "{name}: {p}");
+        // Back within 2 cm and 1 deg within 5 s of the end.
+        assert_eq!(p["recovered"], true, "{name} did not recover: {p}");
+    }
+    // D1 really pushed: a 5 N step must move the payload visibly.
+    assert!(
+        num(&phases[0], "max_position_error_m") > 0.005,
+        "{}",
+        phases[0]
+    );
+}
+
+#[test]
+fn realtime_session_reports_every_contract_field() {
+    let _g = serial();
+    let r = session(&hover(), "realtime", Some(2.0), &out_dir("realtime"));
+    for k in ["scenario", "mode", "duration_s", "uavs"] {
+        assert!(!r[k].is_null(), "missing {k}");
+    }
+    assert_eq!(r["mode"], "realtime");
+    for p in ["haptic", "generator", "controller", "plant"] {
+        let s = &r["processes"][p];
+        for k in ["period_us", "deadline_us", "cycles", "deadline_misses"] {
+            assert!(s[k].is_number(), "{p}.{k}: {s}");
+        }
+        for k in ["wake_lateness_us", "compute_us", "input_age_us"] {
+            for q in ["p50", "p99", "p999", "max"] {
+                assert!(s[k][q].is_number(), "{p}.{k}.{q}: {s}");
+            }
+        }
+        // 2 s at 1 kHz: wide margins, this machine is shared.
+        let cycles = s["cycles"].as_u64().unwrap();
+        assert!(cycles > 1000, "{p}: {cycles} cycles in 2 s");
+    }
+    for k in ["chain_latency_us", "machine_floor_us"] {
+        for q in ["p50", "p99", "p999", "max"] {
+            assert!(r[k][q].is_number(), "{k}.{q}");
+        }
+    }
+    assert!(num(&r, "machine_floor_us.p50") > 0.0);
+    for k in [
+        "goal_reached",
+        "time_to_goal_s",
+        "min_obstacle_distance_m",
+        "collisions",
+        "tension_min_n",
+        "tension_max_n",
+        "max_orientation_error_deg",
+        "payload_rms_tracking_error_m",
+        "dib_active_s",
+        "max_feedback_force_n",
+    ] {
+        assert!(r["outcome"].get(k).is_some(), "outcome.{k} missing");
+    }
+    assert_tensions_in_bounds(&r);
+}
+
+#[test]
+fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
+    let _g = serial();
+    for victim in ["controller", "plant", "monitor"] {
+        let session = format!("killtest{victim}{}", std::process::id());
+        let out = out_dir(&format!("kill_{victim}"));
+        let mut child = std::process::Command::new(repo().join("scripts/launch.sh"))
+            .args(["--config", hover().to_str().unwrap(), "--mode", "lockstep"])
+            .args(["--duration", "600", "--quiet", "--session", &session])
+            .arg("--out")
+            .arg(&out)
+            .current_dir(repo())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait until the session runs, then kill one process.
+        let t0 = Instant::now();
+        let pid = loop {
+            if let Some(pid) = find_pid(victim, &session)
+                && t0.elapsed() > Duration::from_millis(1500)
+            {
+                break pid;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(120),
+                "session did not start"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        // SAFETY: sending a signal to a pid we just looked up.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+        let killed = Instant::now();
+        let o = child.wait_with_output().unwrap();
+        let stopped = killed.elapsed();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success(),
+            "launcher exited 0 after {victim} was killed"
+        );
+        assert!(
+            stderr.contains(&format!("`{victim}`")) && stderr.contains("SIGKILL"),
+            "message does not name {victim}: {stderr}"
+        );
+        // Noticed within 100 ms, then up to 3 s grace for the others to stop.
+        assert!(stopped < Duration::from_secs(10), "took {stopped:?}");
+        for name in ["monitor", "plant", "controller", "generator", "haptic"] {
+            assert!(find_pid(name, &session).is_none(), "{name} still running");
+        }
+        let left = leftovers(&session);
+        assert!(left.is_empty(), "left behind: {left:?}");
+    }
+}

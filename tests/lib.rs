@@ -1,0 +1,135 @@
+//! Helpers for the end-to-end tests: run a session through `scripts/launch.sh` and read its
+//! report. Sessions run one at a time (the machine has two cores).
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::{Mutex, MutexGuard};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+/// Holds the machine for one session at a time.
+pub fn serial() -> MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A fresh directory under target/e2e.
+pub fn out_dir(name: &str) -> PathBuf {
+    let d = repo().join("target/e2e").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Writes a variant of a shipped config with `edit` applied.
+pub fn config_variant(
+    base: &str,
+    name: &str,
+    edit: impl FnOnce(&mut acts_config::Config),
+) -> PathBuf {
+    let mut c = acts_config::Config::load(&repo().join("config").join(base)).unwrap();
+    edit(&mut c);
+    c.validate().unwrap();
+    let p = repo().join("target/e2e").join(format!("{name}.toml"));
+    std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+    std::fs::write(&p, toml::to_string(&c).unwrap()).unwrap();
+    p
+}
+
+pub fn launch(args: &[&str]) -> Output {
+    Command::new(repo().join("scripts/launch.sh"))
+        .args(args)
+        .arg("--quiet")
+        .current_dir(repo())
+        .output()
+        .expect("run scripts/launch.sh")
+}
+
+/// Runs a session and returns its report; panics with the launcher's output on failure.
+pub fn session(config: &Path, mode: &str, duration: Option<f64>, out: &Path) -> Value {
+    let d = duration.map(|d| d.to_string());
+    let mut args = vec![
+        "--config",
+        config.to_str().unwrap(),
+        "--mode",
+        mode,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    if let Some(d) = &d {
+        args.extend(["--duration", d.as_str()]);
+    }
+    let o = launch(&args);
+    assert!(
+        o.status.success(),
+        "launch failed: {}\nstdout:\n{}\nstderr:\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    report(out)
+}
+
+pub fn report(out: &Path) -> Value {
+    let text = std::fs::read_to_string(out.join("report.json")).expect("report.json");
+    serde_json::from_str(&text).expect("valid report.json")
+}
+
+pub fn num(v: &Value, path: &str) -> f64 {
+    let mut cur = v;
+    for k in path.split('.') {
+        cur = &cur[k];
+    }
+    cur.as_f64()
+        .unwrap_or_else(|| panic!("report field {path} is not a number: {cur}"))
+}
+
+/// Entries of a session left under /dev/shm or /tmp/iceoryx2.
+pub fn leftovers(session: &str) -> Vec<PathBuf> {
+    let prefix = format!("acts_{session}_");
+    let mut found = Vec::new();
+    fn walk(dir: &Path, prefix: &str, found: &mut Vec<PathBuf>) {
+        if let Ok(rd) = std::fs::read_dir(dir) {
+            for e in rd.flatten() {
+                if e.file_name().to_string_lossy().starts_with(prefix) {
+                    found.push(e.path());
+                } else if e.file_type().map(|t| t.is_dir()).unwrap_or(false) {
+                    walk(&e.path(), prefix, found);
+                }
+            }
+        }
+    }
+    walk(Path::new("/dev/shm"), &prefix, &mut found);
+    walk(Path::new("/tmp/iceoryx2"), &prefix, &mut found);
+    found
+}
+
+/// Pid of the running process `acts-<name>` of `session`, from /proc.
+pub fn find_pid(name: &str, session: &str) -> Option<i32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .map(|s| String::from_utf8_lossy(s).to_string())
+            .collect();
+        if args
+            .first()
+            .is_some_and(|a| a.ends_with(&format!("acts-{name}")))
+            && args
+                .windows(2)
+                .any(|w| w[0] == "--session" && w[1] == session)
+        {
+            return Some(pid);
+        }
+    }
+    None
+}
