@@ -90,22 +90,12 @@ impl Default for Config {
     }
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct System {
     pub payload: Payload,
     pub uav: Uav,
     pub formation: Formation,
-}
-
-impl Default for System {
-    fn default() -> Self {
-        Self {
-            payload: Payload::default(),
-            uav: Uav::default(),
-            formation: Formation::default(),
-        }
-    }
 }
 
 /// Box payload of uniform density (section 5).
@@ -195,7 +185,7 @@ impl Default for Formation {
         let pts: Vec<[f64; 3]> = (0..8)
             .map(|i| {
                 let off = if i % 2 == 0 { 20.0 } else { -20.0 };
-                let th = (45.0 * i as f64 + off as f64).to_radians();
+                let th = (45.0 * i as f64 + off).to_radians();
                 [0.28 * th.cos(), 0.28 * th.sin(), 0.1]
             })
             .collect();
@@ -450,24 +440,13 @@ pub struct ScriptStep {
     pub elevation_rate: f64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Processes {
     pub haptic: Timing,
     pub generator: Timing,
     pub controller: Timing,
     pub plant: Timing,
-}
-
-impl Default for Processes {
-    fn default() -> Self {
-        Self {
-            haptic: Timing::default(),
-            generator: Timing::default(),
-            controller: Timing::default(),
-            plant: Timing::default(),
-        }
-    }
 }
 
 /// Period and deadline of one process (us). The deadline counts from the cycle's release
@@ -1020,8 +999,10 @@ mod tests {
     #[test]
     fn hash_changes_with_content() {
         let a = Config::default();
-        let mut b = Config::default();
-        b.seed = 2;
+        let b = Config {
+            seed: 2,
+            ..Default::default()
+        };
         assert_ne!(a.hash_hex(), b.hash_hex());
         assert_eq!(a.hash_hex(), Config::default().hash_hex());
     }

@@ -32,11 +32,7 @@ fn run(args: Args) -> Result<(), String> {
     // The last good actuation and when it was computed: held through short input faults.
     let mut last = Actuation::default();
     let mut last_ok_ns: Option<u64> = None;
-    loop {
-        let c = match lp.wait()? {
-            Wake::Cycle(c) => c,
-            Wake::Shutdown => break,
-        };
+    while let Wake::Cycle(c) = lp.wait()? {
         let tick = state.header().map_or(0, |h| h.tick);
         let age = state
             .header()

@@ -43,11 +43,7 @@ fn run(args: Args) -> Result<(), String> {
         kick_first: false,
     };
     let mut lp = p.cycle_loop(pacing, vec![&command, &state], stats);
-    loop {
-        let c = match lp.wait()? {
-            Wake::Cycle(c) => c,
-            Wake::Shutdown => break,
-        };
+    while let Wake::Cycle(c) = lp.wait()? {
         let tick = state.header().map_or(0, |h| h.tick);
         let origin = command.header();
         let h = lp.header(&c, tick, origin.as_ref(), false);

@@ -28,11 +28,7 @@ fn run(args: Args) -> Result<(), String> {
     let mut lp = p.cycle_loop(p.timed_or(&state, false), vec![&state], stats);
     let start_ns = now_ns();
     let mut last_origin_seq = None;
-    loop {
-        let c = match lp.wait()? {
-            Wake::Cycle(c) => c,
-            Wake::Shutdown => break,
-        };
+    while let Wake::Cycle(c) = lp.wait()? {
         let header = state.header();
         // Chain latency: the first plant state that carries our command's stamp.
         if let Some(h) = header

@@ -176,7 +176,7 @@ fn run(args: Args) -> Result<(), String> {
     }
     let samples: BTreeMap<String, u64> = tracks
         .iter()
-        .flat_map(|(k, t)| [(format!("{k}"), t.seen), (format!("{k}_lost"), t.lost)])
+        .flat_map(|(k, t)| [(k.to_string(), t.seen), (format!("{k}_lost"), t.lost)])
         .collect();
     let meta = serde_json::json!({
         "session": p.args.session,

@@ -10,6 +10,9 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 const RING: usize = 512;
 
+/// Ground truth of one tick kept until its reference arrives: tick, position, orientation.
+type TickPose = (u64, Vector3<f64>, UnitQuaternion<f64>);
+
 /// Deviation figures of one disturbance phase (section 5.2).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct PhaseRecovery {
@@ -37,7 +40,7 @@ pub struct Outcome {
     settle_pos: f64,
     settle_deg: f64,
     settle_time: f64,
-    ring: Vec<Option<(u64, Vector3<f64>, UnitQuaternion<f64>)>>,
+    ring: Vec<Option<TickPose>>,
     pub ticks: u64,
     pub tracked: u64,
     sum_sq: f64,

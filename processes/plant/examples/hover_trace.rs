@@ -44,6 +44,7 @@ fn main() {
     let mut ctrl = ClosedLoop::from_config(&cfg).unwrap();
     let mut cmd = hover_actuation(&cfg);
     let n = (secs / cfg.plant.dt) as usize;
+    let (mut tmin, mut tmax) = ((f64::INFINITY, 0.0), (0.0f64, 0.0));
     for k in 0..n {
         let mut measured = SystemState::default();
         export(&plant.measure(), &mut measured);
@@ -56,8 +57,23 @@ fn main() {
             cmd.uav[i].torque = Vector3::from(act.torque[i]);
         }
         plant.step(&cmd, &schedule.forces_at(plant.time())).unwrap();
+        let s = plant.state();
+        for i in 0..m {
+            let t = s.cable[i].tension;
+            if t < tmin.0 {
+                tmin = (t, s.time);
+            }
+            if t > tmax.0 {
+                tmax = (t, s.time);
+            }
+            if !(0.1..=10.0).contains(&t) && k % 10 == 0 {
+                println!(
+                    "  t={:.3} cable {i}: {t:.3} N (requested {:.3})",
+                    s.time, act.tension_ref[i]
+                );
+            }
+        }
         if k % 100 == 0 || k < 5 {
-            let s = plant.state();
             let e = s.payload.position - Vector3::from(cfg.initial.position);
             let t: Vec<String> = (0..m)
                 .map(|i| format!("{:.2}", s.cable[i].tension))
@@ -82,4 +98,8 @@ fn main() {
             );
         }
     }
+    println!(
+        "tension min {:.3} N at {:.3} s, max {:.3} N at {:.3} s",
+        tmin.0, tmin.1, tmax.0, tmax.1
+    );
 }

@@ -5,7 +5,7 @@
 //! the rope constraints stay active, as in a session. Prints p50 / p99 / p99.9 / max of the
 //! wall time of `Plant::step` (plus `measure` and `clearance` separately) over 20 000 steps.
 //!
-//! Run: `cargo run --release -p acts-plant --example step_bench`
+//! Run: `cargo run --release -p acts-plant --example step_bench [m]` (m defaults to 8).
 
 use std::time::Instant;
 
@@ -23,14 +23,14 @@ fn hold(p: &PlantParams, s: &PlantState, home: &[Vector3<f64>], t_nom: f64) -> A
     let u = &p.uav;
     let j = Matrix3::from_diagonal(&u.inertia);
     let mut act = Actuation::default();
-    for i in 0..s.m {
+    for (i, h) in home.iter().enumerate().take(s.m) {
         let q = &s.uav[i];
         let c = &s.cable[i];
         let n = (q.anchor - c.attachment).normalize();
         // Desired force: gravity + cable pull (t n on the UAV is -t n) + PD on position.
         let f = u.mass
             * (Vector3::new(0.0, 0.0, p.solver.gravity)
-                - 4.0 * (q.position - home[i])
+                - 4.0 * (q.position - h)
                 - 4.0 * q.velocity)
             + t_nom * n;
         let b3 = q.rotation.column(2).into_owned();
@@ -53,6 +53,12 @@ fn percentiles(v: &mut [f64]) -> (f64, f64, f64, f64) {
 
 fn main() {
     let mut p = PlantParams::default();
+    if let Some(m) = std::env::args()
+        .nth(1)
+        .and_then(|a| a.parse::<usize>().ok())
+    {
+        p.cables = acts_plant::CableParams::ring(m, 0.3, 0.1, 1.0);
+    }
     // A wall 2 m beside the formation: clearance has one obstacle to query.
     p.obstacles.push(Obstacle::Cuboid {
         half_extents: Vector3::new(0.1, 5.0, 5.0),

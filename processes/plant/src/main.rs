@@ -51,23 +51,19 @@ fn run(args: Args) -> Result<(), String> {
     let mut cmd = hover_actuation(cfg);
     let mut last_cmd_ns: Option<u64> = None;
     let mut tick: u64 = 0;
-    loop {
-        let c = match lp.wait()? {
-            Wake::Cycle(c) => c,
-            Wake::Shutdown => break,
-        };
+    while let Wake::Cycle(c) = lp.wait()? {
         let mut stale = false;
         let mut error = false;
         if c.index > 0 {
             // Latest actuation, held when none is fresh; after hold_ms the UAVs fall back to
             // level hover thrust (what a real fleet's failsafe would do).
-            if let Some(fresh) = actuation.with(|a, h| (h.publish_ns, *a)) {
-                if last_cmd_ns != Some(fresh.0) {
-                    last_cmd_ns = Some(fresh.0);
-                    for i in 0..m {
-                        cmd.uav[i].thrust = fresh.1.thrust[i];
-                        cmd.uav[i].torque = Vector3::from(fresh.1.torque[i]);
-                    }
+            if let Some(fresh) = actuation.with(|a, h| (h.publish_ns, *a))
+                && last_cmd_ns != Some(fresh.0)
+            {
+                last_cmd_ns = Some(fresh.0);
+                for i in 0..m {
+                    cmd.uav[i].thrust = fresh.1.thrust[i];
+                    cmd.uav[i].torque = Vector3::from(fresh.1.torque[i]);
                 }
             }
             if p.args.mode == Mode::Realtime

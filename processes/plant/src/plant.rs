@@ -12,11 +12,24 @@
 //! steps of dt / substeps; the body-to-world rotation of thrust and torque is refreshed at each
 //! rapier step. Each rapier step runs `solver_iterations` TGS substeps.
 //!
+//! Ropes: rapier rope joints (distance limit rho_i, unilateral: impulse in [0, inf)) made soft
+//! (`SolverParams::rope_natural_frequency`, default 100 Hz, critically damped): each acts as a
+//! stiff axial spring of stiffness m_eff (2 pi f)^2, which makes the load sharing of a
+//! redundant formation (m > 6) the elastic one instead of an artefact of the solver's history.
+//!
 //! Tension: rapier writes back, per rope, the impulse of its distance-limit row
-//! (`data.limits[LinX].impulse`) from the last solver substep of the rapier step. The force is
-//! that impulse divided by the solver substep length h = dt_rapier / solver_iterations:
-//! t = impulse * solver_iterations / dt_rapier (checked against statics in the tests). The
-//! reported tension is the mean over the rapier steps of the plant step.
+//! (`data.limits[LinX].impulse`) of the last TGS substep of the rapier step (the row is rebuilt,
+//! impulse from zero, at every substep). The force is that impulse divided by the substep
+//! length h = dt_rapier / solver_iterations: t = impulse * solver_iterations / dt_rapier. The
+//! tests check it against statics for 1 to 8 iterations and 1 to 5 plant substeps (single
+//! cable: t = m g to 1e-4; 8 and 7 cables: the least-squares statics solution to 1%). The
+//! reported tension is the mean over the rapier steps of the plant step; it is exactly 0 when
+//! the limit row applied no impulse (slack).
+//!
+//! Velocities are rapier's; with the default `stabilization_iterations = 0` they are the
+//! position increments (with rapier's relax sweep they are not: several mm/s at rest).
+//! Obstacles are fixed colliders when `physical_obstacles` is set (payload box and UAV spheres
+//! collide with them, never with each other); the cables pass through obstacles.
 //!
 //! Non-finite inputs are rejected (the step is not taken, the state is unchanged, a counter is
 //! incremented); finite inputs out of range are clamped and counted.

@@ -3,7 +3,7 @@
 //! reproducible for its seed.
 //!
 //! Noise, per scalar channel, independent: positions (m), velocities (m/s), orientations as a
-//! small WORLD-frame rotation vector delta (rad, R_meas = exp([delta]x) R), angular velocities
+//! small WORLD-frame rotation vector delta (rad, R_meas = exp(delta^) R), angular velocities
 //! (rad/s, in each body's own reporting frame), accelerations, tensions (N). Measured tensions
 //! are clamped at 0 (a load cell on a slack cable reads 0 +- noise; the controller expects
 //! t >= 0); slack flags are passed through. Attachment and anchor points and anchor distances

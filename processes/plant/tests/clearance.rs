@@ -26,8 +26,10 @@ fn plant_with(obstacles: Vec<Obstacle>, yaw: f64) -> Plant {
         length: 1.0,
     }];
     p.obstacles = obstacles;
-    let mut init = InitialState::default();
-    init.payload_orientation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+    let mut init = InitialState {
+        payload_orientation: UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+        ..InitialState::default()
+    };
     init.uav[0] = UavInitial {
         position: Vector3::new(0.0, 0.0, 1.15),
         ..UavInitial::default()
@@ -113,8 +115,10 @@ fn payload_is_stopped_by_a_wall() {
         half_extents: Vector3::new(0.1, 2.0, 2.0),
         pose: Isometry3::translation(0.6, 0.0, 1.0),
     }];
-    let mut init = InitialState::default();
-    init.payload_position = Vector3::new(0.0, 0.0, 1.0);
+    let mut init = InitialState {
+        payload_position: Vector3::new(0.0, 0.0, 1.0),
+        ..InitialState::default()
+    };
     init.uav[0].position = Vector3::new(0.0, 0.0, 2.15);
     let half = Vector3::new(0.3, 0.3, 0.1);
     let run = |physical: bool| {

@@ -123,8 +123,10 @@ fn slack_tension_reads_non_negative() {
         ..SensorParams::default()
     };
     p.cables.truncate(1);
-    let mut init = acts_plant::InitialState::default();
-    init.payload_position = Vector3::new(0.0, 0.0, 1.5);
+    let mut init = acts_plant::InitialState {
+        payload_position: Vector3::new(0.0, 0.0, 1.5),
+        ..acts_plant::InitialState::default()
+    };
     init.uav[0].position = Vector3::new(0.3, 0.0, 2.0);
     let mut plant = Plant::new(p, &init).unwrap();
     plant.set_payload_pinned(true);

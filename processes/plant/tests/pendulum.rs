@@ -17,10 +17,12 @@ fn pendulum(len: f64, d: f64, theta1: f64, theta2: f64) -> (Plant, PlantParams) 
         length: len,
     }];
     let b = ANCHOR + len * Vector3::new(theta1.sin(), 0.0, -theta1.cos());
-    let mut init = InitialState::default();
     // CoM - B = d (sin theta2, 0, -cos theta2) = R_y(-theta2) (0, 0, -d).
-    init.payload_orientation = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta2);
-    init.payload_position = b + d * Vector3::new(theta2.sin(), 0.0, -theta2.cos());
+    let mut init = InitialState {
+        payload_orientation: UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -theta2),
+        payload_position: b + d * Vector3::new(theta2.sin(), 0.0, -theta2.cos()),
+        ..InitialState::default()
+    };
     init.uav[0].position = ANCHOR - p.uav.anchor_offset;
     (common::pinned_rig(p.clone(), &init), p)
 }

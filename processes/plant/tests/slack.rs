@@ -60,8 +60,10 @@ fn tension_is_zero_whenever_distance_is_short() {
     let mut p = common::params();
     p.cables.truncate(1);
     p.cables[0].attachment = Vector3::new(0.0, 0.0, 0.1);
-    let mut init = acts_plant::InitialState::default();
-    init.payload_position = Vector3::new(0.0, 0.0, 1.5);
+    let mut init = acts_plant::InitialState {
+        payload_position: Vector3::new(0.0, 0.0, 1.5),
+        ..acts_plant::InitialState::default()
+    };
     // Anchor 0.5 m above the attachment: 0.5 m of slack, the payload falls.
     init.uav[0].position = Vector3::new(0.0, 0.0, 2.1) - p.uav.anchor_offset;
     let mut plant = common::pinned_rig(p, &init);

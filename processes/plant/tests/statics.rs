@@ -50,8 +50,10 @@ fn tension_formula_holds_for_iterations_and_substeps() {
         }];
         p.solver.solver_iterations = iters;
         p.solver.substeps = substeps;
-        let mut init = InitialState::default();
-        init.payload_position = Vector3::new(0.0, 0.0, 1.0);
+        let mut init = InitialState {
+            payload_position: Vector3::new(0.0, 0.0, 1.0),
+            ..InitialState::default()
+        };
         init.uav[0] = UavInitial {
             position: Vector3::new(0.0, 0.0, 2.1) - p.uav.anchor_offset,
             ..UavInitial::default()
@@ -82,8 +84,10 @@ fn free_uav_carries_hanging_payload() {
         attachment: Vector3::new(0.0, 0.0, 0.1),
         length: 1.0,
     }];
-    let mut init = InitialState::default();
-    init.payload_position = Vector3::new(0.0, 0.0, 1.0);
+    let mut init = InitialState {
+        payload_position: Vector3::new(0.0, 0.0, 1.0),
+        ..InitialState::default()
+    };
     init.uav[0].position = Vector3::new(0.0, 0.0, 2.1) - p.uav.anchor_offset;
     let mut plant = Plant::new(p.clone(), &init).unwrap();
     let thrust = (p.uav.mass + p.payload.mass) * p.solver.gravity;

@@ -17,9 +17,10 @@ pub fn twist() -> f64 {
 
 /// Default parameters without sensor noise.
 pub fn params() -> PlantParams {
-    let mut p = PlantParams::default();
-    p.sensor = acts_plant::SensorParams::noiseless(0);
-    p
+    PlantParams {
+        sensor: acts_plant::SensorParams::noiseless(0),
+        ..PlantParams::default()
+    }
 }
 
 /// Symmetric start of `p` with the payload at (0, 0, 2).
