@@ -120,6 +120,9 @@ fn f(x: &Value) -> String {
             let v = n.as_f64().unwrap_or(0.0);
             if v.fract() == 0.0 && v.abs() < 1e12 {
                 format!("{v:.0}")
+            } else if v.abs() < 1.0 {
+                // Small errors (m, deg) need more than 3 decimals to be read at all.
+                format!("{v:.5}")
             } else {
                 format!("{v:.3}")
             }

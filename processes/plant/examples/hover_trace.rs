@@ -4,8 +4,8 @@
 use acts_controller::closed_loop::ClosedLoop;
 use acts_generator::formation::Formation;
 use acts_generator::hover::HoverReference;
-use acts_plant::setup::{export, hover_actuation, initial_state, params};
-use acts_plant::{DisturbanceSchedule, PaperScheduleParams, Plant};
+use acts_plant::Plant;
+use acts_plant::setup::{export, hover_actuation, initial_state, params, schedule};
 use acts_shm_types::{Actuation, Reference, SystemState};
 use nalgebra::Vector3;
 
@@ -18,21 +18,7 @@ fn main() {
     let pp = params(&cfg);
     let init = initial_state(&cfg, &pp).unwrap();
     let mut plant = Plant::new(pp, &init).unwrap();
-    let schedule = if cfg.disturbances.preset == "paper" {
-        DisturbanceSchedule::paper_d1_d4(
-            m,
-            &PaperScheduleParams {
-                start: cfg.disturbances.start_s,
-                phase_duration: cfg.disturbances.phase_s,
-                gap: cfg.disturbances.gap_s,
-                seed: cfg.seed,
-                ..Default::default()
-            },
-        )
-        .unwrap()
-    } else {
-        DisturbanceSchedule::empty(m).unwrap()
-    };
+    let schedule = schedule(&cfg).unwrap();
     let rpy = Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians);
     let hover = HoverReference::new(
         Formation::from_config(&cfg),

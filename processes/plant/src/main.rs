@@ -4,8 +4,8 @@
 use acts_kit::cycle::Outcome;
 use acts_kit::ipc::CONTROL_BUFFER;
 use acts_kit::{Args, Input, InputPort, Mode, Process, Wake, topology};
-use acts_plant::setup::{export, hover_actuation, initial_state, params};
-use acts_plant::{DisturbanceSchedule, PaperScheduleParams, Plant};
+use acts_plant::Plant;
+use acts_plant::setup::{export, hover_actuation, initial_state, params, schedule};
 use acts_shm_types::{Actuation, FLAG_END, PlantState, service};
 use nalgebra::Vector3;
 use std::process::ExitCode;
@@ -21,21 +21,7 @@ fn run(args: Args) -> Result<(), String> {
     let pp = params(cfg);
     let init = initial_state(cfg, &pp)?;
     let mut plant = Plant::new(pp, &init).map_err(|e| format!("plant: {e}"))?;
-    let schedule = if cfg.disturbances.preset == "paper" {
-        DisturbanceSchedule::paper_d1_d4(
-            m,
-            &PaperScheduleParams {
-                start: cfg.disturbances.start_s,
-                phase_duration: cfg.disturbances.phase_s,
-                gap: cfg.disturbances.gap_s,
-                seed: cfg.seed,
-                ..Default::default()
-            },
-        )
-    } else {
-        DisturbanceSchedule::empty(m)
-    }
-    .map_err(|e| format!("disturbances: {e}"))?;
+    let schedule = schedule(cfg)?;
 
     let actuation: Input<Actuation> = p.session.subscribe(service::ACTUATION, CONTROL_BUFFER)?;
     let mut out = p

@@ -162,3 +162,23 @@ pub fn hover_thrust(cfg: &Config) -> f64 {
 pub fn hover_actuation(cfg: &Config) -> PlantActuation {
     PlantActuation::uniform_thrust(cfg.uavs(), hover_thrust(cfg))
 }
+
+/// The config's disturbance schedule (section 5.2 D1-D4 for `preset = "paper"`).
+pub fn schedule(cfg: &Config) -> Result<crate::DisturbanceSchedule, String> {
+    let m = cfg.uavs();
+    if cfg.disturbances.preset == "paper" {
+        crate::DisturbanceSchedule::paper_d1_d4(
+            m,
+            &crate::PaperScheduleParams {
+                start: cfg.disturbances.start_s,
+                phase_duration: cfg.disturbances.phase_s,
+                gap: cfg.disturbances.gap_s,
+                seed: cfg.seed,
+                ..Default::default()
+            },
+        )
+    } else {
+        crate::DisturbanceSchedule::empty(m)
+    }
+    .map_err(|e| format!("disturbances: {e}"))
+}
