@@ -1,10 +1,17 @@
-//! Reference trajectory generator (section 4.2).
+//! Reference trajectory generator (section 4.2) and inputs provider (4.1.2).
 //!
-//! This crate holds the formation geometry (N_des from the config's elevations and azimuths,
-//! Eq. 26) and the hover reference: x_ref held at the initial pose, N_ref = N_des and
-//! chi_ref from the loop closure (Eq. 2) with zero derivatives, which is the generator's exact
-//! output for no operator input and no obstacles. Obstacle avoidance, the DIB and input shaping
-//! (Eqs. 27-34, 48-49) build on it.
+//! Stages, each a pure module: obstacle distances for the system's shapes ([`obstacles`]),
+//! the potential U ([`potential`]), obstacle inputs Eqs. 27-28 ([`avoidance`]), the internal
+//! motions generator Eqs. 6-8, 29-30 ([`internal`]), the DIB Eqs. 31-34 ([`dib`]), input
+//! shaping Eqs. 48-49 ([`shaping`]) and the anchor references of Eq. 2 and Prop. 1
+//! ([`anchors`]). [`formation`] holds N_des; [`hover`] the reference for no input.
 
+pub mod anchors;
+pub mod avoidance;
+pub mod dib;
 pub mod formation;
 pub mod hover;
+pub mod internal;
+pub mod obstacles;
+pub mod potential;
+pub mod shaping;

@@ -1,7 +1,11 @@
-//! The haptic device process (sections 4.1.1, 4.4).
-//!
-//! This crate has the `script` driver: timed operator commands from the config. The device
-//! driver trait, the simulated device with its virtual operator, the force feedback (Eq. 47)
-//! and its passivity layer build on it.
+//! The haptic device process (sections 4.1.1, 4.4): device drivers, the operator command
+//! mapping (Eq. 46), force feedback (Eq. 47) through a passivity layer, and safety.
 
+pub mod driver;
+pub mod feedback;
+pub mod mapping;
+pub mod operator;
+pub mod plugin;
+pub mod safety;
 pub mod script;
+pub mod sim;
