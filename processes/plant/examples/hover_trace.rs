@@ -59,7 +59,14 @@ fn main() {
                 );
             }
         }
-        if k % 100 == 0 || k < 5 {
+        let detail = std::env::var("ACTS_TRACE_FROM")
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+            .is_some_and(|t0| s.time >= t0 && s.time < t0 + 0.8 && k % 20 == 0);
+        if detail {
+            println!("   f_r={:?}", act.wrench_ref.map(|x| (x * 100.0).round() / 100.0));
+        }
+        if k % 100 == 0 || k < 5 || detail {
             let e = s.payload.position - Vector3::from(cfg.initial.position);
             let t: Vec<String> = (0..m)
                 .map(|i| format!("{:.2}", s.cable[i].tension))
