@@ -55,6 +55,60 @@ pub struct Config {
     pub realtime: Realtime,
     pub monitor: Monitor,
     pub goal: Goal,
+    pub generator: Generator,
+    /// Static obstacles (world frame): the generator avoids them, the plant measures the
+    /// clearance to them and makes them solid.
+    pub obstacles: Vec<Obstacle>,
+}
+
+/// The shared-control generator (sections 4.1.2, 4.2, App. A).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Generator {
+    /// Potential U (Fig. 4b): zero beyond delta_max, unbounded toward delta_min (m of surface
+    /// clearance), numerically capped at u_max (m/s); gain k of the FIRAS form.
+    pub delta_min: f64,
+    pub delta_max: f64,
+    pub potential_gain: f64,
+    pub potential_max: f64,
+    /// Shapes of Fig. 4a: payload spheres (radius, m), spheres per cable and their radius.
+    pub payload_sphere_radius: f64,
+    pub cable_spheres: u32,
+    pub cable_sphere_radius: f64,
+    /// DIB thresholds (Eqs. 33-34) and metric: `closed_form` (Eq. 32) or `lp` (the force along
+    /// d that keeps the rest of the wrench at gravity compensation).
+    pub eps_trn: f64,
+    pub eps_rot: f64,
+    pub dib_metric: String,
+    /// Input shaping (App. A): low-pass time constant (s), tracking gains k_r, k_eta (1/s).
+    pub shaping_time_constant_s: f64,
+    pub shaping_gain: f64,
+    /// Internal motions tracking (Eq. 30) gains and the omega_obs derivative filter (s).
+    pub k_eta: f64,
+    pub k_alpha: f64,
+    pub derivative_time_constant_s: f64,
+}
+
+impl Default for Generator {
+    fn default() -> Self {
+        Self {
+            delta_min: 0.3,
+            delta_max: 1.0,
+            potential_gain: 0.02,
+            potential_max: 5.0,
+            payload_sphere_radius: 0.235,
+            cable_spheres: 5,
+            cable_sphere_radius: 0.05,
+            eps_trn: 0.92,
+            eps_rot: 0.88,
+            dib_metric: "closed_form".into(),
+            shaping_time_constant_s: 0.1,
+            shaping_gain: 5.0,
+            k_eta: 2.0,
+            k_alpha: 2.0,
+            derivative_time_constant_s: 0.02,
+        }
+    }
 }
 
 /// Where the operator must bring the payload (sections 5.1.1, 5.1.2); empty for hover.
@@ -86,6 +140,8 @@ impl Default for Config {
             realtime: Realtime::default(),
             monitor: Monitor::default(),
             goal: Goal::default(),
+            generator: Generator::default(),
+            obstacles: Vec::new(),
         }
     }
 }
@@ -314,7 +370,6 @@ pub struct Plant {
     pub noise: Noise,
     /// Without fresh actuation for this long the simulated UAVs fall back to hover thrust.
     pub hold_ms: f64,
-    pub obstacles: Vec<Obstacle>,
 }
 
 impl Default for Plant {
@@ -325,7 +380,6 @@ impl Default for Plant {
             solver_iterations: 4,
             noise: Noise::default(),
             hold_ms: 50.0,
-            obstacles: Vec::new(),
         }
     }
 }
@@ -412,12 +466,30 @@ impl Disturbances {
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Haptic {
-    /// Device driver: `script` (timed commands below).
+    /// Device driver: `script` (timed commands below, no device), `sim` (simulated device held
+    /// by the virtual operator) or `plugin` (a C-ABI shared library, see the README).
     pub driver: String,
-    /// Timed operator commands; each holds until the next. Empty: no input.
+    /// Timed operator commands (script driver); each holds until the next. Empty: no input.
     pub script: Vec<ScriptStep>,
     /// After this long without a plant state the feedback fades to zero (ms).
     pub stale_ms: f64,
+    /// Plugin driver: path of the shared library and the argument string passed to its open().
+    pub plugin_path: String,
+    pub plugin_args: String,
+    /// Eq. 46 scaling: (m/s) per m of device travel, (rad/s) per m; dead band (m).
+    pub translation_scale: f64,
+    pub rotation_scale: f64,
+    pub dead_band_m: f64,
+    /// Eq. 47 gains: damping k1 (N s/m), information k2 (N per m/s, N per rad/s).
+    pub feedback_k1: f64,
+    pub feedback_k2_translation: f64,
+    pub feedback_k2_rotation: f64,
+    /// Force limit (N); the device's own limit applies too.
+    pub force_max: f64,
+    /// Energy tank of the passivity layer: initial level and capacity (J).
+    pub tank_initial_j: f64,
+    pub tank_capacity_j: f64,
+    pub operator: Operator,
 }
 
 impl Default for Haptic {
@@ -426,6 +498,47 @@ impl Default for Haptic {
             driver: "script".into(),
             script: Vec::new(),
             stale_ms: 20.0,
+            plugin_path: String::new(),
+            plugin_args: String::new(),
+            translation_scale: 10.0,
+            rotation_scale: 4.0,
+            dead_band_m: 0.003,
+            feedback_k1: 0.5,
+            feedback_k2_translation: 4.0,
+            feedback_k2_rotation: 10.0,
+            force_max: 3.3,
+            tank_initial_j: 0.2,
+            tank_capacity_j: 0.5,
+            operator: Operator::default(),
+        }
+    }
+}
+
+/// The virtual operator of the sim driver (a model of the person of section 5).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Operator {
+    /// `translation` (waypoints are payload positions, m) or `rotation` (roll-pitch-yaw, deg).
+    pub mode: String,
+    pub waypoints: Vec<[f64; 3]>,
+    /// Reaction time (s) and hand bandwidth (Hz).
+    pub reaction_s: f64,
+    pub bandwidth_hz: f64,
+    /// Cruise speed toward the waypoint (m/s or rad/s).
+    pub cruise_rate: f64,
+    /// How long the payload must fail to follow before the operator shrinks the formation (s).
+    pub block_s: f64,
+}
+
+impl Default for Operator {
+    fn default() -> Self {
+        Self {
+            mode: "translation".into(),
+            waypoints: Vec::new(),
+            reaction_s: 0.25,
+            bandwidth_hz: 2.0,
+            cruise_rate: 0.4,
+            block_s: 1.0,
         }
     }
 }
@@ -506,6 +619,12 @@ pub struct Monitor {
     pub settle_position_m: f64,
     pub settle_orientation_deg: f64,
     pub settle_time_s: f64,
+    /// Record every sample of the session into DIR/session.mcap.
+    pub record: bool,
+    /// Serve the live view (Foxglove WebSocket protocol) on 127.0.0.1 at this port; absent: off.
+    pub live_port: Option<u16>,
+    /// Rate of the 3D scene channel, per simulated second (Hz).
+    pub scene_hz: f64,
 }
 
 impl Default for Monitor {
@@ -515,6 +634,9 @@ impl Default for Monitor {
             settle_position_m: 0.02,
             settle_orientation_deg: 1.0,
             settle_time_s: 5.0,
+            record: true,
+            live_port: None,
+            scene_hz: 30.0,
         }
     }
 }
@@ -756,8 +878,8 @@ impl Config {
         non_negative("plant.noise.angular_velocity", p.noise.angular_velocity)?;
         non_negative("plant.noise.tension", p.noise.tension)?;
         positive("plant.hold_ms", p.hold_ms)?;
-        for (i, o) in p.obstacles.iter().enumerate() {
-            let f = format!("plant.obstacles[{i}]");
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let f = format!("obstacles[{i}]");
             match o {
                 Obstacle::Cuboid {
                     center,
@@ -792,10 +914,57 @@ impl Config {
         non_negative("disturbances.gap_s", d.gap_s)?;
 
         let h = &self.haptic;
-        if h.driver != "script" {
+        if !matches!(h.driver.as_str(), "script" | "sim" | "plugin") {
             return Err(err(
                 "haptic.driver",
-                format!("unknown driver {:?} (script)", h.driver),
+                format!("unknown driver {:?} (script, sim, plugin)", h.driver),
+            ));
+        }
+        if h.driver == "plugin" && h.plugin_path.trim().is_empty() {
+            return Err(err(
+                "haptic.plugin_path",
+                "the plugin driver needs a library path",
+            ));
+        }
+        positive("haptic.translation_scale", h.translation_scale)?;
+        positive("haptic.rotation_scale", h.rotation_scale)?;
+        non_negative("haptic.dead_band_m", h.dead_band_m)?;
+        non_negative("haptic.feedback_k1", h.feedback_k1)?;
+        positive("haptic.feedback_k2_translation", h.feedback_k2_translation)?;
+        positive("haptic.feedback_k2_rotation", h.feedback_k2_rotation)?;
+        positive("haptic.force_max", h.force_max)?;
+        non_negative("haptic.tank_initial_j", h.tank_initial_j)?;
+        positive("haptic.tank_capacity_j", h.tank_capacity_j)?;
+        if h.tank_initial_j > h.tank_capacity_j {
+            return Err(err(
+                "haptic.tank_initial_j",
+                format!(
+                    "{} J exceeds the capacity {} J",
+                    h.tank_initial_j, h.tank_capacity_j
+                ),
+            ));
+        }
+        let o = &h.operator;
+        if !matches!(o.mode.as_str(), "translation" | "rotation") {
+            return Err(err(
+                "haptic.operator.mode",
+                format!("unknown mode {:?} (translation, rotation)", o.mode),
+            ));
+        }
+        for (i, w) in o.waypoints.iter().enumerate() {
+            all_finite(&format!("haptic.operator.waypoints[{i}]"), w)?;
+        }
+        positive("haptic.operator.reaction_s", o.reaction_s)?;
+        positive("haptic.operator.bandwidth_hz", o.bandwidth_hz)?;
+        positive("haptic.operator.cruise_rate", o.cruise_rate)?;
+        positive("haptic.operator.block_s", o.block_s)?;
+        if o.block_s < o.reaction_s {
+            return Err(err(
+                "haptic.operator.block_s",
+                format!(
+                    "{} s is shorter than the reaction time {} s",
+                    o.block_s, o.reaction_s
+                ),
             ));
         }
         let mut last_t = f64::NEG_INFINITY;
@@ -859,6 +1028,82 @@ impl Config {
             self.monitor.settle_orientation_deg,
         )?;
         positive("monitor.settle_time_s", self.monitor.settle_time_s)?;
+        positive("monitor.scene_hz", self.monitor.scene_hz)?;
+        if self.monitor.scene_hz * p.dt > 1.0 {
+            return Err(err(
+                "monitor.scene_hz",
+                format!(
+                    "{} Hz is faster than the plant ({} Hz)",
+                    self.monitor.scene_hz,
+                    1.0 / p.dt
+                ),
+            ));
+        }
+        if let Some(port) = self.monitor.live_port
+            && port < 1024
+        {
+            return Err(err(
+                "monitor.live_port",
+                format!("{port} must be in 1024..=65535"),
+            ));
+        }
+        let gen_ = &self.generator;
+        positive("generator.delta_min", gen_.delta_min)?;
+        positive("generator.delta_max", gen_.delta_max)?;
+        if gen_.delta_min >= gen_.delta_max {
+            return Err(err(
+                "generator.delta_min",
+                format!(
+                    "{} must be below generator.delta_max = {}",
+                    gen_.delta_min, gen_.delta_max
+                ),
+            ));
+        }
+        positive("generator.potential_gain", gen_.potential_gain)?;
+        positive("generator.potential_max", gen_.potential_max)?;
+        positive(
+            "generator.payload_sphere_radius",
+            gen_.payload_sphere_radius,
+        )?;
+        if !(1..=16).contains(&gen_.cable_spheres) {
+            return Err(err(
+                "generator.cable_spheres",
+                format!("{} must be in 1..=16", gen_.cable_spheres),
+            ));
+        }
+        positive("generator.cable_sphere_radius", gen_.cable_sphere_radius)?;
+        for (f, v) in [
+            ("generator.eps_trn", gen_.eps_trn),
+            ("generator.eps_rot", gen_.eps_rot),
+        ] {
+            finite(f, v)?;
+            if !(0.0 < v && v < 1.0) {
+                return Err(err(f, format!("{v} must be in (0, 1)")));
+            }
+        }
+        if !matches!(gen_.dib_metric.as_str(), "closed_form" | "lp") {
+            return Err(err(
+                "generator.dib_metric",
+                format!("unknown metric {:?} (closed_form, lp)", gen_.dib_metric),
+            ));
+        }
+        positive(
+            "generator.shaping_time_constant_s",
+            gen_.shaping_time_constant_s,
+        )?;
+        positive("generator.shaping_gain", gen_.shaping_gain)?;
+        if gen_.shaping_gain * p.dt > 1.0 {
+            return Err(err(
+                "generator.shaping_gain",
+                format!("{} 1/s times plant.dt must not exceed 1", gen_.shaping_gain),
+            ));
+        }
+        positive("generator.k_eta", gen_.k_eta)?;
+        positive("generator.k_alpha", gen_.k_alpha)?;
+        positive(
+            "generator.derivative_time_constant_s",
+            gen_.derivative_time_constant_s,
+        )?;
         let g = &self.goal;
         if let Some(p) = &g.position {
             all_finite("goal.position", p)?;

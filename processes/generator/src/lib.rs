@@ -10,6 +10,7 @@ pub mod anchors;
 pub mod avoidance;
 pub mod dib;
 pub mod formation;
+pub mod generator;
 pub mod hover;
 pub mod internal;
 pub mod obstacles;

@@ -1,12 +1,10 @@
 //! acts-generator: turns operator commands and the plant state into the reference trajectory.
 
-use acts_generator::formation::Formation;
-use acts_generator::hover::HoverReference;
+use acts_generator::generator::Generator;
 use acts_kit::cycle::Outcome;
 use acts_kit::ipc::CONTROL_BUFFER;
 use acts_kit::{Args, Input, InputPort, Mode, Pacing, Process, Wake, topology};
 use acts_shm_types::{HapticCommand, PlantState, Reference, service};
-use nalgebra::Vector3;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
@@ -26,12 +24,11 @@ fn run(args: Args) -> Result<(), String> {
     let stats = p.stats_output()?;
     p.barrier(&[&out, &stats], &[&command, &state])?;
 
-    let rpy = Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians);
-    let hover = HoverReference::new(
-        Formation::from_config(cfg),
-        Vector3::from(cfg.initial.position),
-        rpy,
-    );
+    let mut generator = Generator::from_config(cfg)?;
+    let mut last = Reference::default();
+    generator.step(&HapticCommand::default(), &mut last)?;
+    // A command older than this is not the operator's any more: zero input (payload held).
+    let stale_ns = (cfg.haptic.stale_ms * 1e6) as u64;
     // Lockstep: the operator command of tick k completes the inputs of tick k.
     // Realtime: the plant state is the primary input; the latest command is used.
     let trigger: &dyn InputPort = match p.args.mode {
@@ -46,9 +43,33 @@ fn run(args: Args) -> Result<(), String> {
     while let Wake::Cycle(c) = lp.wait()? {
         let tick = state.header().map_or(0, |h| h.tick);
         let origin = command.header();
-        let h = lp.header(&c, tick, origin.as_ref(), false);
-        out.publish(h, |r| hover.fill(r))?;
-        lp.finish(&c, Outcome::default());
+        let stale = p.args.mode == Mode::Realtime
+            && origin.is_none_or(|h| c.wake_ns.saturating_sub(h.publish_ns) > stale_ns);
+        let cmd = match command.with(|c, _| *c) {
+            Some(c) if !stale && c.device_ok != 0 => c,
+            _ => HapticCommand::default(),
+        };
+        // On a failed step the last good reference is held (the payload stays put).
+        let mut next = last;
+        let error = match generator.step(&cmd, &mut next) {
+            Ok(()) => {
+                last = next;
+                false
+            }
+            Err(e) => {
+                tracing::warn!(tick, "generator step: {e}; holding the last reference");
+                true
+            }
+        };
+        let h = lp.header(&c, tick, origin.as_ref(), stale);
+        out.publish(h, |r| *r = last)?;
+        lp.finish(
+            &c,
+            Outcome {
+                stale_input: stale,
+                step_error: error,
+            },
+        );
         if c.end {
             break;
         }

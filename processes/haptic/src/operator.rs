@@ -1,1 +1,690 @@
-//! (being written)
+//! `VirtualOperator`: a model of the person of section 5 holding a 3-DoF device.
+//!
+//! What it has is what a person has: its hand position and velocity (the device tip, device
+//! frame, m and m/s), the force it feels (N, device frame) and the payload pose it sees (world
+//! position in m, roll-pitch-yaw in rad). It returns the force its hand applies to the tip,
+//! f_HD of Eq. 45 (N, device frame), and the buttons it holds.
+//!
+//! - Eyes: a delay line of `reaction_time` on the seen pose; the payload rate is a finite
+//!   difference of the delayed pose over `velocity_window`.
+//! - Intention: head for the current waypoint (payload positions in translation mode,
+//!   roll-pitch-yaw in rotation mode) at `cruise_rate`, slowing as `approach_gain` * distance;
+//!   the tip target is the inverse of the mapping (the person has learned Eq. 46).
+//! - Hand: the target is band-limited by a critically damped 2nd-order filter at
+//!   `bandwidth_hz` (~2 Hz voluntary motion) and the hand is a PD spring on the tip toward it,
+//!   so a rendered force pushes the hand away by f / `hand_stiffness`.
+//! - Buttons, as the person in 5.1.1/5.1.2 did: when the payload stops following the push
+//!   (rate toward the goal < `follow_fraction` of the command while pushing) for `block_time`
+//!   (>= the reaction time), it holds "shrink" (+0.1 rad/s) until it sees the payload move
+//!   again; once the payload has moved on by `moved_on` (m or rad) from where it got free, or it
+//!   has not been blocked for `clear_time`, or the last goal is reached, it holds "open" for as
+//!   long as it shrank.
+//!
+//! Pure and deterministic; the delay line is allocated at construction, `step` does not allocate.
+
+use crate::driver::{ParamError, non_negative, positive};
+use crate::mapping::{
+    BUTTON_OPEN, BUTTON_SHRINK, MappingParams, Mode, rpy_from_quaternion, wrap_angle,
+};
+use acts_shm_types::SystemState;
+use nalgebra::Vector3;
+use std::f64::consts::TAU;
+
+/// The payload pose the person sees (world).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SeenPayload {
+    /// Position p (m).
+    pub position: Vector3<f64>,
+    /// Roll-pitch-yaw v (rad), R = Rz Ry Rx.
+    pub rpy: Vector3<f64>,
+}
+
+impl SeenPayload {
+    /// The measured (noisy) pose of a plant state.
+    pub fn from_system(s: &SystemState) -> Self {
+        Self {
+            position: Vector3::from(s.payload_position),
+            rpy: rpy_from_quaternion(&s.payload_orientation),
+        }
+    }
+
+    fn is_finite(&self) -> bool {
+        self.position
+            .iter()
+            .chain(self.rpy.iter())
+            .all(|x| x.is_finite())
+    }
+}
+
+/// What the operator is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OperatorPhase {
+    /// Steering toward the current waypoint.
+    Steering,
+    /// Holding "shrink" because the payload is blocked.
+    Shrinking,
+    /// Holding "open" after the obstacle.
+    Opening,
+    /// Last waypoint reached, formation restored: hand at rest at the centre.
+    Done,
+}
+
+/// The operator's output for one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatorAction {
+    /// f_HD: force of the hand on the tip (N, device frame).
+    pub hand_force: Vector3<f64>,
+    /// Buttons held.
+    pub buttons: u32,
+}
+
+/// Parameters of the operator model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OperatorParams {
+    /// Cycle period (s).
+    pub dt: f64,
+    /// Channel the waypoints are in (must match the mapper's mode).
+    pub mode: Mode,
+    /// The mapping the operator has learned (Eq. 46).
+    pub mapping: MappingParams,
+    /// Largest tip displacement it uses per device axis (m).
+    pub reach: Vector3<f64>,
+    /// Payload positions (m) or roll-pitch-yaw (rad), in order.
+    pub waypoints: Vec<Vector3<f64>>,
+    /// A waypoint is reached within this distance (m or rad).
+    pub tolerance: f64,
+    /// Commanded rate when far from the waypoint (m/s or rad/s).
+    pub cruise_rate: f64,
+    /// Rate = min(cruise, approach_gain * distance) (1/s).
+    pub approach_gain: f64,
+    /// Delay on what it sees (s).
+    pub reaction_time: f64,
+    /// Window of its rate estimate (s).
+    pub velocity_window: f64,
+    /// Bandwidth of its voluntary motion (Hz).
+    pub bandwidth_hz: f64,
+    /// Hand PD spring on the tip: N/m and N s/m.
+    pub hand_stiffness: f64,
+    pub hand_damping: f64,
+    /// It is pushing when its command toward the goal is >= push_fraction * cruise_rate.
+    pub push_fraction: f64,
+    /// The payload follows when its rate toward the goal is >= follow_fraction * command.
+    pub follow_fraction: f64,
+    /// Not following for this long (s, >= reaction_time) means blocked.
+    pub block_time: f64,
+    /// Longest total shrink (s; 0.1 rad/s times this is the elevation budget).
+    pub max_shrink_time: f64,
+    /// Moved on by this much (m or rad) from where it got free: the obstacle is behind.
+    pub moved_on: f64,
+    /// Or not blocked for this long (s).
+    pub clear_time: f64,
+    /// If set, "blocked" also needs a felt force opposing the push of at least this (N).
+    pub resistance: Option<f64>,
+}
+
+impl Default for OperatorParams {
+    fn default() -> Self {
+        Self::translation(Vec::new())
+    }
+}
+
+impl OperatorParams {
+    /// Translation task (5.1.1): 0.4 m/s cruise, 0.25 m tolerance, moves on after 10 m or
+    /// 30 s unblocked (the paper's person shrank at ~20 s and opened at ~55 s).
+    pub fn translation(waypoints: Vec<Vector3<f64>>) -> Self {
+        Self {
+            dt: 1e-3,
+            mode: Mode::Translation,
+            mapping: MappingParams::default(),
+            reach: Vector3::new(0.064, 0.048, 0.028),
+            waypoints,
+            tolerance: 0.25,
+            cruise_rate: 0.4,
+            approach_gain: 0.5,
+            reaction_time: 0.25,
+            velocity_window: 0.2,
+            bandwidth_hz: 2.0,
+            hand_stiffness: 300.0,
+            hand_damping: 10.0,
+            push_fraction: 0.3,
+            follow_fraction: 0.3,
+            block_time: 1.0,
+            max_shrink_time: 8.0,
+            moved_on: 10.0,
+            clear_time: 30.0,
+            resistance: None,
+        }
+    }
+
+    /// Rotation task (5.1.2): 0.1 rad/s cruise, 0.02 rad tolerance, moves on after 0.5 rad or
+    /// 15 s unblocked (the paper's person shrank at ~5 s and opened at ~20 s).
+    pub fn rotation(waypoints: Vec<Vector3<f64>>) -> Self {
+        Self {
+            mode: Mode::Rotation,
+            mapping: MappingParams {
+                initial_mode: Mode::Rotation,
+                ..MappingParams::default()
+            },
+            tolerance: 0.02,
+            cruise_rate: 0.1,
+            moved_on: 0.5,
+            clear_time: 15.0,
+            ..Self::translation(waypoints)
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.mapping.validate()?;
+        positive("operator.dt", self.dt)?;
+        for i in 0..3 {
+            positive("operator.reach", self.reach[i])?;
+        }
+        for w in &self.waypoints {
+            for x in w.iter() {
+                if !x.is_finite() {
+                    return Err(ParamError::new("operator.waypoints", *x, "must be finite"));
+                }
+            }
+        }
+        positive("operator.tolerance", self.tolerance)?;
+        positive("operator.cruise_rate", self.cruise_rate)?;
+        positive("operator.approach_gain", self.approach_gain)?;
+        non_negative("operator.reaction_time", self.reaction_time)?;
+        if self.velocity_window < self.dt || !self.velocity_window.is_finite() {
+            return Err(ParamError::new(
+                "operator.velocity_window",
+                self.velocity_window,
+                "must be finite and >= dt",
+            ));
+        }
+        positive("operator.bandwidth_hz", self.bandwidth_hz)?;
+        if self.bandwidth_hz * self.dt > 0.05 {
+            return Err(ParamError::new(
+                "operator.bandwidth_hz",
+                self.bandwidth_hz,
+                "must be < 0.05 / dt for the hand filter to be resolved",
+            ));
+        }
+        positive("operator.hand_stiffness", self.hand_stiffness)?;
+        non_negative("operator.hand_damping", self.hand_damping)?;
+        for (f, v) in [
+            ("operator.push_fraction", self.push_fraction),
+            ("operator.follow_fraction", self.follow_fraction),
+        ] {
+            if !(v > 0.0 && v < 1.0) {
+                return Err(ParamError::new(f, v, "must be in (0, 1)"));
+            }
+        }
+        if !(self.block_time.is_finite() && self.block_time >= self.reaction_time) {
+            return Err(ParamError::new(
+                "operator.block_time",
+                self.block_time,
+                "must be finite and >= reaction_time",
+            ));
+        }
+        positive("operator.max_shrink_time", self.max_shrink_time)?;
+        positive("operator.moved_on", self.moved_on)?;
+        positive("operator.clear_time", self.clear_time)?;
+        if let Some(r) = self.resistance {
+            non_negative("operator.resistance", r)?;
+        }
+        Ok(())
+    }
+}
+
+/// The person model. See the module doc.
+#[derive(Debug, Clone)]
+pub struct VirtualOperator {
+    p: OperatorParams,
+    /// Ring of seen coordinates (position or rpy), newest at `head`.
+    ring: Vec<Vector3<f64>>,
+    head: usize,
+    delay_steps: usize,
+    window_steps: usize,
+    seen_any: bool,
+    last_seen: SeenPayload,
+    waypoint: usize,
+    phase: OperatorPhase,
+    /// Band-limited hand set-point and its rate (device frame).
+    set: Vector3<f64>,
+    set_dot: Vector3<f64>,
+    blocked_for: f64,
+    unblocked_for: f64,
+    shrunk: f64,
+    opened: f64,
+    total_shrink: f64,
+    total_open: f64,
+    free_at: Vector3<f64>,
+    seen_rate: Vector3<f64>,
+}
+
+impl VirtualOperator {
+    pub fn new(p: OperatorParams) -> Result<Self, ParamError> {
+        p.validate()?;
+        let delay_steps = (p.reaction_time / p.dt).round() as usize;
+        let window_steps = ((p.velocity_window / p.dt).round() as usize).max(1);
+        let n = delay_steps + window_steps + 1;
+        let phase = if p.waypoints.is_empty() {
+            OperatorPhase::Done
+        } else {
+            OperatorPhase::Steering
+        };
+        Ok(Self {
+            p,
+            ring: vec![Vector3::zeros(); n],
+            head: 0,
+            delay_steps,
+            window_steps,
+            seen_any: false,
+            last_seen: SeenPayload::default(),
+            waypoint: 0,
+            phase,
+            set: Vector3::zeros(),
+            set_dot: Vector3::zeros(),
+            blocked_for: 0.0,
+            unblocked_for: 0.0,
+            shrunk: 0.0,
+            opened: 0.0,
+            total_shrink: 0.0,
+            total_open: 0.0,
+            free_at: Vector3::zeros(),
+            seen_rate: Vector3::zeros(),
+        })
+    }
+
+    pub fn params(&self) -> &OperatorParams {
+        &self.p
+    }
+
+    pub fn phase(&self) -> OperatorPhase {
+        self.phase
+    }
+
+    /// Index of the waypoint it heads for (== len when all are reached).
+    pub fn waypoint(&self) -> usize {
+        self.waypoint
+    }
+
+    /// Total time it held "shrink" / "open" (s).
+    pub fn shrink_time(&self) -> f64 {
+        self.total_shrink
+    }
+    pub fn open_time(&self) -> f64 {
+        self.total_open
+    }
+
+    /// Its current estimate of the payload rate (delayed; m/s or rpy rad/s).
+    pub fn seen_rate(&self) -> Vector3<f64> {
+        self.seen_rate
+    }
+
+    fn coordinate(&self, s: &SeenPayload) -> Vector3<f64> {
+        match self.p.mode {
+            Mode::Translation => s.position,
+            Mode::Rotation => s.rpy,
+        }
+    }
+
+    fn diff(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+        match self.p.mode {
+            Mode::Translation => a - b,
+            Mode::Rotation => (a - b).map(wrap_angle),
+        }
+    }
+
+    /// One cycle: hand tip state, felt force (device frame) and, when there is a new one, the
+    /// seen payload pose.
+    pub fn step(
+        &mut self,
+        hand_position: &Vector3<f64>,
+        hand_velocity: &Vector3<f64>,
+        felt_force: &Vector3<f64>,
+        seen: Option<&SeenPayload>,
+    ) -> OperatorAction {
+        let dt = self.p.dt;
+        if let Some(s) = seen.filter(|s| s.is_finite()) {
+            self.last_seen = *s;
+            if !self.seen_any {
+                // First sight: the past looks like now.
+                let c = self.coordinate(s);
+                self.ring.iter_mut().for_each(|x| *x = c);
+                self.seen_any = true;
+            }
+        }
+        let n = self.ring.len();
+        self.head = (self.head + 1) % n;
+        self.ring[self.head] = self.coordinate(&self.last_seen);
+        let now = self.ring[(self.head + n - self.delay_steps) % n];
+        let before = self.ring[(self.head + 1) % n]; // window_steps before `now`
+        self.seen_rate = self.diff(&now, &before) / (self.window_steps as f64 * dt);
+
+        // Intention and goal direction.
+        let mut goal_dir = None;
+        let mut desired = Vector3::zeros();
+        if self.seen_any {
+            while self.waypoint < self.p.waypoints.len() {
+                let e = self.diff(&self.p.waypoints[self.waypoint], &now);
+                let d = e.norm();
+                if d < self.p.tolerance {
+                    self.waypoint += 1;
+                    continue;
+                }
+                let u = e / d;
+                goal_dir = Some(u);
+                desired = u * self.p.cruise_rate.min(self.p.approach_gain * d);
+                break;
+            }
+        }
+        let arrived = self.waypoint >= self.p.waypoints.len();
+        if arrived || self.phase == OperatorPhase::Done {
+            desired = Vector3::zeros();
+            goal_dir = None;
+        }
+
+        // Blocked: pushing, and the payload is not following (and, if asked, it feels it).
+        let commanded = self.p.mapping.rate(self.p.mode, hand_position);
+        let mut pushing = false;
+        let mut following = false;
+        if let Some(u) = goal_dir {
+            let cmd = commanded.dot(&u);
+            pushing = cmd >= self.p.push_fraction * self.p.cruise_rate;
+            following = self.seen_rate.dot(&u) >= self.p.follow_fraction * cmd;
+            let felt_ok = self.p.resistance.is_none_or(|r| {
+                let push_world = self.p.mapping.axes * felt_force;
+                -push_world.dot(&u) >= r
+            });
+            if pushing && !following && felt_ok {
+                self.blocked_for += dt;
+            } else {
+                self.blocked_for = 0.0;
+            }
+        } else {
+            self.blocked_for = 0.0;
+        }
+        if self.blocked_for > 0.0 {
+            self.unblocked_for = 0.0;
+        } else {
+            self.unblocked_for += dt;
+        }
+        let blocked = self.blocked_for >= self.p.block_time;
+
+        let mut buttons = 0;
+        match self.phase {
+            OperatorPhase::Steering => {
+                if arrived {
+                    self.phase = if self.shrunk > 0.0 {
+                        OperatorPhase::Opening
+                    } else {
+                        OperatorPhase::Done
+                    };
+                } else if blocked && self.shrunk < self.p.max_shrink_time {
+                    self.phase = OperatorPhase::Shrinking;
+                } else if self.shrunk > 0.0
+                    && (self.diff(&now, &self.free_at).norm() >= self.p.moved_on
+                        || self.unblocked_for >= self.p.clear_time)
+                {
+                    self.phase = OperatorPhase::Opening;
+                }
+            }
+            OperatorPhase::Shrinking => {
+                if (pushing && following) || self.shrunk >= self.p.max_shrink_time || arrived {
+                    self.phase = OperatorPhase::Steering;
+                    self.free_at = now;
+                    self.unblocked_for = 0.0;
+                }
+            }
+            OperatorPhase::Opening => {
+                if self.opened >= self.shrunk {
+                    self.shrunk = 0.0;
+                    self.opened = 0.0;
+                    self.phase = if arrived {
+                        OperatorPhase::Done
+                    } else {
+                        OperatorPhase::Steering
+                    };
+                } else if blocked {
+                    // Blocked again while opening: give back what it opened, shrink again.
+                    self.shrunk -= self.opened;
+                    self.opened = 0.0;
+                    self.phase = OperatorPhase::Shrinking;
+                }
+            }
+            OperatorPhase::Done => {}
+        }
+        match self.phase {
+            OperatorPhase::Shrinking => {
+                buttons = BUTTON_SHRINK;
+                self.shrunk += dt;
+                self.total_shrink += dt;
+            }
+            OperatorPhase::Opening => {
+                buttons = BUTTON_OPEN;
+                self.opened += dt;
+                self.total_open += dt;
+            }
+            _ => {}
+        }
+
+        // Hand: band-limited set-point, PD spring on the tip.
+        let target = self
+            .p
+            .mapping
+            .position_for_rate(self.p.mode, &desired)
+            .zip_map(&self.p.reach, |q, r| q.clamp(-r, r));
+        let w = TAU * self.p.bandwidth_hz;
+        let set_ddot = (target - self.set) * (w * w) - self.set_dot * (2.0 * w);
+        self.set_dot += set_ddot * dt;
+        self.set += self.set_dot * dt;
+        let hand_force = (self.set - hand_position) * self.p.hand_stiffness
+            + (self.set_dot - hand_velocity) * self.p.hand_damping;
+        OperatorAction {
+            hand_force,
+            buttons,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A device tip held perfectly by the hand set-point (for the decision logic only).
+    fn run_static(
+        op: &mut VirtualOperator,
+        q: Vector3<f64>,
+        seen: &SeenPayload,
+        steps: usize,
+    ) -> OperatorAction {
+        let mut a = None;
+        for _ in 0..steps {
+            a = Some(op.step(&q, &Vector3::zeros(), &Vector3::zeros(), Some(seen)));
+        }
+        a.unwrap()
+    }
+
+    #[test]
+    fn hand_pulls_the_tip_toward_the_goal_with_2hz_bandwidth() {
+        let mut op = VirtualOperator::new(OperatorParams::translation(vec![Vector3::new(
+            10.0, 0.0, 0.0,
+        )]))
+        .unwrap();
+        let seen = SeenPayload::default();
+        // A critically damped 2nd-order filter at w = 4 pi rad/s reaches 1 - (1 + w t) e^{-w t}
+        // of its target: after 0.5 s, 1 - 7.28 e^{-6.28} = 98.64%, moving at
+        // w^2 t e^{-w t} = 0.147 /s of the target.
+        let a = run_static(&mut op, Vector3::zeros(), &seen, 500);
+        // Target tip x: 0.4 / 10 + 0.003 = 0.043 m; on a tip held at 0 the hand pushes
+        // 300 N/m * 0.9864 * 0.043 m + 10 N s/m * 0.147 * 0.043 m/s = 12.79 N.
+        assert!((a.hand_force.x - 12.79).abs() < 0.1, "{}", a.hand_force);
+        assert!(a.hand_force.y.abs() < 1e-9 && a.hand_force.z.abs() < 1e-9);
+        assert_eq!(a.buttons, 0);
+        // A person that has not seen the payload yet keeps the hand at rest.
+        let mut blind = VirtualOperator::new(OperatorParams::translation(vec![Vector3::new(
+            10.0, 0.0, 0.0,
+        )]))
+        .unwrap();
+        let a = blind.step(
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            None,
+        );
+        assert_eq!(a.hand_force, Vector3::zeros());
+    }
+
+    #[test]
+    fn reaction_delay_line_sees_the_past() {
+        let p = OperatorParams::translation(vec![Vector3::new(100.0, 0.0, 0.0)]);
+        let mut op = VirtualOperator::new(p).unwrap();
+        // The payload moves at 1 m/s along x from t = 0.
+        let mut t: f64 = 0.0;
+        for _ in 0..1000 {
+            let s = SeenPayload {
+                position: Vector3::new(t, 0.0, 0.0),
+                ..Default::default()
+            };
+            op.step(
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+                Some(&s),
+            );
+            t += 1e-3;
+        }
+        // After 1 s it reports 1 m/s (the delayed window is fully in the motion).
+        assert!((op.seen_rate().x - 1.0).abs() < 1e-9);
+        // A fresh operator sees the motion only 0.25 s after it starts.
+        let mut op = VirtualOperator::new(OperatorParams::translation(vec![Vector3::new(
+            100.0, 0.0, 0.0,
+        )]))
+        .unwrap();
+        for k in 0..240 {
+            let s = SeenPayload {
+                position: Vector3::new(k as f64 * 1e-3, 0.0, 0.0),
+                ..Default::default()
+            };
+            op.step(
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+                Some(&s),
+            );
+        }
+        assert_eq!(op.seen_rate().x, 0.0);
+    }
+
+    #[test]
+    fn shrinks_when_blocked_and_opens_as_long_after_moving_on() {
+        let mut p = OperatorParams::translation(vec![Vector3::new(100.0, 0.0, 0.0)]);
+        p.moved_on = 2.0;
+        let mut op = VirtualOperator::new(p).unwrap();
+        let push = Vector3::new(0.043, 0.0, 0.0); // commands 0.4 m/s along +x
+        let still = SeenPayload::default();
+        // Blocked: the payload does not move while it pushes.
+        run_static(&mut op, push, &still, 999);
+        assert_eq!(op.phase(), OperatorPhase::Steering);
+        let a = run_static(&mut op, push, &still, 2);
+        assert_eq!(op.phase(), OperatorPhase::Shrinking);
+        assert_eq!(a.buttons, BUTTON_SHRINK);
+        // 3 s of shrinking, then the payload moves at 0.4 m/s; it sees that only after its
+        // reaction time plus part of its rate window, and keeps shrinking meanwhile.
+        run_static(&mut op, push, &still, 3000);
+        let mut x = 0.0;
+        let mut release_t = None;
+        let mut open_x = None;
+        for k in 0..20_000 {
+            x += 0.4e-3;
+            let s = SeenPayload {
+                position: Vector3::new(x, 0.0, 0.0),
+                ..Default::default()
+            };
+            let a = op.step(&push, &Vector3::zeros(), &Vector3::zeros(), Some(&s));
+            if release_t.is_none() && a.buttons != BUTTON_SHRINK {
+                release_t = Some(k as f64 * 1e-3);
+            }
+            if open_x.is_none() && a.buttons == BUTTON_OPEN {
+                open_x = Some(x);
+            }
+            if op.phase() == OperatorPhase::Steering && op.open_time() > 0.0 {
+                break;
+            }
+        }
+        let release = release_t.unwrap();
+        // Seen rate >= 0.3 * 0.4 m/s needs 0.024 m of motion inside the delayed 0.2 s window,
+        // i.e. 0.25 s delay + 0.06 s: released 0.31 s after the payload moved.
+        assert!(
+            (0.30..0.32).contains(&release),
+            "released after {release} s"
+        );
+        // Shrank 1 ms + 3 s + 0.309 s; opened as long (to one cycle).
+        assert!(
+            (3.3..3.32).contains(&op.shrink_time()),
+            "{}",
+            op.shrink_time()
+        );
+        assert!((op.open_time() - op.shrink_time()).abs() <= 1.5e-3);
+        // It opened once the seen payload was 2 m past where it got free (0.024 m), seen
+        // 0.25 s late: at x = 2.024 + 0.1 m.
+        let open_x = open_x.unwrap();
+        assert!((open_x - 2.124).abs() < 2e-3, "opened at {open_x}");
+    }
+
+    #[test]
+    fn a_slow_start_is_not_a_block_and_the_goal_ends_the_task() {
+        let goal = Vector3::new(2.0, 0.0, 0.0);
+        let mut op = VirtualOperator::new(OperatorParams::translation(vec![goal])).unwrap();
+        // The payload follows the command with a 0.5 s lag (the shaping filters' virtual
+        // inertia): never blocked, no button.
+        let (mut x, mut v) = (0.0, 0.0);
+        let mut q = Vector3::zeros();
+        for _ in 0..20_000 {
+            let s = SeenPayload {
+                position: Vector3::new(x, 0.0, 0.0),
+                ..Default::default()
+            };
+            let a = op.step(&q, &Vector3::zeros(), &Vector3::zeros(), Some(&s));
+            assert_eq!(a.buttons, 0);
+            // Tip follows the hand's set-point (stiff grip, massless tip).
+            q += a.hand_force / 300.0;
+            let cmd = op.params().mapping.rate(Mode::Translation, &q).x;
+            v += (cmd - v) * 1e-3 / 0.5;
+            x += v * 1e-3;
+        }
+        assert_eq!(op.phase(), OperatorPhase::Done);
+        assert!((x - goal.x).abs() < 0.3, "stopped at {x}");
+        assert_eq!(op.shrink_time(), 0.0);
+    }
+
+    #[test]
+    fn rotation_mode_uses_wrapped_angles() {
+        let mut op =
+            VirtualOperator::new(OperatorParams::rotation(vec![Vector3::new(0.0, 0.0, 3.0)]))
+                .unwrap();
+        // Seen yaw -3.0 rad: the short way to +3.0 is through pi, i.e. negative yaw rate.
+        let s = SeenPayload {
+            rpy: Vector3::new(0.0, 0.0, -3.0),
+            ..Default::default()
+        };
+        let a = run_static(&mut op, Vector3::zeros(), &s, 500);
+        assert!(a.hand_force.z < -1.0, "{}", a.hand_force);
+        assert!(a.hand_force.x.abs() < 1e-9);
+    }
+
+    #[test]
+    fn bad_params_name_the_field() {
+        let p = OperatorParams {
+            block_time: 0.1,
+            ..Default::default()
+        };
+        assert_eq!(
+            VirtualOperator::new(p).unwrap_err().field,
+            "operator.block_time"
+        );
+        let mut p = OperatorParams::default();
+        p.waypoints.push(Vector3::new(f64::NAN, 0.0, 0.0));
+        assert_eq!(
+            VirtualOperator::new(p).unwrap_err().field,
+            "operator.waypoints"
+        );
+    }
+}

@@ -1,1 +1,555 @@
-//! (being written)
+//! Safety around the device and the feedback, and the safe haptic cycle.
+//!
+//! - Driver data that is NaN/inf, outside the workspace (half extents grown by
+//!   `workspace_margin`, m) or faster than `max_speed` (m/s), a failed read or a disconnected
+//!   device: zero force and a zero command with device_ok = 0 (the generator then holds the
+//!   payload), counted per reason.
+//! - Recovery (reconnect or good data again) never jumps: the command ramps from zero over
+//!   `resume_ramp_s` and the mapper's button history is reset.
+//! - Stale plant state (none for more than `stale_s`, or never any): the feedback force fades
+//!   to zero over `fade_s`, and back up over the same time when fresh states return.
+//!
+//! [`HapticLoop`] runs one cycle: read -> check -> map (Eq. 46) -> feedback (Eq. 47, tank) ->
+//! write. No allocation per cycle. Times in s, forces in N (device frame).
+
+use crate::driver::{
+    DeviceInfo, DeviceState, DeviceStatus, DriverError, HapticDriver, ParamError, non_negative,
+    positive,
+};
+use crate::feedback::{FeedbackParams, ForceFeedback, MeasuredPayload, Rendered};
+use crate::mapping::{CommandMapper, MappingParams};
+use crate::operator::SeenPayload;
+use acts_shm_types::{HapticCommand, SystemState};
+use nalgebra::Vector3;
+
+/// Why a cycle's device data was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Fault {
+    /// NaN or inf in position or velocity.
+    NonFinite,
+    /// Position outside the workspace (plus margin).
+    OutOfWorkspace,
+    /// Speed above `max_speed`.
+    Implausible,
+    /// The device reports it is not connected (or the read said so).
+    Disconnected,
+    /// The read failed with another error.
+    ReadError(DriverError),
+}
+
+/// Per-reason counters (cycles).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SafetyCounts {
+    pub non_finite: u64,
+    pub out_of_workspace: u64,
+    pub implausible: u64,
+    pub disconnected: u64,
+    pub read_errors: u64,
+    pub write_errors: u64,
+    /// Faulty -> good transitions.
+    pub recoveries: u64,
+    /// Cycles with a stale (or missing) plant state.
+    pub stale_plant: u64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SafetyParams {
+    /// Cycle period (s).
+    pub dt: f64,
+    /// Allowed excursion beyond the reported workspace (m): walls are not rigid.
+    pub workspace_margin: f64,
+    /// Highest plausible tip speed (m/s).
+    pub max_speed: f64,
+    /// Command ramp after a recovery and at start (s).
+    pub resume_ramp_s: f64,
+    /// A plant state older than this is stale (s) (config `haptic.stale_ms`).
+    pub stale_s: f64,
+    /// Feedback fade time (s).
+    pub fade_s: f64,
+}
+
+impl Default for SafetyParams {
+    /// 2 cm margin, 5 m/s (a hand flick is ~2 m/s), 0.5 s ramp, 20 ms stale, 0.2 s fade.
+    fn default() -> Self {
+        Self {
+            dt: 1e-3,
+            workspace_margin: 0.02,
+            max_speed: 5.0,
+            resume_ramp_s: 0.5,
+            stale_s: 0.02,
+            fade_s: 0.2,
+        }
+    }
+}
+
+impl SafetyParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("safety.dt", self.dt)?;
+        non_negative("safety.workspace_margin", self.workspace_margin)?;
+        positive("safety.max_speed", self.max_speed)?;
+        non_negative("safety.resume_ramp_s", self.resume_ramp_s)?;
+        positive("safety.stale_s", self.stale_s)?;
+        non_negative("safety.fade_s", self.fade_s)
+    }
+}
+
+/// The monitor's decision on one device sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verdict {
+    /// The sample when it may be used.
+    pub state: Option<DeviceState>,
+    pub fault: Option<Fault>,
+    /// Multiplies the command (0..1, ramps after a recovery).
+    pub command_scale: f64,
+}
+
+/// Checks every device sample and the plant state's age. See the module doc.
+#[derive(Debug, Clone)]
+pub struct SafetyMonitor {
+    p: SafetyParams,
+    limit: Vector3<f64>,
+    counts: SafetyCounts,
+    /// Last sample was good.
+    ok: bool,
+    ramp: f64,
+    fade: f64,
+    last_fault: Option<Fault>,
+}
+
+impl SafetyMonitor {
+    pub fn new(p: SafetyParams, info: &DeviceInfo) -> Result<Self, ParamError> {
+        p.validate()?;
+        info.validate()?;
+        Ok(Self {
+            limit: info.workspace_half_extents.add_scalar(p.workspace_margin),
+            p,
+            counts: SafetyCounts::default(),
+            ok: false,
+            ramp: 0.0,
+            fade: 0.0,
+            last_fault: None,
+        })
+    }
+
+    pub fn counts(&self) -> &SafetyCounts {
+        &self.counts
+    }
+
+    pub fn last_fault(&self) -> Option<Fault> {
+        self.last_fault
+    }
+
+    /// Current feedback gain (0..1).
+    pub fn feedback_gain(&self) -> f64 {
+        self.fade
+    }
+
+    fn classify(
+        &self,
+        read: &Result<DeviceState, DriverError>,
+        status: &DeviceStatus,
+    ) -> Result<DeviceState, Fault> {
+        let s = match read {
+            Ok(s) => s,
+            Err(DriverError::Disconnected) => return Err(Fault::Disconnected),
+            Err(e) => return Err(Fault::ReadError(*e)),
+        };
+        if !status.connected {
+            return Err(Fault::Disconnected);
+        }
+        if !s
+            .position
+            .iter()
+            .chain(s.velocity.iter())
+            .all(|x| x.is_finite())
+        {
+            return Err(Fault::NonFinite);
+        }
+        if (0..3).any(|i| s.position[i].abs() > self.limit[i]) {
+            return Err(Fault::OutOfWorkspace);
+        }
+        if s.velocity.norm() > self.p.max_speed {
+            return Err(Fault::Implausible);
+        }
+        Ok(*s)
+    }
+
+    /// Checks one device sample.
+    pub fn check_device(
+        &mut self,
+        read: Result<DeviceState, DriverError>,
+        status: &DeviceStatus,
+    ) -> Verdict {
+        match self.classify(&read, status) {
+            Ok(s) => {
+                if !self.ok && self.last_fault.is_some() {
+                    self.counts.recoveries += 1;
+                }
+                self.ok = true;
+                self.ramp = if self.p.resume_ramp_s > 0.0 {
+                    (self.ramp + self.p.dt / self.p.resume_ramp_s).min(1.0)
+                } else {
+                    1.0
+                };
+                Verdict {
+                    state: Some(s),
+                    fault: None,
+                    command_scale: self.ramp,
+                }
+            }
+            Err(f) => {
+                match f {
+                    Fault::NonFinite => self.counts.non_finite += 1,
+                    Fault::OutOfWorkspace => self.counts.out_of_workspace += 1,
+                    Fault::Implausible => self.counts.implausible += 1,
+                    Fault::Disconnected => self.counts.disconnected += 1,
+                    Fault::ReadError(_) => self.counts.read_errors += 1,
+                }
+                self.ok = false;
+                self.ramp = 0.0;
+                self.last_fault = Some(f);
+                Verdict {
+                    state: None,
+                    fault: Some(f),
+                    command_scale: 0.0,
+                }
+            }
+        }
+    }
+
+    /// Advances the feedback fade with the age of the newest plant state (None: never any).
+    /// Returns the gain (0..1) for the feedback force.
+    pub fn plant_age(&mut self, age_s: Option<f64>) -> f64 {
+        let fresh = age_s.is_some_and(|a| a.is_finite() && a <= self.p.stale_s);
+        if !fresh {
+            self.counts.stale_plant += 1;
+        }
+        let target = if fresh { 1.0 } else { 0.0 };
+        let step = if self.p.fade_s > 0.0 {
+            self.p.dt / self.p.fade_s
+        } else {
+            1.0
+        };
+        self.fade = if target > self.fade {
+            (self.fade + step).min(target)
+        } else {
+            (self.fade - step).max(target)
+        };
+        self.fade
+    }
+
+    /// Counts a failed force write.
+    pub fn write_failed(&mut self) {
+        self.counts.write_errors += 1;
+    }
+}
+
+/// The zero command sent while the device is faulty: payload held, device_ok = 0.
+pub fn zero_command(mode: u32) -> HapticCommand {
+    HapticCommand {
+        mode,
+        device_ok: 0,
+        ..Default::default()
+    }
+}
+
+/// Scales the operator's inputs (velocity, rates, elevation) by `s`.
+fn scale_command(c: &mut HapticCommand, s: f64) {
+    c.velocity.iter_mut().for_each(|x| *x *= s);
+    c.rpy_rate.iter_mut().for_each(|x| *x *= s);
+    c.elevation_rate *= s;
+}
+
+/// What one cycle produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleOutput {
+    /// Command to publish (feedback_force filled with the rendered force).
+    pub command: HapticCommand,
+    /// Force written to the device (N, device frame).
+    pub force: Vector3<f64>,
+    pub fault: Option<Fault>,
+    pub rendered: Option<Rendered>,
+}
+
+/// One safe haptic cycle around a driver.
+pub struct HapticLoop<D: HapticDriver> {
+    driver: D,
+    safety: SafetyMonitor,
+    mapper: CommandMapper,
+    feedback: ForceFeedback,
+}
+
+impl<D: HapticDriver> HapticLoop<D> {
+    /// The driver must be open. Its info sets the workspace and caps the feedback's max force.
+    pub fn new(
+        driver: D,
+        mapping: MappingParams,
+        mut feedback: FeedbackParams,
+        safety: SafetyParams,
+    ) -> Result<Self, ParamError> {
+        let info = driver.info();
+        let safety = SafetyMonitor::new(safety, &info)?;
+        feedback.max_force = feedback.max_force.min(info.max_force);
+        feedback.axes = mapping.axes;
+        Ok(Self {
+            driver,
+            safety,
+            mapper: CommandMapper::new(mapping)?,
+            feedback: ForceFeedback::new(feedback)?,
+        })
+    }
+
+    pub fn driver(&self) -> &D {
+        &self.driver
+    }
+    pub fn driver_mut(&mut self) -> &mut D {
+        &mut self.driver
+    }
+    pub fn safety(&self) -> &SafetyMonitor {
+        &self.safety
+    }
+    pub fn mapper(&self) -> &CommandMapper {
+        &self.mapper
+    }
+    pub fn feedback(&self) -> &ForceFeedback {
+        &self.feedback
+    }
+
+    /// One cycle with the newest plant state (the MEASURED part of `PlantState`, if any) and
+    /// its age (s).
+    pub fn cycle(&mut self, plant: Option<&SystemState>, plant_age_s: Option<f64>) -> CycleOutput {
+        if let Some(s) = plant {
+            self.driver.show_payload(&SeenPayload::from_system(s));
+        }
+        let read = self.driver.read();
+        let status = self.driver.status();
+        let was_ok = self.safety.ok;
+        let v = self.safety.check_device(read, &status);
+        let gain = self.safety.plant_age(plant_age_s);
+        let Some(state) = v.state else {
+            if self.driver.write_force(&Vector3::zeros()).is_err() {
+                self.safety.write_failed();
+            }
+            return CycleOutput {
+                command: zero_command(self.mapper.mode().code()),
+                force: Vector3::zeros(),
+                fault: v.fault,
+                rendered: None,
+            };
+        };
+        if !was_ok {
+            self.mapper.reset();
+        }
+        let mut command = self.mapper.map(&state);
+        scale_command(&mut command, v.command_scale);
+        let payload = plant.map(MeasuredPayload::from_system);
+        // The force ramps with the command after a recovery too.
+        let rendered = self.feedback.render(
+            &command,
+            payload.as_ref(),
+            &state.velocity,
+            gain * v.command_scale,
+        );
+        let force = if self.driver.write_force(&rendered.force).is_ok() {
+            rendered.force
+        } else {
+            self.safety.write_failed();
+            Vector3::zeros()
+        };
+        command.feedback_force = force.into();
+        CycleOutput {
+            command,
+            force,
+            fault: None,
+            rendered: Some(rendered),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::OpenError;
+
+    /// A driver that replays whatever the test puts in.
+    struct Scripted {
+        next: Result<DeviceState, DriverError>,
+        connected: bool,
+        written: Vector3<f64>,
+    }
+
+    impl HapticDriver for Scripted {
+        fn open(&mut self) -> Result<(), OpenError> {
+            Ok(())
+        }
+        fn close(&mut self) -> Result<(), DriverError> {
+            Ok(())
+        }
+        fn read(&mut self) -> Result<DeviceState, DriverError> {
+            self.next
+        }
+        fn write_force(&mut self, f: &Vector3<f64>) -> Result<(), DriverError> {
+            self.written = *f;
+            Ok(())
+        }
+        fn info(&self) -> DeviceInfo {
+            DeviceInfo::phantom_omni_like("scripted")
+        }
+        fn status(&self) -> DeviceStatus {
+            DeviceStatus {
+                connected: self.connected,
+                ..DeviceStatus::OK
+            }
+        }
+    }
+
+    fn at(x: f64) -> Result<DeviceState, DriverError> {
+        Ok(DeviceState {
+            position: Vector3::new(x, 0.0, 0.0),
+            ..Default::default()
+        })
+    }
+
+    fn looped() -> HapticLoop<Scripted> {
+        let d = Scripted {
+            next: at(0.053),
+            connected: true,
+            written: Vector3::zeros(),
+        };
+        HapticLoop::new(
+            d,
+            MappingParams::default(),
+            FeedbackParams::default(),
+            SafetyParams::default(),
+        )
+        .unwrap()
+    }
+
+    fn still() -> SystemState {
+        SystemState {
+            payload_orientation: [1.0, 0.0, 0.0, 0.0],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn bad_data_gives_zero_force_and_command_with_a_reason() {
+        let mut l = looped();
+        let plant = still();
+        for _ in 0..1000 {
+            l.cycle(Some(&plant), Some(0.001));
+        }
+        // Pushing 0.05 m past the dead band: 0.5 m/s, the still payload pushes back 2 N.
+        let out = l.cycle(Some(&plant), Some(0.001));
+        assert!((out.command.velocity[0] - 0.5).abs() < 1e-12);
+        assert!((out.force.x + 2.0).abs() < 1e-9, "{}", out.force);
+        let cases = [
+            (
+                Ok(DeviceState {
+                    position: Vector3::new(f64::NAN, 0.0, 0.0),
+                    ..Default::default()
+                }),
+                Fault::NonFinite,
+            ),
+            (at(0.2), Fault::OutOfWorkspace),
+            (
+                Ok(DeviceState {
+                    velocity: Vector3::new(0.0, 0.0, f64::INFINITY),
+                    ..Default::default()
+                }),
+                Fault::NonFinite,
+            ),
+            (
+                Ok(DeviceState {
+                    velocity: Vector3::new(0.0, 9.0, 0.0),
+                    ..Default::default()
+                }),
+                Fault::Implausible,
+            ),
+            (
+                Err(DriverError::Device(-7)),
+                Fault::ReadError(DriverError::Device(-7)),
+            ),
+        ];
+        for (read, fault) in cases {
+            l.driver_mut().next = read;
+            let out = l.cycle(Some(&plant), Some(0.001));
+            assert_eq!(out.fault, Some(fault));
+            assert_eq!(out.command.velocity, [0.0; 3]);
+            assert_eq!(out.command.device_ok, 0);
+            assert_eq!(out.force, Vector3::zeros());
+            assert_eq!(l.driver().written, Vector3::zeros());
+        }
+        let c = l.safety().counts();
+        assert_eq!(
+            (
+                c.non_finite,
+                c.out_of_workspace,
+                c.implausible,
+                c.read_errors
+            ),
+            (2, 1, 1, 1)
+        );
+    }
+
+    #[test]
+    fn reconnect_ramps_the_command_from_zero() {
+        let mut l = looped();
+        let plant = still();
+        for _ in 0..600 {
+            l.cycle(Some(&plant), Some(0.001));
+        }
+        l.driver_mut().connected = false;
+        let out = l.cycle(Some(&plant), Some(0.001));
+        assert_eq!(out.fault, Some(Fault::Disconnected));
+        assert_eq!((out.command.velocity, out.command.device_ok), ([0.0; 3], 0));
+        // Back, with the tip still displaced at 0.053 m (0.5 m/s): the command rises by
+        // 0.5 m/s * 1 ms / 0.5 s = 1 mm/s per cycle, never jumps.
+        l.driver_mut().connected = true;
+        let mut prev = 0.0;
+        for k in 1..=600 {
+            let v = l.cycle(Some(&plant), Some(0.001)).command.velocity[0];
+            assert!(
+                v - prev <= 0.001 + 1e-12,
+                "jump at cycle {k}: {prev} -> {v}"
+            );
+            if k == 250 {
+                assert!((v - 0.25).abs() < 1e-9);
+            }
+            prev = v;
+        }
+        assert!((prev - 0.5).abs() < 1e-12);
+        assert_eq!(l.safety().counts().recoveries, 1);
+        assert_eq!(l.safety().counts().disconnected, 1);
+    }
+
+    #[test]
+    fn stale_plant_fades_the_feedback() {
+        let mut l = looped();
+        let plant = still();
+        for _ in 0..1000 {
+            l.cycle(Some(&plant), Some(0.001));
+        }
+        assert!((l.cycle(Some(&plant), Some(0.001)).force.x + 2.0).abs() < 1e-9);
+        // States stop: age grows past 20 ms; the force fades linearly over 0.2 s.
+        let mut age = 0.001;
+        let mut f = Vec::new();
+        for _ in 0..300 {
+            age += 0.001;
+            f.push(l.cycle(Some(&plant), Some(age)).force.x);
+        }
+        // Fresh for ages <= 20 ms (18-19 cycles), then -2 N * (1 - n / 200) after n stale ones.
+        assert!((f[17] + 2.0).abs() < 1e-9);
+        assert!((f[19 + 99] + 1.0).abs() < 0.011, "{}", f[118]);
+        assert!(f[19 + 200].abs() < 1e-12 && f[299] == 0.0);
+        // The command itself is unaffected: the operator still steers.
+        let out = l.cycle(Some(&plant), Some(1.0));
+        assert!((out.command.velocity[0] - 0.5).abs() < 1e-12);
+        assert_eq!(out.command.device_ok, 1);
+        // No plant state at all: no feedback.
+        let mut fresh = looped();
+        for _ in 0..1000 {
+            assert_eq!(fresh.cycle(None, None).force, Vector3::zeros());
+        }
+    }
+}

@@ -64,7 +64,10 @@ fn main() {
             .and_then(|v| v.parse::<f64>().ok())
             .is_some_and(|t0| s.time >= t0 && s.time < t0 + 0.8 && k % 20 == 0);
         if detail {
-            println!("   f_r={:?}", act.wrench_ref.map(|x| (x * 100.0).round() / 100.0));
+            println!(
+                "   f_r={:?}",
+                act.wrench_ref.map(|x| (x * 100.0).round() / 100.0)
+            );
         }
         if k % 100 == 0 || k < 5 || detail {
             let e = s.payload.position - Vector3::from(cfg.initial.position);

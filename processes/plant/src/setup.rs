@@ -18,7 +18,6 @@ pub fn params(cfg: &Config) -> PlantParams {
     let s = &cfg.system;
     let f = &s.formation;
     let obstacles = cfg
-        .plant
         .obstacles
         .iter()
         .map(|o| match o {

@@ -1,0 +1,381 @@
+//! One generator cycle (Fig. 5): operator command -> obstacle inputs (Eqs. 27-28) -> DIB
+//! (Eqs. 31-34) -> input shaping (Eqs. 48-49) -> internal motions (Eqs. 29-30) -> anchor
+//! references (Eq. 2, Prop. 1).
+//!
+//! The obstacle inputs and the DIB are evaluated on the generator's own reference (x_ref,
+//! N_ref), not on the measured state: the reference is what the controller tracks to
+//! millimetres, and using it keeps sensor noise out of the potential and the DIB ratio
+//! (a noisy ratio would chatter around eps). N_des follows the operator's shaped elevation, so
+//! a shrunk formation is the new desired one (the DIB compares against it).
+
+use crate::anchors::{AnchorReferences, anchor_references_from};
+use crate::avoidance::{Clearance, ObstacleAvoidance};
+use crate::dib::{CapabilityMetric, Dib, DibInput, DibParams};
+use crate::formation::Formation;
+use crate::internal::{ElevationSetpoint, InternalMotions, InternalParams};
+use crate::obstacles::{Obstacle, ObstacleSet, SystemShapes, SystemShapesParams};
+use crate::potential::{Potential, PotentialParams};
+use crate::shaping::{ElevationParams, ElevationShaper, ReferenceShaper, ShaperParams};
+use acts_config::Config;
+use acts_model::{
+    MAX_CABLES, PayloadMotion, direction_from_angles, rotation_from_rpy,
+    world_acceleration_from_rpy, world_rates_from_rpy_rates, wrench_matrix,
+};
+use acts_shm_types::{HapticCommand, Reference};
+use nalgebra::{Vector3, Vector6};
+
+pub struct Generator {
+    m: usize,
+    formation: Formation,
+    avoidance: ObstacleAvoidance,
+    dib: Dib,
+    position: ReferenceShaper,
+    attitude: ReferenceShaper,
+    elevation: [ElevationShaper; MAX_CABLES],
+    internal: InternalMotions,
+    anchors: AnchorReferences,
+    /// The last cycle's clearance of the reference configuration (diagnostics).
+    pub clearance: Clearance,
+}
+
+fn obstacle(o: &acts_config::Obstacle) -> Obstacle {
+    match o {
+        acts_config::Obstacle::Cuboid {
+            center,
+            half_extents,
+            yaw_deg,
+        } => Obstacle::Cuboid {
+            center: Vector3::from(*center),
+            half_extents: Vector3::from(*half_extents),
+            yaw: yaw_deg.to_radians(),
+        },
+        acts_config::Obstacle::Sphere { center, radius } => Obstacle::Sphere {
+            center: Vector3::from(*center),
+            radius: *radius,
+        },
+        acts_config::Obstacle::Capsule { a, b, radius } => Obstacle::Capsule {
+            a: Vector3::from(*a),
+            b: Vector3::from(*b),
+            radius: *radius,
+        },
+    }
+}
+
+impl Generator {
+    pub fn from_config(cfg: &Config) -> Result<Self, String> {
+        let g = &cfg.generator;
+        let l = &cfg.limits;
+        let dt = cfg.plant.dt;
+        let formation = Formation::from_config(cfg);
+        let m = formation.m;
+        let obstacles: Vec<Obstacle> = cfg.obstacles.iter().map(obstacle).collect();
+        let set = ObstacleSet::new(&obstacles).map_err(|e| e.to_string())?;
+        let shapes = SystemShapes::new(&SystemShapesParams {
+            payload_radius: g.payload_sphere_radius,
+            cable_spheres: g.cable_spheres as usize,
+            cable_radius: g.cable_sphere_radius,
+            uav_radius: cfg.system.uav.radius,
+            ..Default::default()
+        })
+        .map_err(|e| format!("generator shapes: {e}"))?;
+        let potential = Potential::new(PotentialParams {
+            gain: g.potential_gain,
+            delta_min: g.delta_min,
+            delta_max: g.delta_max,
+            u_max: g.potential_max,
+        })
+        .map_err(|e| format!("generator potential: {e}"))?;
+        let dib = Dib::new(DibParams {
+            m,
+            t_min: l.tension_min,
+            t_max: l.tension_max,
+            eps_trn: g.eps_trn,
+            eps_rot: g.eps_rot,
+            metric: if g.dib_metric == "lp" {
+                CapabilityMetric::BalancedLp
+            } else {
+                CapabilityMetric::ClosedForm
+            },
+            payload_mass: cfg.system.payload.mass,
+            ..Default::default()
+        })
+        .map_err(|e| format!("generator DIB: {e}"))?;
+        let p0 = Vector3::from(cfg.initial.position);
+        let rpy0 = Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians);
+        let position = ReferenceShaper::new(
+            ShaperParams {
+                dt,
+                tau: g.shaping_time_constant_s,
+                k_r: g.shaping_gain,
+                v_max: l.velocity_max,
+                a_max: l.acceleration_max,
+            },
+            p0,
+        )
+        .map_err(|e| format!("generator translation shaping: {e}"))?;
+        let attitude = ReferenceShaper::new(
+            ShaperParams {
+                dt,
+                tau: g.shaping_time_constant_s,
+                k_r: g.shaping_gain,
+                v_max: l.angular_velocity_max,
+                a_max: l.angular_acceleration_max,
+            },
+            rpy0,
+        )
+        .map_err(|e| format!("generator rotation shaping: {e}"))?;
+        let ep = ElevationParams {
+            dt,
+            tau: g.shaping_time_constant_s,
+            k_eta: g.shaping_gain,
+            eta_min: l.elevation_min_deg.to_radians(),
+            eta_max: l.elevation_max_deg.to_radians(),
+            rate_max: l.elevation_rate_max,
+            accel_max: l.elevation_acceleration_max,
+        };
+        let mut elevation = [ElevationShaper::new(ep, formation.elevation[0])
+            .map_err(|e| format!("generator elevation shaping: {e}"))?;
+            MAX_CABLES];
+        for i in 0..m {
+            elevation[i] = ElevationShaper::new(ep, formation.elevation[i])
+                .map_err(|e| format!("generator elevation shaping, cable {i}: {e}"))?;
+        }
+        let internal = InternalMotions::from_formation(
+            InternalParams {
+                k_eta: g.k_eta,
+                k_alpha: g.k_alpha,
+                dt,
+                derivative_time_constant: g.derivative_time_constant_s,
+                ..Default::default()
+            },
+            &formation,
+            &rotation_from_rpy(&rpy0),
+        )
+        .map_err(|e| format!("generator internal motions: {e:?}"))?;
+        Ok(Self {
+            m,
+            formation,
+            avoidance: ObstacleAvoidance::new(set, shapes, potential),
+            dib,
+            position,
+            attitude,
+            elevation,
+            internal,
+            anchors: AnchorReferences::default(),
+            clearance: Clearance::default(),
+        })
+    }
+
+    /// One cycle: the operator command in, the reference (with diagnostics) out.
+    pub fn step(&mut self, cmd: &HapticCommand, out: &mut Reference) -> Result<(), String> {
+        let m = self.m;
+        let f = &self.formation;
+        // The reference configuration this cycle starts from.
+        let p = self.position.position();
+        let rpy = self.attitude.position();
+        let r = rotation_from_rpy(&rpy);
+        let n_ref: [Vector3<f64>; MAX_CABLES] = {
+            let mut n = [Vector3::zeros(); MAX_CABLES];
+            n[..m].copy_from_slice(self.internal.n_ref());
+            n
+        };
+        let mut b = [Vector3::zeros(); MAX_CABLES];
+        let mut n_des = [Vector3::zeros(); MAX_CABLES];
+        for i in 0..m {
+            b[i] = r * f.pb[i];
+            n_des[i] = r * direction_from_angles(self.elevation[i].elevation(), f.azimuth[i]);
+        }
+
+        // Inputs: the operator (4.1.1) and the obstacles (Eqs. 27-28).
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let ok = finite(&cmd.velocity) && finite(&cmd.rpy_rate) && cmd.elevation_rate.is_finite();
+        let p_dot_hmn = if ok {
+            Vector3::from(cmd.velocity)
+        } else {
+            Vector3::zeros()
+        };
+        let rpy_rate_hmn = if ok {
+            Vector3::from(cmd.rpy_rate)
+        } else {
+            Vector3::zeros()
+        };
+        let eta_rate_hmn = if ok { cmd.elevation_rate } else { 0.0 };
+        let omega_hmn = world_rates_from_rpy_rates(&rpy, &rpy_rate_hmn);
+        let obs = self
+            .avoidance
+            .compute(&p, &r, &f.pb[..m], &n_ref[..m], &f.rho[..m])
+            .map_err(|e| format!("obstacle inputs: {e:?}"))?;
+        self.clearance = obs.clearance;
+
+        // DIB (Eqs. 31-34) on N_ref against N_des.
+        let a_ref = wrench_matrix(&n_ref[..m], &b[..m]).map_err(|e| format!("{e:?}"))?;
+        let a_des = wrench_matrix(&n_des[..m], &b[..m]).map_err(|e| format!("{e:?}"))?;
+        let d = self.dib.step(&DibInput {
+            p_dot_hmn,
+            p_dot_obs: obs.p_dot_obs,
+            omega_hmn,
+            a_ref: &a_ref,
+            a_des: &a_des,
+        });
+        // The rotation channel is shaped in roll-pitch-yaw rates: pass or block the operator's.
+        let rpy_rate_dib = if d.rot.active {
+            Vector3::zeros()
+        } else {
+            rpy_rate_hmn
+        };
+
+        // Input shaping (App. A).
+        let sp = self.position.step(&d.trn.velocity);
+        let sa = self.attitude.step(&rpy_rate_dib);
+        let omega = world_rates_from_rpy_rates(&sa.x, &sa.v);
+        let omega_dot = world_acceleration_from_rpy(&sa.x, &sa.v, &sa.a);
+        let payload = PayloadMotion {
+            p: sp.x,
+            r: rotation_from_rpy(&sa.x),
+            twist: Vector6::new(sp.v.x, sp.v.y, sp.v.z, omega.x, omega.y, omega.z),
+            accel: Vector6::new(
+                sp.a.x,
+                sp.a.y,
+                sp.a.z,
+                omega_dot.x,
+                omega_dot.y,
+                omega_dot.z,
+            ),
+        };
+        let mut setpoints = [ElevationSetpoint::default(); MAX_CABLES];
+        for i in 0..m {
+            let e = self.elevation[i].step(eta_rate_hmn);
+            setpoints[i] = ElevationSetpoint {
+                eta: e.eta,
+                eta_dot: e.eta_dot,
+                eta_ddot: e.eta_ddot,
+            };
+        }
+
+        // Internal motions (Eqs. 29-30) and the anchors (Eq. 2, Prop. 1).
+        let cables = self
+            .internal
+            .step(&crate::internal::InternalInputs {
+                payload: &payload,
+                elevation: &setpoints[..m],
+                omega_obs: &obs.omega_obs[..m],
+            })
+            .map_err(|e| format!("internal motions: {e:?}"))?;
+        anchor_references_from(&payload, &f.pb[..m], &f.rho[..m], cables, &mut self.anchors)
+            .map_err(|e| format!("anchor references: {e:?}"))?;
+
+        out.position = sp.x.into();
+        out.rpy = sa.x.into();
+        out.velocity = sp.v.into();
+        out.angular_velocity = omega.into();
+        out.acceleration = sp.a.into();
+        out.angular_acceleration = omega_dot.into();
+        self.anchors.write_to(out);
+        cables.write_diagnostics(&mut out.diag);
+        let g = &mut out.diag;
+        g.human_velocity = p_dot_hmn.into();
+        g.obstacle_velocity = obs.p_dot_obs.into();
+        g.dib_velocity = d.trn.velocity.into();
+        g.human_angular_velocity = omega_hmn.into();
+        g.dib_angular_velocity = d.rot.velocity.into();
+        g.dib_ratio_trn = d.trn.ratio;
+        g.dib_ratio_rot = d.rot.ratio;
+        g.dib_active_trn = d.trn.active as u32;
+        g.dib_active_rot = d.rot.active as u32;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cmd(v: [f64; 3]) -> HapticCommand {
+        HapticCommand {
+            velocity: v,
+            device_ok: 1,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn no_input_and_no_obstacle_gives_the_hover_reference() {
+        let cfg = Config::default();
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let hover = crate::hover::HoverReference::new(
+            Formation::from_config(&cfg),
+            Vector3::from(cfg.initial.position),
+            Vector3::zeros(),
+        );
+        let mut a = Reference::default();
+        let mut h = Reference::default();
+        hover.fill(&mut h);
+        for _ in 0..2000 {
+            g.step(&cmd([0.0; 3]), &mut a).unwrap();
+        }
+        for i in 0..8 {
+            for k in 0..3 {
+                assert!((a.anchor[i][k] - h.anchor[i][k]).abs() < 1e-9);
+            }
+        }
+        assert_eq!(a.diag.dib_active_trn, 0);
+        assert_eq!(a.diag.dib_ratio_trn, 1.0);
+    }
+
+    #[test]
+    fn a_push_moves_the_reference_within_the_shaping_bounds() {
+        let cfg = Config::default();
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let mut r = Reference::default();
+        for _ in 0..5000 {
+            g.step(&cmd([0.5, 0.0, 0.0]), &mut r).unwrap();
+            let v = Vector3::from(r.velocity).norm();
+            assert!(v <= cfg.limits.velocity_max + 1e-12);
+        }
+        // 5 s at up to 0.5 m/s after a shaped start: moved, not more than 2.5 m.
+        assert!(
+            r.position[0] > 1.5 && r.position[0] < 2.5,
+            "{:?}",
+            r.position
+        );
+        // Loop closure of Eq. 1 for every anchor.
+        let rm = rotation_from_rpy(&Vector3::from(r.rpy));
+        let f = Formation::from_config(&cfg);
+        for i in 0..8 {
+            let l = Vector3::from(r.anchor[i]) - Vector3::from(r.position) - rm * f.pb[i];
+            assert!((l.norm() - f.rho[i]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn a_wall_ahead_stops_the_push() {
+        let mut cfg = Config::default();
+        // Wall face at x = 3.5 m, the UAVs reach it first (formation radius ~1.9 m).
+        cfg.obstacles.push(acts_config::Obstacle::Cuboid {
+            center: [4.5, 0.0, 3.0],
+            half_extents: [1.0, 6.0, 4.0],
+            yaw_deg: 0.0,
+        });
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let mut r = Reference::default();
+        let mut blocked = false;
+        for _ in 0..30_000 {
+            g.step(&cmd([0.3, 0.0, 0.0]), &mut r).unwrap();
+            blocked |= r.diag.dib_active_trn != 0;
+        }
+        assert!(
+            g.clearance.cables_and_uavs() >= cfg.generator.delta_min,
+            "{:?}",
+            g.clearance
+        );
+        assert!(
+            r.position[0] < 3.5 - 0.3,
+            "payload ran into the wall: {:?}",
+            r.position
+        );
+        assert!(
+            blocked || Vector3::from(r.diag.obstacle_velocity).norm() > 0.0,
+            "neither the DIB nor the obstacle input acted"
+        );
+    }
+}
