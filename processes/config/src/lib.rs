@@ -426,6 +426,12 @@ pub enum Obstacle {
         b: [f64; 3],
         radius: f64,
     },
+    /// Triangle mesh (walls, floors, terrain): vertices (m) and triangles as vertex indices.
+    /// A closed mesh is a solid; an open one a two-sided surface.
+    TriMesh {
+        vertices: Vec<[f64; 3]>,
+        indices: Vec<[u32; 3]>,
+    },
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -899,6 +905,22 @@ impl Config {
                     all_finite(&format!("{f}.b"), b)?;
                     positive(&format!("{f}.radius"), *radius)?;
                 }
+                Obstacle::TriMesh { vertices, indices } => {
+                    for (k, v) in vertices.iter().enumerate() {
+                        all_finite(&format!("{f}.vertices[{k}]"), v)?;
+                    }
+                    if indices.is_empty() {
+                        return Err(err(format!("{f}.indices"), "no triangle given"));
+                    }
+                    for (k, t) in indices.iter().enumerate() {
+                        if let Some(bad) = t.iter().find(|&&i| i as usize >= vertices.len()) {
+                            return Err(err(
+                                format!("{f}.indices[{k}]"),
+                                format!("{bad} is not a vertex index (0..{})", vertices.len()),
+                            ));
+                        }
+                    }
+                }
             }
         }
 
@@ -1230,6 +1252,16 @@ mod tests {
                 assert!((a[k] - b[k]).abs() < 1e-4);
             }
         }
+    }
+
+    #[test]
+    fn trimesh_indices_are_checked() {
+        let e = Config::parse(
+            "[[obstacles]]\nshape = \"tri_mesh\"\nvertices = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]\nindices = [[0, 1, 3]]\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "obstacles[0].indices[0]");
+        assert!(e.message.contains('3'), "{e}");
     }
 
     #[test]

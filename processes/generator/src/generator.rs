@@ -58,6 +58,10 @@ fn obstacle(o: &acts_config::Obstacle) -> Obstacle {
             b: Vector3::from(*b),
             radius: *radius,
         },
+        acts_config::Obstacle::TriMesh { vertices, indices } => Obstacle::TriMesh {
+            vertices: vertices.clone(),
+            indices: indices.clone(),
+        },
     }
 }
 

@@ -10,7 +10,7 @@
 use nalgebra::{Isometry3, Vector3};
 use rapier3d_f64::math::Pose;
 use rapier3d_f64::parry::query;
-use rapier3d_f64::parry::shape::{Ball, Capsule, Cuboid, Segment, Shape};
+use rapier3d_f64::parry::shape::{Ball, Capsule, Cuboid, Segment, Shape, TriMesh};
 
 use crate::conv::{iso_to_r, pose_to_r, vec_to_r};
 use crate::error::PlantError;
@@ -18,7 +18,7 @@ use crate::params::{MAX_UAVS, check_finite, check_pos, check_vec_finite, check_v
 use crate::state::PlantState;
 
 /// One obstacle.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Obstacle {
     /// Box with the given half extents, placed by `pose` (box frame to world).
     Cuboid {
@@ -42,6 +42,11 @@ pub enum Obstacle {
         b: Vector3<f64>,
         /// Radius (m).
         radius: f64,
+    },
+    /// Triangle mesh (walls, floors, terrain), vertices in world frame (m).
+    TriMesh {
+        vertices: Vec<Vector3<f64>>,
+        indices: Vec<[u32; 3]>,
     },
 }
 
@@ -68,6 +73,28 @@ impl Obstacle {
                 check_vec_finite(&f("b"), b)?;
                 check_pos(&f("radius"), *radius)
             }
+            Obstacle::TriMesh { vertices, indices } => {
+                for (k, v) in vertices.iter().enumerate() {
+                    check_vec_finite(&f(&format!("vertices[{k}]")), v)?;
+                }
+                if indices.is_empty() {
+                    return Err(PlantError::param(
+                        &f("indices"),
+                        0usize,
+                        "at least one triangle",
+                    ));
+                }
+                for (k, t) in indices.iter().enumerate() {
+                    if let Some(&bad) = t.iter().find(|&&i| i as usize >= vertices.len()) {
+                        return Err(PlantError::param(
+                            &f(&format!("indices[{k}]")),
+                            bad as usize,
+                            "an index into vertices",
+                        ));
+                    }
+                }
+                Ok(())
+            }
         }
     }
 
@@ -86,16 +113,28 @@ impl Obstacle {
                 Pose::IDENTITY,
                 ObstacleShape::Capsule(Capsule::new(vec_to_r(a), vec_to_r(b), *radius)),
             ),
+            Obstacle::TriMesh { vertices, indices } => (
+                Pose::IDENTITY,
+                ObstacleShape::TriMesh(Box::new(
+                    TriMesh::new(vertices.iter().map(vec_to_r).collect(), indices.clone())
+                        // validate() ran first: the index buffer is consistent.
+                        .unwrap_or_else(|_| {
+                            TriMesh::new(vec![vec_to_r(&Vector3::zeros()); 3], vec![[0, 1, 2]])
+                                .expect("one degenerate triangle")
+                        }),
+                )),
+            ),
         }
     }
 }
 
 /// parry shape of an obstacle.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) enum ObstacleShape {
     Cuboid(Cuboid),
     Ball(Ball),
     Capsule(Capsule),
+    TriMesh(Box<TriMesh>),
 }
 
 impl ObstacleShape {
@@ -104,6 +143,7 @@ impl ObstacleShape {
             ObstacleShape::Cuboid(s) => s,
             ObstacleShape::Ball(s) => s,
             ObstacleShape::Capsule(s) => s,
+            ObstacleShape::TriMesh(s) => s.as_ref(),
         }
     }
 }

@@ -243,17 +243,22 @@ impl Plant {
 
         if physical {
             for o in &params.obstacles {
-                let col = match *o {
+                let col = match o {
                     Obstacle::Cuboid { half_extents, pose } => {
                         ColliderBuilder::cuboid(half_extents.x, half_extents.y, half_extents.z)
-                            .position(crate::conv::iso_to_r(&pose))
+                            .position(crate::conv::iso_to_r(pose))
                     }
                     Obstacle::Sphere { center, radius } => {
-                        ColliderBuilder::ball(radius).translation(vec_to_r(&center))
+                        ColliderBuilder::ball(*radius).translation(vec_to_r(center))
                     }
                     Obstacle::Capsule { a, b, radius } => {
-                        ColliderBuilder::capsule_from_endpoints(vec_to_r(&a), vec_to_r(&b), radius)
+                        ColliderBuilder::capsule_from_endpoints(vec_to_r(a), vec_to_r(b), *radius)
                     }
+                    Obstacle::TriMesh { vertices, indices } => ColliderBuilder::trimesh(
+                        vertices.iter().map(vec_to_r).collect(),
+                        indices.clone(),
+                    )
+                    .map_err(|_| PlantError::param("obstacles.trimesh", 0usize, "a valid mesh"))?,
                 };
                 world.insert_collider(col.collision_groups(obstacle_groups()), None);
             }

@@ -41,6 +41,10 @@ pub fn params(cfg: &Config) -> PlantParams {
                 b: Vector3::from(*b),
                 radius: *radius,
             },
+            acts_config::Obstacle::TriMesh { vertices, indices } => Obstacle::TriMesh {
+                vertices: vertices.iter().map(|v| Vector3::from(*v)).collect(),
+                indices: indices.clone(),
+            },
         })
         .collect();
     let n = &cfg.plant.noise;

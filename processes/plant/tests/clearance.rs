@@ -68,7 +68,7 @@ fn spheres_and_capsules() {
         center: Vector3::new(0.5, 0.0, 0.6),
         radius: 0.1,
     };
-    let c = plant_with(vec![sphere], 0.0).clearance();
+    let c = plant_with(vec![sphere.clone()], 0.0).clearance();
     assert!((c.cable[0] - 0.4).abs() < 1e-9, "{}", c.cable[0]);
     assert!((c.uav[0] - ((0.25f64 + 0.55 * 0.55).sqrt() - 0.35)).abs() < 1e-9);
     // Horizontal capsule of radius 0.05 along y at x = -1, z = 1.15: 0.7 m from the UAV sphere.
@@ -77,7 +77,7 @@ fn spheres_and_capsules() {
         b: Vector3::new(-1.0, 1.0, 1.15),
         radius: 0.05,
     };
-    let c = plant_with(vec![capsule], 0.0).clearance();
+    let c = plant_with(vec![capsule.clone()], 0.0).clearance();
     assert!((c.uav[0] - 0.7).abs() < 1e-9, "{}", c.uav[0]);
     // Cable top (0, 0, 1.1) to the axis point (-1, 0, 1.15), minus the radius.
     assert!((c.cable[0] - (1.0025f64.sqrt() - 0.05)).abs() < 1e-9);
@@ -154,4 +154,28 @@ fn payload_is_stopped_by_a_wall() {
     // Without physical obstacles it swings through the wall.
     let (front, _, _) = run(false);
     assert!(front > 0.6, "front = {front}");
+}
+
+/// A floor given as a triangle mesh: a sphere 1 m above it is 1 m - r away, and a mesh with an
+/// index past its vertices is rejected naming the triangle.
+#[test]
+fn triangle_mesh_floor_distance() {
+    let floor = Obstacle::TriMesh {
+        vertices: vec![
+            Vector3::new(-50.0, -50.0, 0.0),
+            Vector3::new(50.0, -50.0, 0.0),
+            Vector3::new(50.0, 50.0, 0.0),
+            Vector3::new(-50.0, 50.0, 0.0),
+        ],
+        indices: vec![[0, 1, 2], [0, 2, 3]],
+    };
+    let set = ObstacleSet::new(std::slice::from_ref(&floor)).unwrap();
+    let d = set.sphere_distance(&Vector3::new(1.0, 2.0, 1.0), 0.25);
+    assert!((d - 0.75).abs() < 1e-9, "{d}");
+    let bad = Obstacle::TriMesh {
+        vertices: vec![Vector3::zeros(); 3],
+        indices: vec![[0, 1, 3]],
+    };
+    let e = ObstacleSet::new(&[bad]).unwrap_err().to_string();
+    assert!(e.contains("obstacles[0].indices[0]"), "{e}");
 }
