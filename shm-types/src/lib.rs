@@ -72,8 +72,10 @@ pub struct HapticCommand {
     pub rpy_rate: [f64; 3],
     /// Commanded elevation rate P_eta_dot_hmn broadcast to all cables (rad/s).
     pub elevation_rate: f64,
-    /// Force rendered on the device (N), for the record.
+    /// Force rendered on the device (N, device axes), for the record.
     pub feedback_force: [f64; 3],
+    /// The same force in world axes (N): what the operator feels, comparable with `velocity`.
+    pub feedback_force_world: [f64; 3],
     /// 0 translation, 1 rotation (3-DoF devices switch between the two).
     pub mode: u32,
     /// Device button bit mask as read from the driver.

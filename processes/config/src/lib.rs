@@ -473,7 +473,8 @@ impl Disturbances {
 #[serde(deny_unknown_fields, default)]
 pub struct Haptic {
     /// Device driver: `script` (timed commands below, no device), `sim` (simulated device held
-    /// by the virtual operator) or `plugin` (a C-ABI shared library, see the README).
+    /// by the virtual operator), `plugin` (a C-ABI shared library, see the README) or `replay`
+    /// (the operator commands of a recorded session).
     pub driver: String,
     /// Timed operator commands (script driver); each holds until the next. Empty: no input.
     pub script: Vec<ScriptStep>,
@@ -482,6 +483,9 @@ pub struct Haptic {
     /// Plugin driver: path of the shared library and the argument string passed to its open().
     pub plugin_path: String,
     pub plugin_args: String,
+    /// Replay driver: the session recording (MCAP) whose operator commands are played back,
+    /// tick by tick.
+    pub replay_path: String,
     /// Eq. 46 scaling: (m/s) per m of device travel, (rad/s) per m; dead band (m).
     pub translation_scale: f64,
     pub rotation_scale: f64,
@@ -506,6 +510,7 @@ impl Default for Haptic {
             stale_ms: 20.0,
             plugin_path: String::new(),
             plugin_args: String::new(),
+            replay_path: String::new(),
             translation_scale: 10.0,
             rotation_scale: 4.0,
             dead_band_m: 0.003,
@@ -936,10 +941,19 @@ impl Config {
         non_negative("disturbances.gap_s", d.gap_s)?;
 
         let h = &self.haptic;
-        if !matches!(h.driver.as_str(), "script" | "sim" | "plugin") {
+        if !matches!(h.driver.as_str(), "script" | "sim" | "plugin" | "replay") {
             return Err(err(
                 "haptic.driver",
-                format!("unknown driver {:?} (script, sim, plugin)", h.driver),
+                format!(
+                    "unknown driver {:?} (script, sim, plugin, replay)",
+                    h.driver
+                ),
+            ));
+        }
+        if h.driver == "replay" && h.replay_path.trim().is_empty() {
+            return Err(err(
+                "haptic.replay_path",
+                "the replay driver needs a recording",
             ));
         }
         if h.driver == "plugin" && h.plugin_path.trim().is_empty() {

@@ -103,6 +103,34 @@ fn device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
     Ok(d)
 }
 
+/// The operator commands of a recording, indexed by the tick they were issued at.
+fn recorded_commands(path: &str) -> Result<Vec<Option<HapticCommand>>, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
+    let mut cmds: Vec<Option<HapticCommand>> = Vec::new();
+    let contents = acts_monitor::recording::read(&bytes, |item| {
+        if let acts_monitor::recording::Item::Command(h, c) = item {
+            let k = h.tick as usize;
+            if cmds.len() <= k {
+                cmds.resize(k + 1, None);
+            }
+            cmds[k] = Some(*c);
+        }
+    });
+    if let Some(e) = contents.error {
+        tracing::warn!("replay: {e}; replaying what was read");
+    }
+    if cmds.is_empty() {
+        return Err(format!(
+            "haptic.replay_path {path:?}: the recording has no operator command"
+        ));
+    }
+    tracing::info!(
+        ticks = cmds.len(),
+        "replaying the operator commands of {path}"
+    );
+    Ok(cmds)
+}
+
 fn run(args: Args) -> Result<(), String> {
     let p = Process::start("haptic", args, true)?;
     let cfg = &p.config;
@@ -115,17 +143,22 @@ fn run(args: Args) -> Result<(), String> {
     // The script driver has no device: its force is what Eq. 47 would render, for the record.
     let mut script =
         (cfg.haptic.driver == "script").then(|| ScriptDriver::new(cfg.haptic.script.clone()));
+    let replay = match cfg.haptic.driver.as_str() {
+        "replay" => Some(recorded_commands(&cfg.haptic.replay_path)?),
+        _ => None,
+    };
     let script_feedback =
         ForceFeedback::new(feedback(cfg)).map_err(|e| format!("haptic feedback: {e}"))?;
-    let mut device = match script {
-        Some(_) => None,
-        None => Some(
+    let mut device = match (&script, &replay) {
+        (Some(_), _) | (_, Some(_)) => None,
+        _ => Some(
             HapticLoop::new(device(cfg)?, mapping(cfg), feedback(cfg), safety(cfg))
                 .map_err(|e| format!("haptic loop: {e}"))?,
         ),
     };
     p.barrier(&[&out, &stats], &[&state])?;
 
+    let axes = mapping(cfg).axes;
     let dt = cfg.plant.dt;
     let stale_ns = (cfg.haptic.stale_ms * 1e6) as u64;
     let mut lp = p.cycle_loop(p.timed_or(&state, false), vec![&state], stats);
@@ -155,7 +188,10 @@ fn run(args: Args) -> Result<(), String> {
         let stale = p.args.mode == Mode::Realtime
             && header.is_none_or(|h| c.wake_ns.saturating_sub(h.publish_ns) > stale_ns);
         let mut fault = false;
-        let cmd = if let Some(s) = script.as_mut() {
+        let cmd = if let Some(r) = replay.as_ref() {
+            // The recorded command of this tick, as it was; none recorded: no input.
+            r.get(tick as usize).copied().flatten().unwrap_or_default()
+        } else if let Some(s) = script.as_mut() {
             let t = match p.args.mode {
                 Mode::Lockstep => tick as f64 * dt,
                 Mode::Realtime => (c.wake_ns - start_ns) as f64 * 1e-9,
@@ -164,6 +200,7 @@ fn run(args: Args) -> Result<(), String> {
             let measured = state.with(|x, _| MeasuredPayload::from_system(&x.measured));
             let f = script_feedback.eq47(&cmd, measured.as_ref(), &Vector3::zeros());
             cmd.feedback_force = f.into();
+            cmd.feedback_force_world = (axes * f).into();
             cmd
         } else if let Some(d) = device.as_mut() {
             let o = state
@@ -176,7 +213,9 @@ fn run(args: Args) -> Result<(), String> {
                     tracing::warn!(tick, fault = ?o.fault, count = faults_logged, "driver fault: zero command and force");
                 }
             }
-            o.command
+            let mut cmd = o.command;
+            cmd.feedback_force_world = (axes * o.force).into();
+            cmd
         } else {
             HapticCommand::default()
         };

@@ -46,6 +46,30 @@ struct Args {
     /// No progress bar (logs only).
     #[arg(long)]
     quiet: bool,
+    /// Re-run a recorded session: its config and its operator commands, tick by tick
+    /// (lockstep reproduces it exactly). Overrides --config.
+    #[arg(long, value_name = "RECORDING")]
+    replay: Option<PathBuf>,
+}
+
+/// The config of a recording, set up to replay its operator commands.
+fn replay_config(recording: &Path, out: &Path) -> Result<PathBuf, String> {
+    let bytes =
+        std::fs::read(recording).map_err(|e| format!("--replay {}: {e}", recording.display()))?;
+    let text = acts_monitor::recording::head(&bytes)
+        .config_text()
+        .ok_or_else(|| format!("--replay {}: no config recorded in it", recording.display()))?;
+    let mut cfg = acts_config::Config::parse(&text)
+        .map_err(|e| format!("--replay {}: recorded config: {e}", recording.display()))?;
+    let abs = std::fs::canonicalize(recording)
+        .map_err(|e| format!("--replay {}: {e}", recording.display()))?;
+    cfg.haptic.driver = "replay".into();
+    cfg.haptic.replay_path = abs.display().to_string();
+    std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;
+    let path = out.join("replay.toml");
+    let toml = toml::to_string(&cfg).map_err(|e| format!("replay config: {e}"))?;
+    std::fs::write(&path, toml).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
 }
 
 struct Proc {
@@ -119,7 +143,14 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: Args) -> Result<ExitCode, String> {
+fn run(mut args: Args) -> Result<ExitCode, String> {
+    if let Some(rec) = args.replay.clone() {
+        let out = args
+            .out
+            .get_or_insert_with(|| PathBuf::from(format!("runs/replay-{}", std::process::id())))
+            .clone();
+        args.config = replay_config(&rec, &out)?;
+    }
     let cfg = acts_config::Config::load(&args.config).map_err(|e| e.to_string())?;
     let duration = match args.duration {
         Some(d) if !(d.is_finite() && d > 0.0) => {

@@ -1,5 +1,18 @@
 //! The monitor: collects every process's statistics and the plant's ground truth, measures the
-//! machine floor and writes the session report. Not a real-time process.
+//! machine floor, records the session and serves its live view, and writes the session report.
+//! Not a real-time process: it is the only one that does file or socket I/O.
+//!
+//! - [`codec`]: the samples as CDR messages with ros2msg schemas (the recording's encoding).
+//! - [`recording`]: what `DIR/session.mcap` holds, and a reader for it.
+//! - [`recorder`]: writes the recording and serves the live view (Foxglove SDK).
+//! - [`scene`], [`geometry`]: the 3D scene of a state.
+//! - [`session`], [`outcome`], [`report`]: what the report is computed from, and the report.
 
+pub mod codec;
+pub mod geometry;
 pub mod outcome;
+pub mod recorder;
+pub mod recording;
 pub mod report;
+pub mod scene;
+pub mod session;

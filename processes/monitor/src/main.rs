@@ -1,19 +1,23 @@
-//! acts-monitor: reads every service, measures the machine floor, writes the report.
+//! acts-monitor: reads every service, measures the machine floor, records the session, serves
+//! the live view and writes the report.
 
 use acts_kit::clock::{PeriodicTimer, now_ns};
 use acts_kit::stats::Hist;
 use acts_kit::{Args, Input, InputPort, Process};
-use acts_monitor::outcome::Outcome;
+use acts_monitor::codec::FloorSample;
+use acts_monitor::recorder::{self, Recorder};
+use acts_monitor::recording;
 use acts_monitor::report::{self, ReportInput};
-use acts_shm_types::{
-    Actuation, CycleStats, HapticCommand, Header, PlantState, Reference, service,
-};
+use acts_monitor::session::SessionTally;
+use acts_shm_types::{Actuation, CycleStats, HapticCommand, PlantState, Reference, service};
+use serde_json::Value;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 const BUFFER: usize = 1024;
@@ -22,30 +26,64 @@ fn main() -> ExitCode {
     acts_kit::main_with("monitor", run)
 }
 
-/// Counts samples and the ones lost in transit (gaps in the publisher's sequence).
-#[derive(Default)]
-struct SeqTrack {
-    seen: u64,
-    lost: u64,
-    last: Option<u64>,
-}
-
-impl SeqTrack {
-    fn see(&mut self, h: &Header) {
-        self.seen += 1;
-        if let Some(l) = self.last
-            && h.seq > l + 1
-        {
-            self.lost += h.seq - l - 1;
-        }
-        self.last = Some(h.seq);
-    }
-}
-
 fn write_atomic(path: &Path, text: &str) -> Result<(), String> {
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, text).map_err(|e| format!("write {}: {e}", tmp.display()))?;
     std::fs::rename(&tmp, path).map_err(|e| format!("rename to {}: {e}", path.display()))
+}
+
+/// CPU model, cores and kernel of this machine, for the record.
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    format!("{cpu}, {cores} cores, Linux {}", kernel.trim())
+}
+
+/// The report's `meta` and the recording's `acts.session` metadata (the same, as strings).
+fn session_meta(p: &Process, t0_unix_ns: u64) -> (Value, BTreeMap<String, String>) {
+    let cfg = &p.config;
+    let meta = serde_json::json!({
+        "session": p.args.session,
+        "scenario": cfg.scenario,
+        "config": p.args.config.display().to_string(),
+        "config_hash": cfg.hash_hex(),
+        "seed": cfg.seed,
+        "git_revision": std::env::var("ACTS_GIT_REV").unwrap_or_default(),
+        "host": std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default().trim(),
+        "machine": machine(),
+        "start_unix_s": std::env::var("ACTS_START_UNIX_S").ok().and_then(|s| s.parse::<u64>().ok()),
+        "recording_start_unix_ns": t0_unix_ns,
+        "driver": cfg.haptic.driver,
+        "mode": p.args.mode.as_str(),
+        "duration_s": cfg.duration_s,
+        "dt_s": cfg.plant.dt,
+        "live_port": cfg.monitor.live_port,
+    });
+    let mut m: BTreeMap<String, String> = meta
+        .as_object()
+        .into_iter()
+        .flatten()
+        .map(|(k, v)| {
+            let s = match v {
+                Value::String(s) => s.clone(),
+                Value::Null => String::new(),
+                other => other.to_string(),
+            };
+            (k.clone(), s)
+        })
+        .collect();
+    m.insert("format".into(), recording::FORMAT.into());
+    m.insert("meta_json".into(), meta.to_string());
+    (meta, m)
 }
 
 fn run(args: Args) -> Result<(), String> {
@@ -70,76 +108,126 @@ fn run(args: Args) -> Result<(), String> {
         })
         .collect::<Result<_, _>>()?;
 
+    let t0_unix_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    let (meta, meta_strings) = session_meta(&p, t0_unix_ns);
+    let mon = &cfg.monitor;
+    let recording_on = mon.record;
+    let mut rec = if recording_on || mon.live_port.is_some() {
+        let r = Recorder::start(
+            recorder::Options {
+                path: recording_on.then(|| out_dir.join(recording::FILE_NAME)),
+                live_port: mon.live_port,
+                scene_hz: mon.scene_hz,
+                dt: cfg.plant.dt,
+                t0_unix_ns,
+            },
+            cfg,
+            &acts_kit::topology::PROCESSES,
+            &meta_strings,
+        )?;
+        if let Some(port) = r.live_port() {
+            tracing::info!("live view: ws://127.0.0.1:{port} (Foxglove: open connection)");
+        }
+        Some(r)
+    } else {
+        None
+    };
+
     // The machine floor: a bare 1 kHz absolute-deadline timer with the timed loops' options.
+    // Its samples go to the recording through a channel (the thread never touches a file).
     let floor_stop = Arc::new(AtomicBool::new(false));
+    let (floor_tx, floor_rx) = mpsc::channel::<FloorSample>();
     let floor = {
         let stop = floor_stop.clone();
         let rt = cfg.realtime.clone();
         let realtime = p.args.mode == acts_kit::Mode::Realtime;
+        let send = rec.is_some();
         std::thread::Builder::new()
             .name("machine-floor".into())
             .spawn(move || {
                 let _g = realtime.then(|| acts_kit::rt::apply(&rt, true));
                 let mut h = Hist::new();
                 let mut t = PeriodicTimer::new(1_000_000, (rt.spin_us * 1e3) as u64);
+                let mut seq = 0;
                 while !stop.load(Ordering::Relaxed) {
                     let release = t.wait();
-                    h.record_ns(now_ns().saturating_sub(release));
+                    let lateness = now_ns().saturating_sub(release);
+                    h.record_ns(lateness);
+                    if send {
+                        let _ = floor_tx.send(FloorSample {
+                            seq,
+                            release_ns: release,
+                            lateness_ns: lateness,
+                        });
+                    }
+                    seq += 1;
                 }
                 h
             })
             .map_err(|e| format!("machine floor thread: {e}"))?
     };
 
-    let mut outcome = Outcome::new(cfg);
-    let mut finals: BTreeMap<String, CycleStats> = BTreeMap::new();
-    let mut latest: BTreeMap<String, CycleStats> = BTreeMap::new();
-    let mut tracks: BTreeMap<&str, SeqTrack> = BTreeMap::new();
-    let mut infeasible = 0u64;
+    let mut tally = SessionTally::new(cfg);
     let mut end_seen: Option<Instant> = None;
     let mut shutdown_at: Option<Instant> = None;
     let mut last_progress = Instant::now();
     let duration = cfg.duration_s;
-    let mut sim_time = 0.0;
     let mut stdout = std::io::stdout();
     let ended;
     loop {
+        // Statistics first: a process sends its final ones after its last sample, so whatever
+        // final is seen here, the data drained below holds everything sent before it.
+        for (name, input) in &stats {
+            input.drain(|st, h| {
+                tally.on_stats(name, st);
+                if let Some(r) = &mut rec {
+                    r.stats(name, h, st);
+                }
+            })?;
+        }
         state
             .drain(|st, h| {
-                tracks.entry("plant_state").or_default().see(h);
-                outcome.on_state(h.tick, st);
-                sim_time = st.time_s;
+                tally.on_state(h, st);
+                if let Some(r) = &mut rec {
+                    r.state(h, st);
+                }
                 if h.is_end() && end_seen.is_none() {
                     end_seen = Some(Instant::now());
                 }
             })
             .map_err(|e| format!("monitor: {e}"))?;
         reference.drain(|r, h| {
-            tracks.entry("reference").or_default().see(h);
-            outcome.on_reference(h.tick, r);
+            tally.on_reference(h, r);
+            if let Some(rc) = &mut rec {
+                rc.reference(h, r);
+            }
         })?;
         command.drain(|c, h| {
-            tracks.entry("haptic_command").or_default().see(h);
-            outcome.on_feedback(&c.feedback_force);
+            tally.on_command(h, c);
+            if let Some(r) = &mut rec {
+                r.command(h, c);
+            }
         })?;
         actuation.drain(|a, h| {
-            tracks.entry("actuation").or_default().see(h);
-            infeasible = infeasible.max(a.infeasible_count);
+            tally.on_actuation(h, a);
+            if let Some(r) = &mut rec {
+                r.actuation(h, a);
+            }
         })?;
-        for (name, input) in &stats {
-            input.drain(|st, _| {
-                latest.insert(name.to_string(), *st);
-                if st.final_ != 0 {
-                    finals.insert(name.to_string(), *st);
-                }
-            })?;
+        if let Some(r) = &mut rec {
+            for f in floor_rx.try_iter() {
+                r.floor(&f);
+            }
+            r.flush_if_due();
         }
         if last_progress.elapsed() > Duration::from_millis(250) {
             last_progress = Instant::now();
-            let _ = writeln!(stdout, "progress {sim_time:.3} {duration:.3}");
+            let _ = writeln!(stdout, "progress {:.3} {duration:.3}", tally.sim_time);
             let _ = stdout.flush();
         }
-        let all_final = finals.len() == acts_kit::topology::PROCESSES.len();
+        let all_final = tally.finals.len() == acts_kit::topology::PROCESSES.len();
         if all_final {
             ended = if shutdown_at.is_some() {
                 "interrupted"
@@ -168,27 +256,20 @@ fn run(args: Args) -> Result<(), String> {
     }
     floor_stop.store(true, Ordering::Relaxed);
     let floor = floor.join().map_err(|_| "machine floor thread panicked")?;
-    outcome.finish();
+    let (finals, samples) = tally.finish();
 
-    // Processes that never sent a final snapshot keep their last periodic one.
-    for (k, v) in latest {
-        finals.entry(k).or_insert(v);
-    }
-    let samples: BTreeMap<String, u64> = tracks
-        .iter()
-        .flat_map(|(k, t)| [(k.to_string(), t.seen), (format!("{k}_lost"), t.lost)])
-        .collect();
-    let meta = serde_json::json!({
-        "session": p.args.session,
-        "config": p.args.config.display().to_string(),
-        "config_hash": cfg.hash_hex(),
-        "seed": cfg.seed,
-        "git_revision": std::env::var("ACTS_GIT_REV").unwrap_or_default(),
-        "host": std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default().trim(),
-        "start_unix_s": std::env::var("ACTS_START_UNIX_S").ok().and_then(|s| s.parse::<u64>().ok()),
-        "driver": cfg.haptic.driver,
-        "mode": p.args.mode.as_str(),
-    });
+    let recording = match rec.take() {
+        Some(mut r) => {
+            // Every floor sample the histogram holds is in the recording too.
+            for f in floor_rx.try_iter() {
+                r.floor(&f);
+            }
+            let end = BTreeMap::from([("ended".to_string(), ended.to_string())]);
+            r.finish(end)
+        }
+        None => serde_json::json!({ "enabled": false }),
+    };
+    let outcome = &tally.outcome;
     let input = ReportInput {
         scenario: &cfg.scenario,
         mode: p.args.mode.as_str(),
@@ -196,11 +277,12 @@ fn run(args: Args) -> Result<(), String> {
         uavs: cfg.uavs(),
         stats: &finals,
         machine_floor: floor.percentiles_us(),
-        outcome: &outcome,
-        infeasible_tensions: infeasible,
+        outcome,
+        infeasible_tensions: tally.infeasible,
         samples_seen: &samples,
         meta,
         ended,
+        recording,
     };
     let json = report::to_json(&input);
     let text = report::to_text(&json);

@@ -8,10 +8,16 @@ use acts_config::Config;
 use acts_shm_types::{PlantState, Reference};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-const RING: usize = 512;
+/// Ticks kept until the other stream catches up: more than the two subscriber buffers
+/// (1024 each) can hold, so matching never depends on how the monitor was scheduled.
+const RING: usize = 4096;
 
 /// Ground truth of one tick kept until its reference arrives: tick, position, orientation.
 type TickPose = (u64, Vector3<f64>, UnitQuaternion<f64>);
+/// Operator command of one tick: tick, commanded velocity, felt force (world), elevation rate.
+type TickCommand = (u64, Vector3<f64>, Vector3<f64>, f64);
+/// Reference of one tick: tick, position, orientation, translation DIB active.
+type TickRef = (u64, Vector3<f64>, UnitQuaternion<f64>, bool);
 
 /// Deviation figures of one disturbance phase (section 5.2).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -41,6 +47,15 @@ pub struct Outcome {
     settle_deg: f64,
     settle_time: f64,
     ring: Vec<Option<TickPose>>,
+    commands: Vec<Option<TickCommand>>,
+    refs: Vec<Option<TickRef>>,
+    /// Time the operator held "shrink" (elevation rate > 0) and "open" (< 0), s.
+    pub shrink_s: f64,
+    pub open_s: f64,
+    /// While the DIB blocked a translation push: mean felt force along the push (N; negative
+    /// means it opposes the push, the sign the paper shows in Fig. 13a) and the ticks counted.
+    feedback_along_push_sum: f64,
+    pub feedback_along_push_ticks: u64,
     pub ticks: u64,
     pub tracked: u64,
     sum_sq: f64,
@@ -98,6 +113,12 @@ impl Outcome {
             settle_deg: cfg.monitor.settle_orientation_deg,
             settle_time: cfg.monitor.settle_time_s,
             ring: vec![None; RING],
+            commands: vec![None; RING],
+            refs: vec![None; RING],
+            shrink_s: 0.0,
+            open_s: 0.0,
+            feedback_along_push_sum: 0.0,
+            feedback_along_push_ticks: 0,
             ticks: 0,
             tracked: 0,
             sum_sq: 0.0,
@@ -169,7 +190,13 @@ impl Outcome {
         if self.time_to_goal_s.is_none() && self.at_goal(&p, &q) {
             self.time_to_goal_s = Some(s.time_s);
         }
-        self.ring[(tick as usize) % RING] = Some((tick, p, q));
+        let slot = (tick as usize) % RING;
+        self.ring[slot] = Some((tick, p, q));
+        if let Some((k, p_ref, q_ref, _)) = self.refs[slot]
+            && k == tick
+        {
+            self.track(tick as f64 * self.dt, &p, &q, &p_ref, &q_ref);
+        }
     }
 
     fn at_goal(&self, p: &Vector3<f64>, q: &UnitQuaternion<f64>) -> bool {
@@ -195,16 +222,44 @@ impl Outcome {
         } else if let Some(t0) = self.dib_open.take() {
             self.dib_intervals.push((t0, time));
         }
-        let Some(Some((k, p, q))) = self.ring.get((tick as usize) % RING).copied() else {
-            return;
-        };
-        if k != tick {
-            return;
-        }
         let p_ref = Vector3::from(r.position);
         let q_ref = UnitQuaternion::from_euler_angles(r.rpy[0], r.rpy[1], r.rpy[2]);
+        let trn = r.diag.dib_active_trn != 0;
+        let slot = (tick as usize) % RING;
+        self.refs[slot] = Some((tick, p_ref, q_ref, trn));
+        // Whichever of the two streams arrives second completes the tick.
+        if let Some((k, p, q)) = self.ring[slot]
+            && k == tick
+        {
+            self.track(time, &p, &q, &p_ref, &q_ref);
+        }
+        if trn
+            && let Some((k, v, f, _)) = self.commands[slot]
+            && k == tick
+        {
+            self.felt(&v, &f);
+        }
+    }
+
+    /// The command of a tick is what the DIB of that tick filtered.
+    fn felt(&mut self, v: &Vector3<f64>, f: &Vector3<f64>) {
+        if v.norm() > 1e-6 {
+            self.feedback_along_push_sum += f.dot(&(v / v.norm()));
+            self.feedback_along_push_ticks += 1;
+        }
+    }
+
+    /// Tracking error of one tick (its state and its reference).
+    fn track(
+        &mut self,
+        time: f64,
+        p: &Vector3<f64>,
+        q: &UnitQuaternion<f64>,
+        p_ref: &Vector3<f64>,
+        q_ref: &UnitQuaternion<f64>,
+    ) {
         let e_p = (p - p_ref).norm();
-        let e_r = q_ref.angle_to(&q).to_degrees();
+        let e_r = q_ref.angle_to(q).to_degrees();
         self.tracked += 1;
         self.sum_sq += e_p * e_p;
         self.max_position_error_m = self.max_position_error_m.max(e_p);
@@ -217,23 +272,44 @@ impl Outcome {
             let after = time - ph.end_s;
             if after >= 0.0 && after < self.settle_time {
                 if e_p > self.settle_pos || e_r > self.settle_deg {
-                    ph.settle_s = after;
+                    ph.settle_s = ph.settle_s.max(after);
                 }
                 if after >= self.settle_time - 0.5 {
                     ph.settled_position_m = ph.settled_position_m.max(e_p);
                     ph.settled_orientation_deg = ph.settled_orientation_deg.max(e_r);
-                    ph.observed = after >= self.settle_time - 2.5 * self.dt;
+                }
+                if after >= self.settle_time - 2.5 * self.dt {
+                    ph.observed = true;
                 }
             }
         }
     }
 
-    /// The operator's felt force (haptic command record).
-    pub fn on_feedback(&mut self, force: &[f64; 3]) {
-        let f = Vector3::from(*force).norm();
-        if f.is_finite() {
-            self.max_feedback_force_n = self.max_feedback_force_n.max(f);
+    /// One operator command (haptic record): felt force, buttons, kept for its reference.
+    pub fn on_command(&mut self, tick: u64, c: &acts_shm_types::HapticCommand) {
+        let f = Vector3::from(c.feedback_force_world);
+        if f.norm().is_finite() {
+            self.max_feedback_force_n = self.max_feedback_force_n.max(f.norm());
         }
+        if c.elevation_rate > 0.0 {
+            self.shrink_s += self.dt;
+        } else if c.elevation_rate < 0.0 {
+            self.open_s += self.dt;
+        }
+        let v = Vector3::from(c.velocity);
+        let slot = (tick as usize) % RING;
+        self.commands[slot] = Some((tick, v, f, c.elevation_rate));
+        if let Some((k, _, _, true)) = self.refs[slot]
+            && k == tick
+        {
+            self.felt(&v, &f);
+        }
+    }
+
+    /// Mean felt force along the operator's push while the DIB blocked it (None if never).
+    pub fn feedback_along_push_n(&self) -> Option<f64> {
+        (self.feedback_along_push_ticks > 0)
+            .then(|| self.feedback_along_push_sum / self.feedback_along_push_ticks as f64)
     }
 
     /// Closes open intervals and judges the disturbance phases.
@@ -313,11 +389,16 @@ mod tests {
     }
 
     #[test]
-    fn references_arriving_before_states_are_not_matched_wrongly() {
+    fn streams_match_by_tick_in_any_order() {
         let cfg = Config::default();
         let mut o = Outcome::new(&cfg);
         o.on_reference(5, &reference([0.0, 0.0, 4.0]));
         assert_eq!(o.tracked, 0);
+        o.on_state(4, &state([0.0, 0.0, 4.1], 1.0, 0.004));
+        assert_eq!(o.tracked, 0, "a state of another tick must not match");
+        o.on_state(5, &state([0.0, 0.0, 4.02], 1.0, 0.005));
+        assert_eq!(o.tracked, 1);
+        assert!((o.max_position_error_m - 0.02).abs() < 1e-12);
     }
 
     #[test]
@@ -365,6 +446,28 @@ mod tests {
         // 0.1 exp(-1.15 s) = 0.02 at s = ln(5) / 1.15 = 1.40 s.
         assert!((d1.settle_s - 5f64.ln() / 1.15).abs() < 2e-3, "{d1:?}");
         assert!(!o.phases[1].recovered);
+    }
+
+    #[test]
+    fn felt_force_during_dib_blocks_is_measured_along_the_push() {
+        let cfg = Config::default();
+        let mut o = Outcome::new(&cfg);
+        for k in 0..10u64 {
+            let c = acts_shm_types::HapticCommand {
+                velocity: [0.4, 0.0, 0.0],
+                feedback_force_world: [-1.5, 0.2, 0.0],
+                elevation_rate: if k < 4 { 0.1 } else { 0.0 },
+                ..Default::default()
+            };
+            o.on_command(k, &c);
+            let mut r = reference([0.0; 3]);
+            r.diag.dib_active_trn = (k >= 5) as u32;
+            o.on_reference(k, &r);
+        }
+        assert_eq!(o.feedback_along_push_ticks, 5);
+        assert!((o.feedback_along_push_n().unwrap() + 1.5).abs() < 1e-12);
+        assert!((o.shrink_s - 4.0 * cfg.plant.dt).abs() < 1e-12);
+        assert!((o.max_feedback_force_n - (1.5f64.powi(2) + 0.04).sqrt()).abs() < 1e-12);
     }
 
     #[test]

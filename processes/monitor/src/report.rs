@@ -18,6 +18,8 @@ pub struct ReportInput<'a> {
     pub samples_seen: &'a BTreeMap<String, u64>,
     pub meta: Value,
     pub ended: &'a str,
+    /// The `recording` object (see `recording::summary_json`), or `{"enabled": false}`.
+    pub recording: Value,
 }
 
 fn pct(p: &Percentiles) -> Value {
@@ -105,12 +107,16 @@ pub fn to_json(r: &ReportInput) -> Value {
             "dib_active_s": o.dib_active_s(),
             "dib_intervals_s": o.dib_intervals,
             "max_feedback_force_n": o.max_feedback_force_n,
+            "feedback_along_push_during_dib_n": o.feedback_along_push_n(),
+            "operator_shrink_s": o.shrink_s,
+            "operator_open_s": o.open_s,
             "infeasible_tension_distributions": r.infeasible_tensions,
             "disturbances": phases,
             "ticks_evaluated": o.tracked,
         },
         "samples_seen": r.samples_seen,
         "meta": r.meta,
+        "recording": r.recording,
     })
 }
 
@@ -137,13 +143,42 @@ fn f(x: &Value) -> String {
 pub fn to_text(j: &Value) -> String {
     let mut s = String::new();
     s.push_str(&format!(
-        "acts session: scenario {}, mode {}, {} s, {} UAVs, ended: {}\n\n",
+        "acts session: scenario {}, mode {}, {} s, {} UAVs, ended: {}\n",
         f(&j["scenario"]).trim_matches('"'),
         f(&j["mode"]).trim_matches('"'),
         f(&j["duration_s"]),
         f(&j["uavs"]),
         f(&j["ended"]).trim_matches('"')
     ));
+    let m = &j["meta"];
+    if m.is_object() {
+        s.push_str(&format!(
+            "config {} (hash {}), seed {}, git {}, host {}\n",
+            f(&m["config"]).trim_matches('"'),
+            f(&m["config_hash"]).trim_matches('"'),
+            f(&m["seed"]),
+            f(&m["git_revision"]).trim_matches('"'),
+            f(&m["host"]).trim_matches('"'),
+        ));
+    }
+    let rec = &j["recording"];
+    if rec["enabled"] == true {
+        s.push_str(&format!(
+            "recording {}: {} messages{}{}\n",
+            f(&rec["file"]).trim_matches('"'),
+            f(&rec["messages"]),
+            if rec["complete"] == true {
+                ""
+            } else {
+                " (incomplete)"
+            },
+            rec["error"]
+                .as_str()
+                .map(|e| format!(", {e}"))
+                .unwrap_or_default()
+        ));
+    }
+    s.push('\n');
     s.push_str("timing (us)       cycles  misses  lateness p50/p99/p99.9/max     compute p50/p99/max    input age p50/p99\n");
     let row = |name: &str, p: &Value| -> String {
         if p.is_null() {

@@ -79,7 +79,7 @@ impl Obstacle {
                 }
                 if indices.is_empty() {
                     return Err(PlantError::param(
-                        &f("indices"),
+                        f("indices"),
                         0usize,
                         "at least one triangle",
                     ));
@@ -87,7 +87,7 @@ impl Obstacle {
                 for (k, t) in indices.iter().enumerate() {
                     if let Some(&bad) = t.iter().find(|&&i| i as usize >= vertices.len()) {
                         return Err(PlantError::param(
-                            &f(&format!("indices[{k}]")),
+                            f(&format!("indices[{k}]")),
                             bad as usize,
                             "an index into vertices",
                         ));

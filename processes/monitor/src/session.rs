@@ -1,0 +1,145 @@
+//! What the monitor tallies from the sample streams of a session: sequence gaps, the processes'
+//! statistics snapshots, the largest infeasible-tension count and the [`Outcome`].
+//!
+//! Pure and order-preserving: the monitor feeds it live, `acts-report` feeds it the same
+//! samples from the recording in the order they were recorded, and both get the same report.
+
+use crate::outcome::Outcome;
+use acts_config::Config;
+use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, Reference};
+use std::collections::BTreeMap;
+
+/// Counts samples and the ones lost in transit (gaps in the publisher's sequence).
+#[derive(Debug, Default, Clone)]
+pub struct SeqTrack {
+    pub seen: u64,
+    pub lost: u64,
+    last: Option<u64>,
+}
+
+impl SeqTrack {
+    pub fn see(&mut self, h: &Header) {
+        self.seen += 1;
+        if let Some(l) = self.last
+            && h.seq > l + 1
+        {
+            self.lost += h.seq - l - 1;
+        }
+        self.last = Some(h.seq);
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct SessionTally {
+    pub outcome: Outcome,
+    /// Last snapshot of each process marked final.
+    pub finals: BTreeMap<String, CycleStats>,
+    latest: BTreeMap<String, CycleStats>,
+    tracks: BTreeMap<&'static str, SeqTrack>,
+    pub infeasible: u64,
+    /// Simulated time of the latest plant state (s).
+    pub sim_time: f64,
+}
+
+impl SessionTally {
+    pub fn new(cfg: &Config) -> Self {
+        Self {
+            outcome: Outcome::new(cfg),
+            finals: BTreeMap::new(),
+            latest: BTreeMap::new(),
+            tracks: BTreeMap::new(),
+            infeasible: 0,
+            sim_time: 0.0,
+        }
+    }
+
+    pub fn on_state(&mut self, h: &Header, st: &PlantState) {
+        self.tracks.entry("plant_state").or_default().see(h);
+        self.outcome.on_state(h.tick, st);
+        self.sim_time = st.time_s;
+    }
+
+    pub fn on_reference(&mut self, h: &Header, r: &Reference) {
+        self.tracks.entry("reference").or_default().see(h);
+        self.outcome.on_reference(h.tick, r);
+    }
+
+    pub fn on_command(&mut self, h: &Header, c: &HapticCommand) {
+        self.tracks.entry("haptic_command").or_default().see(h);
+        self.outcome.on_command(h.tick, c);
+    }
+
+    pub fn on_actuation(&mut self, h: &Header, a: &Actuation) {
+        self.tracks.entry("actuation").or_default().see(h);
+        self.infeasible = self.infeasible.max(a.infeasible_count);
+    }
+
+    pub fn on_stats(&mut self, process: &str, st: &CycleStats) {
+        self.latest.insert(process.to_string(), *st);
+        if st.final_ != 0 {
+            self.finals.insert(process.to_string(), *st);
+        }
+    }
+
+    /// Closes the outcome; processes that never sent a final snapshot keep their last periodic
+    /// one. Returns the statistics per process and the sample counts (`<stream>` and
+    /// `<stream>_lost`).
+    pub fn finish(&mut self) -> (BTreeMap<String, CycleStats>, BTreeMap<String, u64>) {
+        self.outcome.finish();
+        let mut stats = self.finals.clone();
+        for (k, v) in &self.latest {
+            stats.entry(k.clone()).or_insert(*v);
+        }
+        let samples = self
+            .tracks
+            .iter()
+            .flat_map(|(k, t)| [(k.to_string(), t.seen), (format!("{k}_lost"), t.lost)])
+            .collect();
+        (stats, samples)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_in_the_sequence_count_as_lost() {
+        let mut t = SeqTrack::default();
+        for seq in [0, 1, 2, 5, 6, 10] {
+            t.see(&Header {
+                seq,
+                ..Default::default()
+            });
+        }
+        assert_eq!(t.seen, 6);
+        assert_eq!(t.lost, 2 + 3);
+    }
+
+    #[test]
+    fn final_snapshot_wins_and_periodic_ones_fill_in() {
+        let mut s = SessionTally::new(&Config::default());
+        let snap = |cycles, fin| CycleStats {
+            cycles,
+            final_: fin,
+            ..Default::default()
+        };
+        s.on_stats("plant", &snap(100, 0));
+        s.on_stats("plant", &snap(200, 1));
+        s.on_stats("plant", &snap(300, 0)); // after the final one: ignored
+        s.on_stats("haptic", &snap(50, 0));
+        s.on_actuation(
+            &Header::default(),
+            &Actuation {
+                infeasible_count: 4,
+                ..Default::default()
+            },
+        );
+        let (stats, samples) = s.finish();
+        assert_eq!(stats["plant"].cycles, 200);
+        assert_eq!(stats["haptic"].cycles, 50);
+        assert_eq!(samples["actuation"], 1);
+        assert_eq!(samples["actuation_lost"], 0);
+        assert_eq!(s.infeasible, 4);
+    }
+}

@@ -1,0 +1,38 @@
+//! acts-report: the report and the figures of a session from its recording alone.
+//!
+//! [`data::load`] reads `session.mcap` (the mcap crate) and feeds the monitor's own session
+//! tally, outcome and report code, so `report.json` equals the monitor's for a complete
+//! recording; [`figures::all`] draws `figures/*.png` with plotters.
+
+pub mod data;
+pub mod figures;
+pub mod plot;
+
+use std::path::{Path, PathBuf};
+
+/// What [`run`] wrote.
+pub struct Written {
+    pub report_json: PathBuf,
+    pub report_txt: PathBuf,
+    pub figures: Vec<PathBuf>,
+    pub complete: bool,
+}
+
+/// Regenerates `out/report.json`, `out/report.txt` and `out/figures/*.png` from `recording`.
+pub fn run(recording: &Path, out: &Path) -> Result<Written, String> {
+    let l = data::load(recording)?;
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let report_json = out.join("report.json");
+    let report_txt = out.join("report.txt");
+    let text = serde_json::to_string_pretty(&l.report).map_err(|e| e.to_string())?;
+    std::fs::write(&report_json, text).map_err(|e| format!("{}: {e}", report_json.display()))?;
+    std::fs::write(&report_txt, acts_monitor::report::to_text(&l.report))
+        .map_err(|e| format!("{}: {e}", report_txt.display()))?;
+    let figures = figures::all(&l, &out.join("figures"))?;
+    Ok(Written {
+        report_json,
+        report_txt,
+        figures,
+        complete: l.contents.complete(),
+    })
+}

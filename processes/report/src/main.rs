@@ -1,0 +1,49 @@
+//! acts-report RECORDING [--out DIR]: report.json, report.txt and figures/*.png of a session,
+//! from its recording alone (DIR defaults to the recording's directory).
+
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Regenerate an acts session's report and figures from its recording"
+)]
+struct Args {
+    /// The session recording (DIR/session.mcap).
+    recording: PathBuf,
+    /// Output directory (default: the recording's directory).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let out = args.out.unwrap_or_else(|| {
+        args.recording
+            .parent()
+            .map(|p| p.to_path_buf())
+            .unwrap_or_else(|| PathBuf::from("."))
+    });
+    match acts_report::run(&args.recording, &out) {
+        Ok(w) => {
+            if !w.complete {
+                eprintln!(
+                    "acts-report: {} was cut short; the report covers what it holds",
+                    args.recording.display()
+                );
+            }
+            println!("{}", w.report_txt.display());
+            println!("{}", w.report_json.display());
+            for f in &w.figures {
+                println!("{}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("acts-report: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

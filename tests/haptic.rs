@@ -1,0 +1,67 @@
+//! End-to-end: the haptic process with its drivers, through all processes (lockstep).
+
+use acts_tests::*;
+
+#[test]
+fn virtual_operator_feels_the_dib_shrinks_and_gets_through() {
+    let _g = serial();
+    let cfg = repo().join("config/passage.toml");
+    let r = session(&cfg, "lockstep", Some(40.0), &out_dir("passage"));
+    let o = &r["outcome"];
+    assert_eq!(num(&r, "outcome.collisions"), 0.0, "{o}");
+    // The DIB blocked the push at the entry of the gap...
+    assert!(num(&r, "outcome.dib_active_s") > 0.5, "{o}");
+    // ...and the operator felt it as a force against the push (Fig. 13a).
+    let along = num(&r, "outcome.feedback_along_push_during_dib_n");
+    assert!(
+        along < -0.5,
+        "felt force along the push while blocked: {along} N"
+    );
+    // It pressed "shrink", got through to the goal, and opened again.
+    assert!(num(&r, "outcome.operator_shrink_s") > 0.2, "{o}");
+    assert!(num(&r, "outcome.operator_open_s") > 0.2, "{o}");
+    assert_eq!(o["goal_reached"], true, "{o}");
+}
+
+#[test]
+fn a_plugin_driver_that_returns_nan_leaves_the_payload_held() {
+    let _g = serial();
+    let build = std::process::Command::new("cargo")
+        .args([
+            "build",
+            "--release",
+            "-q",
+            "-p",
+            "acts-haptic-example-plugin",
+        ])
+        .current_dir(repo())
+        .status()
+        .expect("cargo build of the example plugin");
+    assert!(build.success());
+    let lib = repo().join("target/release/libacts_haptic_example_plugin.so");
+    assert!(lib.exists(), "{}", lib.display());
+    let cfg = config_variant("hover.toml", "plugin_nan", |c| {
+        c.haptic.driver = "plugin".into();
+        c.haptic.plugin_path = lib.display().to_string();
+        // The device goes bad after 1 s and disconnects at 2 s.
+        c.haptic.plugin_args = "nan_after=1000,disconnect_after=2000".into();
+    });
+    let r = session(&cfg, "lockstep", Some(3.0), &out_dir("plugin_nan"));
+    assert_eq!(r["ended"], "completed");
+    // Every bad cycle was caught (zero command, zero force) and counted...
+    let faults = r["processes"]["haptic"]["step_errors"].as_u64().unwrap();
+    assert!(faults >= 1000, "only {faults} faulty cycles counted");
+    // ...and the payload stayed where it was.
+    assert!(
+        num(&r, "outcome.max_position_error_m") < 0.01,
+        "{}",
+        r["outcome"]
+    );
+    // The only force ever rendered is Eq. 47 on the sensor noise of the held payload before the
+    // fault: k2 = 4 N per m/s times a few mm/s of velocity noise.
+    assert!(
+        num(&r, "outcome.max_feedback_force_n") < 0.1,
+        "{}",
+        r["outcome"]
+    );
+}
