@@ -17,6 +17,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 const PROCESSES: [&str; 5] = ["monitor", "plant", "controller", "generator", "haptic"];
+/// Nice value of the monitor (not real-time).
+const MONITOR_NICE: i32 = 10;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -237,12 +239,19 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         } else {
             cmd.stdout(Stdio::null());
         }
-        // Children ignore the terminal's Ctrl-C: the launcher stops them in order.
-        // SAFETY: setpgid in the child before exec only changes its process group.
+        // Children ignore the terminal's Ctrl-C: the launcher stops them in order. The monitor
+        // (recording, compression, reports) runs niced so that on a loaded machine it yields
+        // the CPU to the real-time processes rather than competing with them.
+        let niceness = if name == "monitor" { MONITOR_NICE } else { 0 };
+        // SAFETY: setpgid and setpriority in the child before exec only change its own
+        // process group and scheduling priority; no memory is shared or allocated.
         unsafe {
             use std::os::unix::process::CommandExt;
-            cmd.pre_exec(|| {
+            cmd.pre_exec(move || {
                 libc::setpgid(0, 0);
+                if niceness != 0 {
+                    libc::setpriority(libc::PRIO_PROCESS, 0, niceness);
+                }
                 Ok(())
             });
         }

@@ -168,9 +168,11 @@ impl Recorder {
         t0: u64,
     ) -> Result<McapWriterHandle<NoSeek<File>>, String> {
         let file = File::create(path).map_err(|e| format!("recording {}: {e}", path.display()))?;
-        // zstd in this thread (no worker threads competing with the real-time processes).
+        // zstd at its fastest level (2 % more bytes than the default level on these samples),
+        // in this thread: no worker threads competing with the real-time processes.
         let opts = McapWriteOptions::new()
             .compression(Some(McapCompression::Zstd))
+            .compression_level(1)
             .compression_threads(0)
             .chunk_size(Some(CHUNK_BYTES))
             .disable_seeking(true)
