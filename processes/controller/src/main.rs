@@ -70,13 +70,7 @@ fn run(args: Args) -> Result<(), String> {
         }
         let h = lp.header(&c, tick, reference.header().as_ref(), stale || error);
         out.publish(h, |o| *o = last)?;
-        lp.finish(
-            &c,
-            Outcome {
-                stale_input: stale,
-                step_error: error,
-            },
-        );
+        lp.finish(&c, Outcome::new(stale, error));
         if c.end {
             break;
         }

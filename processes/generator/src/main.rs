@@ -63,13 +63,7 @@ fn run(args: Args) -> Result<(), String> {
         };
         let h = lp.header(&c, tick, origin.as_ref(), stale);
         out.publish(h, |r| *r = last)?;
-        lp.finish(
-            &c,
-            Outcome {
-                stale_input: stale,
-                step_error: error,
-            },
-        );
+        lp.finish(&c, Outcome::new(stale, error));
         if c.end {
             break;
         }

@@ -222,13 +222,7 @@ fn run(args: Args) -> Result<(), String> {
         let mut h = lp.header(&c, tick, None, stale);
         h.origin_ns = u64::MAX; // this sample starts a chain: stamped at publish
         out.publish(h, |o| *o = cmd)?;
-        lp.finish(
-            &c,
-            Outcome {
-                stale_input: stale,
-                step_error: fault,
-            },
-        );
+        lp.finish(&c, Outcome::new(stale, fault));
         if c.end {
             break;
         }

@@ -65,6 +65,15 @@ pub struct Outcome {
     pub step_error: bool,
 }
 
+impl Outcome {
+    pub fn new(stale_input: bool, step_error: bool) -> Self {
+        Self {
+            stale_input,
+            step_error,
+        }
+    }
+}
+
 impl<'a> CycleLoop<'a> {
     pub fn new(
         pacing: Pacing<'a>,

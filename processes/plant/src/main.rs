@@ -37,6 +37,8 @@ fn run(args: Args) -> Result<(), String> {
     let mut cmd = hover_actuation(cfg);
     let mut last_cmd_ns: Option<u64> = None;
     let mut tick: u64 = 0;
+    // The disturbance applied during the step that produced the published state.
+    let mut forces = schedule.forces_at(0.0);
     while let Wake::Cycle(c) = lp.wait()? {
         let mut stale = false;
         let mut error = false;
@@ -58,7 +60,7 @@ fn run(args: Args) -> Result<(), String> {
                 stale = true;
                 cmd = hover_actuation(cfg);
             }
-            let forces = schedule.forces_at(plant.time());
+            forces = schedule.forces_at(plant.time());
             if let Err(e) = plant.step(&cmd, &forces) {
                 error = true;
                 tracing::warn!(tick, "plant step rejected: {e}");
@@ -75,7 +77,6 @@ fn run(args: Args) -> Result<(), String> {
         let truth = *plant.state();
         let measured = plant.measure();
         let clearance = plant.clearance();
-        let forces = schedule.forces_at(plant.time());
         let mut h = lp.header(&c, tick, actuation.header().as_ref(), stale || error);
         if last {
             h.flags |= FLAG_END;
@@ -94,13 +95,7 @@ fn run(args: Args) -> Result<(), String> {
                 s.disturbance_uav[i] = forces.uav[i].into();
             }
         })?;
-        lp.finish(
-            &c,
-            Outcome {
-                stale_input: stale,
-                step_error: error,
-            },
-        );
+        lp.finish(&c, Outcome::new(stale, error));
         if last || c.end {
             break;
         }
