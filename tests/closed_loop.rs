@@ -54,9 +54,9 @@ fn disturbances_are_rejected_and_the_payload_recovers() {
         c.duration_s = c.disturbances.end_s() + c.monitor.settle_time_s + 0.5;
     });
     let r = session(&cfg, "lockstep", None, &out_dir("disturbances"));
-    // Not asserted yet: tensions within [0.1, 10] N. The D2 onset (2 N stepped onto every UAV)
-    // slackens two windward cables for ~0.4 s and their re-tautening peaks at ~46 N; see the
-    // issue's note. The nominal hover tensions are checked by the hover test.
+    // Every cable stays taut and under its limit through all four phases, D2's onset included
+    // (the formation's layout is chosen for it; see config/disturbances.toml).
+    assert_tensions_in_bounds(&r);
     let phases = r["outcome"]["disturbances"].as_array().unwrap();
     assert_eq!(phases.len(), 4);
     for p in phases {

@@ -225,7 +225,7 @@ pub struct Formation {
     pub attachments: Vec<[f64; 3]>,
     /// Cable lengths rho_i (m); one value applies to all cables.
     pub cable_length: Vec<f64>,
-    /// Elevation P_eta_i (deg); one value applies to all cables.
+    /// Elevation P_eta_i (deg); one value applies to all cables, or one per cable.
     pub elevation_deg: Vec<f64>,
     /// Azimuth P_alpha_i (deg), one per cable.
     pub azimuth_deg: Vec<f64>,
@@ -233,23 +233,28 @@ pub struct Formation {
 
 impl Default for Formation {
     fn default() -> Self {
-        // 8 cables with evenly spaced azimuths (45 deg apart: UAVs 1.2 m apart at 40 deg
-        // elevation and 2 m cables). Radial cables give no yaw torque ((b_i x n_i)_z = 0 when
-        // b_i and n_i point the same way), so each attachment on the top face sits 20 deg off its
-        // cable's azimuth, alternately ahead and behind: yaw torque of both signs, wrench matrix
-        // condition number ~15, no two cables cross.
+        // 8 cables, azimuths 45 deg apart, elevations alternating 38/42 deg (UAVs >= 1.06 m
+        // apart with 2 m cables). Radial cables give no yaw torque ((b_i x n_i)_z = 0 when b_i
+        // and n_i point the same way), so each attachment on the top face sits 35 deg off its
+        // cable's azimuth, alternately ahead and behind. The offset also decouples a lateral
+        // force from the moment it makes 0.1 m above the CoM: the tension distribution stays off
+        // its 0.1 N bound up to 7.4 N lateral (4.8 N at a 20 deg offset; D2 needs 5 N).
+        // Condition number 8.8; the elevation split keeps crossing cables >= 1.4 cm apart.
         let pts: Vec<[f64; 3]> = (0..8)
             .map(|i| {
-                let off = if i % 2 == 0 { 20.0 } else { -20.0 };
+                let off = if i % 2 == 0 { 35.0 } else { -35.0 };
                 let th = (45.0 * i as f64 + off).to_radians();
                 [0.28 * th.cos(), 0.28 * th.sin(), 0.1]
             })
             .collect();
         let azimuth_deg = (0..8).map(|i| 45.0 * i as f64).collect();
+        let elevation_deg = (0..8)
+            .map(|i| if i % 2 == 0 { 38.0 } else { 42.0 })
+            .collect();
         Self {
             attachments: pts,
             cable_length: vec![2.0],
-            elevation_deg: vec![40.0],
+            elevation_deg,
             azimuth_deg,
         }
     }

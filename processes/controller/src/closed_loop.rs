@@ -231,3 +231,56 @@ impl ClosedLoop {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use acts_config::Formation;
+    use acts_model::GRAVITY;
+
+    /// Smallest tension the distribution gives at the nominal pose of `f` when the cables must
+    /// hold the payload's weight and cancel a horizontal force of `push` N (any of +-x, +-y).
+    fn min_tension_against_push(f: &Formation, push: f64) -> f64 {
+        let m = f.count();
+        let mut n = Vec::new();
+        let mut b = Vec::new();
+        for i in 0..m {
+            let (el, az) = (f.elevation_of(i), f.azimuth_of(i));
+            n.push(Vector3::new(
+                el.cos() * az.cos(),
+                el.cos() * az.sin(),
+                el.sin(),
+            ));
+            b.push(v3(&f.attachments[i]));
+        }
+        let a = wrench_matrix(&n, &b).unwrap();
+        let mut dist = TensionDistributor::new(TensionParams::uniform(m, 0.1, 10.0)).unwrap();
+        let mut lowest = f64::INFINITY;
+        for (fx, fy) in [(push, 0.0), (-push, 0.0), (0.0, push), (0.0, -push)] {
+            let w = Vector6::new(-fx, -fy, 1.5 * GRAVITY, 0.0, 0.0, 0.0);
+            let out = dist.solve(&a, &w);
+            assert!(out.feasible, "push ({fx}, {fy}) infeasible");
+            lowest = lowest.min(out.tensions.rows(0, m).min());
+        }
+        lowest
+    }
+
+    #[test]
+    fn default_formation_holds_the_d2_push_off_the_tension_bound() {
+        // D2 pushes the payload with 5 N; in steady state the cables cancel it. A cable left at
+        // the 0.1 N bound goes slack at the first centimetre of UAV lag, so the default layout
+        // must keep every cable well above it.
+        let f = Formation::default();
+        let t = min_tension_against_push(&f, 5.0);
+        assert!(t > 0.5, "lowest tension {t} N");
+        // The layout it replaced (attachments 20 deg off azimuth, all at 40 deg) sits on it.
+        let mut old = f.clone();
+        for (i, a) in old.attachments.iter_mut().enumerate() {
+            let th = (45.0 * i as f64 + if i % 2 == 0 { 20.0 } else { -20.0 }).to_radians();
+            *a = [0.28 * th.cos(), 0.28 * th.sin(), 0.1];
+        }
+        old.elevation_deg = vec![40.0];
+        let t_old = min_tension_against_push(&old, 5.0);
+        assert!(t_old < 0.1 + 1e-6, "old layout lowest tension {t_old} N");
+    }
+}
