@@ -350,10 +350,10 @@ impl Default for Controller {
     fn default() -> Self {
         Self {
             alpha: 0.5,
-            // 4 rad/s in translation, 6 rad/s in rotation, critically damped (kd = 2 sqrt(kp)).
-            // Stiff enough that the 5 N step of D1 moves the payload < 10 cm and < 10 deg.
-            payload_kp: [16.0, 16.0, 16.0, 36.0, 36.0, 36.0],
-            payload_kd: [8.0, 8.0, 8.0, 12.0, 12.0, 12.0],
+            // 4 rad/s in translation, 8 rad/s in rotation, critically damped (kd = 2 sqrt(kp)).
+            // Stiff enough that the 5 N step of D1 moves the payload < 10 cm and < 5 deg.
+            payload_kp: [16.0, 16.0, 16.0, 64.0, 64.0, 64.0],
+            payload_kd: [8.0, 8.0, 8.0, 16.0, 16.0, 16.0],
             // Outer loop at 5 rad/s, critically damped; inner loop 7x faster in roll/pitch.
             uav_kp: 25.0,
             uav_kd: 10.0,
@@ -540,10 +540,18 @@ pub struct Operator {
     /// Reaction time (s) and hand bandwidth (Hz).
     pub reaction_s: f64,
     pub bandwidth_hz: f64,
-    /// Cruise speed toward the waypoint (m/s or rad/s).
-    pub cruise_rate: f64,
+    /// Cruise rate toward the waypoint: m/s in translation, rad/s in rotation; absent: the
+    /// mode's default (0.4 m/s, 0.1 rad/s, as the paper's person moved).
+    pub cruise_rate: Option<f64>,
     /// How long the payload must fail to follow before the operator shrinks the formation (s).
     pub block_s: f64,
+    /// Once it shrinks, it holds "shrink" at least this long (s): a person squeezes the
+    /// formation clearly narrower than the gap, not only until the payload budges. 0: until it
+    /// moves again.
+    pub min_shrink_s: f64,
+    /// How far past the point where it got free the payload must move before the operator
+    /// opens the formation again (m in translation, deg in rotation); absent: 10 m / 28.6 deg.
+    pub moved_on: Option<f64>,
 }
 
 impl Default for Operator {
@@ -553,8 +561,10 @@ impl Default for Operator {
             waypoints: Vec::new(),
             reaction_s: 0.25,
             bandwidth_hz: 2.0,
-            cruise_rate: 0.4,
+            cruise_rate: None,
             block_s: 1.0,
+            min_shrink_s: 0.0,
+            moved_on: None,
         }
     }
 }
@@ -997,7 +1007,9 @@ impl Config {
         }
         positive("haptic.operator.reaction_s", o.reaction_s)?;
         positive("haptic.operator.bandwidth_hz", o.bandwidth_hz)?;
-        positive("haptic.operator.cruise_rate", o.cruise_rate)?;
+        if let Some(r) = o.cruise_rate {
+            positive("haptic.operator.cruise_rate", r)?;
+        }
         positive("haptic.operator.block_s", o.block_s)?;
         if o.block_s < o.reaction_s {
             return Err(err(
@@ -1007,6 +1019,10 @@ impl Config {
                     o.block_s, o.reaction_s
                 ),
             ));
+        }
+        non_negative("haptic.operator.min_shrink_s", o.min_shrink_s)?;
+        if let Some(d) = o.moved_on {
+            positive("haptic.operator.moved_on", d)?;
         }
         let mut last_t = f64::NEG_INFINITY;
         for (i, st) in h.script.iter().enumerate() {

@@ -84,8 +84,15 @@ fn device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
             op.mapping = mapping(cfg);
             op.reaction_time = o.reaction_s;
             op.bandwidth_hz = o.bandwidth_hz;
-            op.cruise_rate = o.cruise_rate;
+            if let Some(r) = o.cruise_rate {
+                op.cruise_rate = r;
+            }
             op.block_time = o.block_s;
+            op.min_shrink_time = o.min_shrink_s;
+            op.max_shrink_time = op.max_shrink_time.max(o.min_shrink_s);
+            if let Some(d) = o.moved_on {
+                op.moved_on = if rotation { d.to_radians() } else { d };
+            }
             let op = VirtualOperator::new(op).map_err(|e| format!("haptic.operator: {e}"))?;
             let sim = SimParams {
                 dt: cfg.processes.haptic.period_us * 1e-6,

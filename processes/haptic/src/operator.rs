@@ -15,10 +15,11 @@
 //!   so a rendered force pushes the hand away by f / `hand_stiffness`.
 //! - Buttons, as the person in 5.1.1/5.1.2 did: when the payload stops following the push
 //!   (rate toward the goal < `follow_fraction` of the command while pushing) for `block_time`
-//!   (>= the reaction time), it holds "shrink" (+0.1 rad/s) until it sees the payload move
-//!   again; once the payload has moved on by `moved_on` (m or rad) from where it got free, or it
-//!   has not been blocked for `clear_time`, or the last goal is reached, it holds "open" for as
-//!   long as it shrank.
+//!   (>= the reaction time), it holds "shrink" (+0.1 rad/s) for at least `min_shrink_time` and
+//!   until it sees the payload move again; once the payload has moved on by `moved_on` (m or
+//!   rad) from where it got free, or it has not been blocked for `clear_time`, or a waypoint is
+//!   reached, it holds "open" for as long as it shrank; at an intermediate waypoint it holds still meanwhile (it restores the
+//!   formation before the next leg, as the person of 5.1.2 opened it before the roll and pitch).
 //!
 //! Pure and deterministic; the delay line is allocated at construction, `step` does not allocate.
 
@@ -112,6 +113,8 @@ pub struct OperatorParams {
     pub follow_fraction: f64,
     /// Not following for this long (s, >= reaction_time) means blocked.
     pub block_time: f64,
+    /// Shortest shrink once started (s): it keeps squeezing this long even if freed earlier.
+    pub min_shrink_time: f64,
     /// Longest total shrink (s; 0.1 rad/s times this is the elevation budget).
     pub max_shrink_time: f64,
     /// Moved on by this much (m or rad) from where it got free: the obstacle is behind.
@@ -149,6 +152,7 @@ impl OperatorParams {
             push_fraction: 0.3,
             follow_fraction: 0.3,
             block_time: 1.0,
+            min_shrink_time: 0.0,
             max_shrink_time: 8.0,
             moved_on: 10.0,
             clear_time: 30.0,
@@ -223,6 +227,13 @@ impl OperatorParams {
             ));
         }
         positive("operator.max_shrink_time", self.max_shrink_time)?;
+        if !(self.min_shrink_time >= 0.0 && self.min_shrink_time <= self.max_shrink_time) {
+            return Err(ParamError::new(
+                "operator.min_shrink_time",
+                self.min_shrink_time,
+                "must be in [0, max_shrink_time]",
+            ));
+        }
         positive("operator.moved_on", self.moved_on)?;
         positive("operator.clear_time", self.clear_time)?;
         if let Some(r) = self.resistance {
@@ -256,6 +267,8 @@ pub struct VirtualOperator {
     total_open: f64,
     free_at: Vector3<f64>,
     seen_rate: Vector3<f64>,
+    /// Holding still while it opens the formation at a waypoint.
+    pause: bool,
 }
 
 impl VirtualOperator {
@@ -289,6 +302,7 @@ impl VirtualOperator {
             total_open: 0.0,
             free_at: Vector3::zeros(),
             seen_rate: Vector3::zeros(),
+            pause: false,
         })
     }
 
@@ -367,6 +381,12 @@ impl VirtualOperator {
                 let d = e.norm();
                 if d < self.p.tolerance {
                     self.waypoint += 1;
+                    // A leg done with the formation squeezed: restore it before the next leg.
+                    if self.shrunk > 0.0 && self.phase != OperatorPhase::Opening {
+                        self.phase = OperatorPhase::Opening;
+                        self.opened = 0.0;
+                        self.pause = true;
+                    }
                     continue;
                 }
                 let u = e / d;
@@ -376,7 +396,10 @@ impl VirtualOperator {
             }
         }
         let arrived = self.waypoint >= self.p.waypoints.len();
-        if arrived || self.phase == OperatorPhase::Done {
+        if self.pause && self.phase != OperatorPhase::Opening {
+            self.pause = false;
+        }
+        if arrived || self.phase == OperatorPhase::Done || self.pause {
             desired = Vector3::zeros();
             goal_dir = None;
         }
@@ -427,7 +450,11 @@ impl VirtualOperator {
                 }
             }
             OperatorPhase::Shrinking => {
-                if (pushing && following) || self.shrunk >= self.p.max_shrink_time || arrived {
+                let squeezed = self.shrunk >= self.p.min_shrink_time;
+                if (pushing && following && squeezed)
+                    || self.shrunk >= self.p.max_shrink_time
+                    || arrived
+                {
                     self.phase = OperatorPhase::Steering;
                     self.free_at = now;
                     self.unblocked_for = 0.0;
@@ -685,6 +712,101 @@ mod tests {
         assert_eq!(
             VirtualOperator::new(p).unwrap_err().field,
             "operator.waypoints"
+        );
+    }
+}
+
+#[cfg(test)]
+mod rotation_tests {
+    use super::*;
+
+    #[test]
+    fn rotation_blocked_yaw_makes_it_shrink_for_at_least_min_shrink_time() {
+        let mut p = OperatorParams::rotation(vec![Vector3::new(0.0, 0.0, 44f64.to_radians())]);
+        p.min_shrink_time = 2.0;
+        let mut op = VirtualOperator::new(p.clone()).unwrap();
+        // The tip that commands the cruise yaw rate; the payload stuck at 17 deg of yaw.
+        let push = p
+            .mapping
+            .position_for_rate(Mode::Rotation, &Vector3::new(0.0, 0.0, p.cruise_rate));
+        let stuck = SeenPayload {
+            rpy: Vector3::new(0.0, 0.0, 17f64.to_radians()),
+            ..Default::default()
+        };
+        let mut shrink_at = None;
+        for k in 0..1500 {
+            let a = op.step(&push, &Vector3::zeros(), &Vector3::zeros(), Some(&stuck));
+            if a.buttons == BUTTON_SHRINK {
+                shrink_at.get_or_insert(k);
+            }
+        }
+        // Blocked for block_time (1 s) after the first sight.
+        let k = shrink_at.expect("never shrank");
+        assert!((995..1010).contains(&k), "shrank at step {k}");
+        // Free after 0.5 s of squeezing (the payload turns at the commanded rate, which it sees
+        // ~0.31 s later), yet it keeps squeezing to 2 s.
+        let mut yaw = 17f64.to_radians();
+        let mut released = None;
+        for k in 0..5000 {
+            yaw += p.cruise_rate * 1e-3;
+            let s = SeenPayload {
+                rpy: Vector3::new(0.0, 0.0, yaw),
+                ..Default::default()
+            };
+            let a = op.step(&push, &Vector3::zeros(), &Vector3::zeros(), Some(&s));
+            if a.buttons != BUTTON_SHRINK {
+                released.get_or_insert(k);
+            }
+        }
+        assert!(
+            (op.shrink_time() - 2.0).abs() < 2e-3,
+            "shrank {} s",
+            op.shrink_time()
+        );
+        assert!(released.is_some());
+    }
+
+    #[test]
+    fn at_an_intermediate_waypoint_it_opens_before_the_next_leg() {
+        let w1 = Vector3::new(0.0, 0.0, 0.3);
+        let w2 = Vector3::new(0.2, 0.2, 0.3);
+        let p = OperatorParams::rotation(vec![w1, w2]);
+        let mut op = VirtualOperator::new(p.clone()).unwrap();
+        let push = p
+            .mapping
+            .position_for_rate(Mode::Rotation, &Vector3::new(0.0, 0.0, p.cruise_rate));
+        let at = |yaw: f64| SeenPayload {
+            rpy: Vector3::new(0.0, 0.0, yaw),
+            ..Default::default()
+        };
+        // Blocked at yaw 0 for 1.5 s: it shrinks.
+        for _ in 0..1500 {
+            op.step(&push, &Vector3::zeros(), &Vector3::zeros(), Some(&at(0.0)));
+        }
+        assert_eq!(op.phase(), OperatorPhase::Shrinking);
+        // Then the payload sits at the first waypoint: it opens, holding still.
+        let mut a = None;
+        for _ in 0..400 {
+            a = Some(op.step(&push, &Vector3::zeros(), &Vector3::zeros(), Some(&at(0.3))));
+        }
+        assert_eq!(a.unwrap().buttons, BUTTON_OPEN);
+        assert_eq!(op.waypoint(), 1);
+        assert_eq!(op.phase(), OperatorPhase::Opening);
+        // Its hand goes back to the centre: the set-point it aims for commands no rate.
+        let mut hand = push;
+        for _ in 0..3000 {
+            let a = op.step(&hand, &Vector3::zeros(), &Vector3::zeros(), Some(&at(0.3)));
+            hand += a.hand_force / p.hand_stiffness * 0.01;
+            if op.phase() != OperatorPhase::Opening {
+                break;
+            }
+        }
+        assert!((op.open_time() - op.shrink_time()).abs() <= 1.5e-3);
+        assert_eq!(op.phase(), OperatorPhase::Steering);
+        assert!(
+            p.mapping.rate(Mode::Rotation, &hand).norm() < 0.01,
+            "hand still commands {}",
+            p.mapping.rate(Mode::Rotation, &hand)
         );
     }
 }
