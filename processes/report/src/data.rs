@@ -1,8 +1,9 @@
 //! A recording read back: the report (through the monitor's own tally, outcome and report
 //! code, so it equals the monitor's) and the time series and timing samples the figures need.
 //!
-//! Units in the rows: s, m, N, deg for angles (roll-pitch-yaw, cable azimuth and elevation in
-//! the payload frame, as in Figs. 11-20), m/s and rad/s for rates.
+//! Units in the rows: s, m, N, deg for angles (roll-pitch-yaw; cable azimuth and elevation of
+//! the world direction n_i, as the generator's desired and reference diagnostics), m/s and
+//! rad/s for rates.
 
 use acts_config::Config;
 use acts_kit::stats::Hist;
@@ -268,13 +269,12 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
                 azimuth_deg: [0.0; MAX_UAVS],
                 elevation_deg: [0.0; MAX_UAVS],
             };
-            let r_inv = pose.payload_rotation.inverse();
             for i in 0..m {
                 row.uav_rpy_deg[i] = rpy_deg_of(&s.truth.uav_orientation[i]);
                 row.anchor[i] = pose.anchor[i].into();
                 row.attachment[i] = pose.attachment[i].into();
-                // Cable direction in the payload frame (P_n_i, Eq. 26).
-                let n = r_inv * (pose.anchor[i] - pose.attachment[i]);
+                // World cable direction n_i, as the generator's des/ref diagnostics are.
+                let n = pose.anchor[i] - pose.attachment[i];
                 let (el, az) = angles_from_direction(&n);
                 row.elevation_deg[i] = el.to_degrees();
                 row.azimuth_deg[i] = az.to_degrees();

@@ -711,8 +711,12 @@ fn formation(c: &Ctx, path: &Path) -> R<()> {
 }
 
 /// Instants of the four top views (Figs. 10, 14): the start, the first DIB activation (else a
-/// third in), the closest approach to an obstacle (else two thirds in) and the goal (else the
-/// end); with disturbances the middle of D1, D2 and D4 after the start (the snapshots of Fig. 18).
+/// third in), the closest approach between the DIB's release and the operator's "open" (the
+/// squeezed formation passing the obstacles; else two thirds in) and the goal
+/// (else the end); with disturbances the middle of D1, D2 and D4 after the start (the snapshots
+/// of Fig. 18). The closest approach is the payload's if it comes within the potential's reach
+/// (`delta_max`: passing over the beam of 5.1.1), else the cables' and UAVs' (the columns of
+/// 5.1.2).
 fn instants(c: &Ctx) -> [f64; 4] {
     let (a, b) = c.x;
     let mid = |i: usize| c.phases.get(i).map(|p| 0.5 * (p.0 + p.1));
@@ -726,20 +730,31 @@ fn instants(c: &Ctx) -> [f64; 4] {
         .dib
         .first()
         .map_or(a + (b - a) / 3.0, |d| 0.5 * (d.0 + d.1));
-    let closest = l
-        .states
-        .iter()
-        .filter_map(|r| {
-            let m = r.clearance[1..]
-                .iter()
-                .flatten()
-                .copied()
-                .fold(f64::INFINITY, f64::min);
-            m.is_finite().then_some((r.t, m))
-        })
-        .min_by(|x, y| x.1.total_cmp(&y.1))
-        .map_or(a + 2.0 * (b - a) / 3.0, |(t, _)| t);
+    let released = c.dib.first().map_or(a, |d| d.1);
     let goal = l.report["outcome"]["time_to_goal_s"].as_f64().unwrap_or(b);
+    let opened = l
+        .cmds
+        .iter()
+        .find(|r| r.t > released && r.elevation_rate < 0.0)
+        .map_or(goal, |r| r.t);
+    let closest_of = |shapes: std::ops::Range<usize>| {
+        l.states
+            .iter()
+            .filter(|r| r.t > released && r.t <= opened)
+            .filter_map(|r| {
+                let m = r.clearance[shapes.clone()]
+                    .iter()
+                    .flatten()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min);
+                m.is_finite().then_some((r.t, m))
+            })
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+    };
+    let closest = closest_of(0..1)
+        .filter(|&(_, d)| d < l.cfg.generator.delta_max)
+        .or_else(|| closest_of(1..3))
+        .map_or(a + 2.0 * (b - a) / 3.0, |(t, _)| t);
     let mut t = [a, dib, closest, goal];
     t.sort_by(f64::total_cmp);
     t
