@@ -55,6 +55,8 @@ pub struct Config {
     pub realtime: Realtime,
     pub monitor: Monitor,
     pub goal: Goal,
+    /// What the session must achieve to pass (`outcome.verdict`); nothing by default.
+    pub marks: Marks,
     pub generator: Generator,
     /// Static obstacles (world frame): the generator avoids them, the plant measures the
     /// clearance to them and makes them solid.
@@ -111,6 +113,33 @@ impl Default for Generator {
     }
 }
 
+/// The marks a scenario is held to (section 5 and the issues' acceptance); each one absent or
+/// false is not judged. The monitor writes each judged mark and the verdict into the outcome.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Marks {
+    /// The goal of `[goal]` is reached.
+    pub goal_reached: bool,
+    /// Every cable and UAV stays at least this far from every obstacle (m; the paper: 0.3).
+    pub min_clearance_m: Option<f64>,
+    /// Every measured tension stays within `[limits.tension_min, limits.tension_max]` at every
+    /// tick (ground truth).
+    pub tensions_within_limits: bool,
+    /// Largest payload orientation error to its reference (deg).
+    pub max_orientation_error_deg: Option<f64>,
+    /// RMS payload position error to its reference (m).
+    pub max_rms_position_error_m: Option<f64>,
+    /// No body touches an obstacle.
+    pub no_collisions: bool,
+    /// The DIB is active at least once.
+    pub dib_active: bool,
+    /// The operator's first "shrink" falls in a DIB interval, and that interval ends before the
+    /// session does: the squeeze released the block (5.1.1).
+    pub dib_released_after_shrink: bool,
+    /// Every disturbance phase of `[disturbances]` is back within the settle bounds.
+    pub disturbances_recovered: bool,
+}
+
 /// Where the operator must bring the payload (sections 5.1.1, 5.1.2); empty for hover.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -140,6 +169,7 @@ impl Default for Config {
             realtime: Realtime::default(),
             monitor: Monitor::default(),
             goal: Goal::default(),
+            marks: Marks::default(),
             generator: Generator::default(),
             obstacles: Vec::new(),
         }
@@ -1018,6 +1048,28 @@ impl Config {
                     "{} s is shorter than the reaction time {} s",
                     o.block_s, o.reaction_s
                 ),
+            ));
+        }
+        let k = &self.marks;
+        if let Some(d) = k.min_clearance_m {
+            non_negative("marks.min_clearance_m", d)?;
+        }
+        if let Some(d) = k.max_orientation_error_deg {
+            positive("marks.max_orientation_error_deg", d)?;
+        }
+        if let Some(d) = k.max_rms_position_error_m {
+            positive("marks.max_rms_position_error_m", d)?;
+        }
+        if k.goal_reached && self.goal.position.is_none() && self.goal.rpy_deg.is_none() {
+            return Err(err(
+                "marks.goal_reached",
+                "is set but [goal] has neither a position nor an orientation",
+            ));
+        }
+        if k.disturbances_recovered && self.disturbances.preset == "none" {
+            return Err(err(
+                "marks.disturbances_recovered",
+                "is set but disturbances.preset is \"none\"",
             ));
         }
         non_negative("haptic.operator.min_shrink_s", o.min_shrink_s)?;

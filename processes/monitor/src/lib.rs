@@ -7,9 +7,11 @@
 //! - [`recorder`]: writes the recording and serves the live view (Foxglove SDK).
 //! - [`scene`], [`geometry`]: the 3D scene of a state.
 //! - [`session`], [`outcome`], [`report`]: what the report is computed from, and the report.
+//! - [`marks`]: the scenario's marks judged against the outcome (`outcome.verdict`).
 
 pub mod codec;
 pub mod geometry;
+pub mod marks;
 pub mod outcome;
 pub mod recorder;
 pub mod recording;

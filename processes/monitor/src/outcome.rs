@@ -52,6 +52,8 @@ pub struct Outcome {
     /// Time the operator held "shrink" (elevation rate > 0) and "open" (< 0), s.
     pub shrink_s: f64,
     pub open_s: f64,
+    /// When the operator first held "shrink" (s).
+    pub shrink_start_s: Option<f64>,
     /// While the DIB blocked a translation push: mean felt force along the push (N; negative
     /// means it opposes the push, the sign the paper shows in Fig. 13a) and the ticks counted.
     feedback_along_push_sum: f64,
@@ -117,6 +119,7 @@ impl Outcome {
             refs: vec![None; RING],
             shrink_s: 0.0,
             open_s: 0.0,
+            shrink_start_s: None,
             feedback_along_push_sum: 0.0,
             feedback_along_push_ticks: 0,
             ticks: 0,
@@ -293,6 +296,7 @@ impl Outcome {
         }
         if c.elevation_rate > 0.0 {
             self.shrink_s += self.dt;
+            self.shrink_start_s.get_or_insert(tick as f64 * self.dt);
         } else if c.elevation_rate < 0.0 {
             self.open_s += self.dt;
         }

@@ -7,6 +7,8 @@ use std::collections::BTreeMap;
 
 /// Everything a report is made of.
 pub struct ReportInput<'a> {
+    /// The session's config (its marks and limits).
+    pub cfg: &'a acts_config::Config,
     pub scenario: &'a str,
     pub mode: &'a str,
     pub duration_s: f64,
@@ -80,7 +82,7 @@ pub fn to_json(r: &ReportInput) -> Value {
             })
         })
         .collect();
-    json!({
+    let mut report = json!({
         "scenario": r.scenario,
         "mode": r.mode,
         "duration_s": r.duration_s,
@@ -110,6 +112,7 @@ pub fn to_json(r: &ReportInput) -> Value {
             "feedback_along_push_during_dib_n": o.feedback_along_push_n(),
             "operator_shrink_s": o.shrink_s,
             "operator_open_s": o.open_s,
+            "operator_shrink_start_s": o.shrink_start_s,
             "infeasible_tension_distributions": r.infeasible_tensions,
             "disturbances": phases,
             "ticks_evaluated": o.tracked,
@@ -117,7 +120,11 @@ pub fn to_json(r: &ReportInput) -> Value {
         "samples_seen": r.samples_seen,
         "meta": r.meta,
         "recording": r.recording,
-    })
+    });
+    let marks = crate::marks::judge(r.cfg, &report["outcome"], o.last_time_s);
+    report["outcome"]["marks"] = marks.iter().map(|m| m.to_json()).collect();
+    report["outcome"]["verdict"] = json!(crate::marks::verdict(&marks));
+    report
 }
 
 fn f(x: &Value) -> String {
@@ -247,6 +254,24 @@ pub fn to_text(j: &Value) -> String {
         ("max_feedback_force_n", "max feedback force (N)"),
     ] {
         s.push_str(&format!("  {label:<36} {}\n", f(&o[k])));
+    }
+    if let Some(marks) = o["marks"].as_array()
+        && !marks.is_empty()
+    {
+        s.push_str("\nmarks\n");
+        for m in marks {
+            s.push_str(&format!(
+                "  {:<4} {:<30} {:<34} {}\n",
+                if m["pass"] == true { "ok" } else { "MISS" },
+                m["name"].as_str().unwrap_or(""),
+                m["value"].as_str().unwrap_or(""),
+                m["limit"].as_str().unwrap_or("")
+            ));
+        }
+        s.push_str(&format!(
+            "  verdict: {}\n",
+            o["verdict"].as_str().unwrap_or("none")
+        ));
     }
     if let Some(ph) = o["disturbances"].as_array()
         && !ph.is_empty()

@@ -343,6 +343,7 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
         .unwrap_or_default();
     let outcome = &tally.outcome;
     let report = report::to_json(&ReportInput {
+        cfg: &cfg,
         scenario: &cfg.scenario,
         mode: &mode,
         duration_s: outcome.last_time_s - outcome.first_time_s.unwrap_or(0.0),

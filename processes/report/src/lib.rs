@@ -2,9 +2,11 @@
 //!
 //! [`data::load`] reads `session.mcap` (the mcap crate) and feeds the monitor's own session
 //! tally, outcome and report code, so `report.json` equals the monitor's for a complete
-//! recording; [`figures::all`] draws `figures/*.png` with plotters.
+//! recording; [`figures::all`] draws `figures/*.png` with plotters; [`evaluate`] prints the
+//! table of `scripts/evaluate.sh`.
 
 pub mod data;
+pub mod evaluate;
 pub mod figures;
 pub mod plot;
 
