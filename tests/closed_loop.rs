@@ -57,6 +57,8 @@ fn disturbances_are_rejected_and_the_payload_recovers() {
     // Every cable stays taut and under its limit through all four phases, D2's onset included
     // (the formation's layout is chosen for it; see config/disturbances.toml).
     assert_tensions_in_bounds(&r);
+    // The scenario's own marks (phases recovered, tensions, no collision).
+    assert_eq!(r["outcome"]["verdict"], "pass", "{}", r["outcome"]["marks"]);
     let phases = r["outcome"]["disturbances"].as_array().unwrap();
     assert_eq!(phases.len(), 4);
     for p in phases {

@@ -3,27 +3,6 @@
 use acts_tests::*;
 
 #[test]
-fn virtual_operator_feels_the_dib_shrinks_and_gets_through() {
-    let _g = serial();
-    let cfg = repo().join("config/passage.toml");
-    let r = session(&cfg, "lockstep", Some(40.0), &out_dir("passage"));
-    let o = &r["outcome"];
-    assert_eq!(num(&r, "outcome.collisions"), 0.0, "{o}");
-    // The DIB blocked the push at the entry of the gap...
-    assert!(num(&r, "outcome.dib_active_s") > 0.5, "{o}");
-    // ...and the operator felt it as a force against the push (Fig. 13a).
-    let along = num(&r, "outcome.feedback_along_push_during_dib_n");
-    assert!(
-        along < -0.5,
-        "felt force along the push while blocked: {along} N"
-    );
-    // It pressed "shrink", got through to the goal, and opened again.
-    assert!(num(&r, "outcome.operator_shrink_s") > 0.2, "{o}");
-    assert!(num(&r, "outcome.operator_open_s") > 0.2, "{o}");
-    assert_eq!(o["goal_reached"], true, "{o}");
-}
-
-#[test]
 fn a_plugin_driver_that_returns_nan_leaves_the_payload_held() {
     let _g = serial();
     let build = std::process::Command::new("cargo")

@@ -1,0 +1,81 @@
+//! End-to-end: the paper's experiments of section 5.1 through all processes, lockstep, with the
+//! virtual operator, held to their marks (each config's [marks]; the disturbances of 5.2 are in
+//! closed_loop.rs). Full scenarios: translation 100 s, rotation 30 s of simulated time.
+
+use acts_tests::*;
+use serde_json::Value;
+
+/// Panics with every missed mark unless the monitor's verdict is "pass".
+fn assert_passes(r: &Value) {
+    let o = &r["outcome"];
+    let missed: Vec<&Value> = o["marks"]
+        .as_array()
+        .expect("outcome.marks")
+        .iter()
+        .filter(|m| m["pass"] != true)
+        .collect();
+    assert!(!o["marks"].as_array().unwrap().is_empty(), "no marks judged");
+    assert_eq!(o["verdict"], "pass", "missed: {missed:?}\noutcome: {o}");
+}
+
+/// The DIB's first interval (s).
+fn first_dib(r: &Value) -> (f64, f64) {
+    let i = &r["outcome"]["dib_intervals_s"][0];
+    (i[0].as_f64().unwrap(), i[1].as_f64().unwrap())
+}
+
+#[test]
+fn translation_is_blocked_at_the_passage_squeezes_through_and_reaches_the_goal() {
+    let _g = serial();
+    let r = session(
+        &repo().join("config/translation.toml"),
+        "lockstep",
+        None,
+        &out_dir("translation"),
+    );
+    // Goal, clearance >= 0.3 m, tensions in [0.1, 10] N, orientation error < 0.3 deg, no
+    // collision, DIB active, and the squeeze released it.
+    assert_passes(&r);
+    let o = &r["outcome"];
+    // Blocked at the entry: the walls start at x = 4 m, 11 m from the start; the formation
+    // (1.8 m wide) reaches their 1 m potential band after ~8 m, i.e. > 20 s at 0.4 m/s.
+    let (on, off) = first_dib(&r);
+    assert!((20.0..35.0).contains(&on), "DIB from {on} s");
+    // The operator felt the block as a force against its push (Fig. 13a) and only then
+    // squeezed: its reaction (block_time 1 s + what it sees late) follows the block.
+    assert!(
+        num(&r, "outcome.feedback_along_push_during_dib_n") < -0.5,
+        "{o}"
+    );
+    let shrink = num(&r, "outcome.operator_shrink_start_s");
+    assert!(shrink > on + 1.0 && shrink < off, "shrink at {shrink} s, DIB {on}..{off} s");
+    // It opened the formation again as long as it squeezed it.
+    assert!(
+        (num(&r, "outcome.operator_open_s") - num(&r, "outcome.operator_shrink_s")).abs() < 0.01,
+        "{o}"
+    );
+    // Over the beam the payload was pushed up but kept clear of it (beam top 0.9 m below).
+    let payload = num(&r, "outcome.min_clearance_payload_m");
+    assert!((0.5..1.0).contains(&payload), "payload clearance {payload} m");
+}
+
+#[test]
+fn rotation_is_blocked_by_the_columns_squeezes_and_reaches_the_goal_orientation() {
+    let _g = serial();
+    let r = session(
+        &repo().join("config/rotation.toml"),
+        "lockstep",
+        None,
+        &out_dir("rotation"),
+    );
+    // Goal orientation within 1 deg, clearance >= 0.3 m, tensions in bounds, DIB active.
+    assert_passes(&r);
+    // The columns stop the open formation's yaw early (the paper: 3-5 s), and the squeeze
+    // frees it.
+    let (on, off) = first_dib(&r);
+    assert!(on < 8.0 && off > on, "DIB {on}..{off} s");
+    let shrink = num(&r, "outcome.operator_shrink_start_s");
+    assert!(shrink > on && shrink < off, "shrink at {shrink} s, DIB {on}..{off} s");
+    // The position is held while it turns.
+    assert!(num(&r, "outcome.max_position_error_m") < 0.02, "{}", r["outcome"]);
+}
