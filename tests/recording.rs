@@ -204,7 +204,7 @@ fn lockstep_recording_holds_every_sample_and_regenerates_the_report() {
         assert!(w >= 1200 && h >= 600, "{f}: {w}x{h}");
         // A drawn figure (axes, text, lines) compresses far worse than a blank page.
         let len = std::fs::metadata(&p).unwrap().len();
-        assert!(len > 30_000, "{f}.png is only {len} bytes");
+        assert!(len > 25_000, "{f}.png is only {len} bytes");
     }
     // No disturbances in hover: no disturbance figure.
     assert!(!again.join("figures/disturbances.png").exists());

@@ -14,7 +14,10 @@ fn assert_passes(r: &Value) {
         .iter()
         .filter(|m| m["pass"] != true)
         .collect();
-    assert!(!o["marks"].as_array().unwrap().is_empty(), "no marks judged");
+    assert!(
+        !o["marks"].as_array().unwrap().is_empty(),
+        "no marks judged"
+    );
     assert_eq!(o["verdict"], "pass", "missed: {missed:?}\noutcome: {o}");
 }
 
@@ -48,7 +51,10 @@ fn translation_is_blocked_at_the_passage_squeezes_through_and_reaches_the_goal()
         "{o}"
     );
     let shrink = num(&r, "outcome.operator_shrink_start_s");
-    assert!(shrink > on + 1.0 && shrink < off, "shrink at {shrink} s, DIB {on}..{off} s");
+    assert!(
+        shrink > on + 1.0 && shrink < off,
+        "shrink at {shrink} s, DIB {on}..{off} s"
+    );
     // It opened the formation again as long as it squeezed it.
     assert!(
         (num(&r, "outcome.operator_open_s") - num(&r, "outcome.operator_shrink_s")).abs() < 0.01,
@@ -56,7 +62,10 @@ fn translation_is_blocked_at_the_passage_squeezes_through_and_reaches_the_goal()
     );
     // Over the beam the payload was pushed up but kept clear of it (beam top 0.9 m below).
     let payload = num(&r, "outcome.min_clearance_payload_m");
-    assert!((0.5..1.0).contains(&payload), "payload clearance {payload} m");
+    assert!(
+        (0.5..1.0).contains(&payload),
+        "payload clearance {payload} m"
+    );
 }
 
 #[test]
@@ -75,7 +84,14 @@ fn rotation_is_blocked_by_the_columns_squeezes_and_reaches_the_goal_orientation(
     let (on, off) = first_dib(&r);
     assert!(on < 8.0 && off > on, "DIB {on}..{off} s");
     let shrink = num(&r, "outcome.operator_shrink_start_s");
-    assert!(shrink > on && shrink < off, "shrink at {shrink} s, DIB {on}..{off} s");
+    assert!(
+        shrink > on && shrink < off,
+        "shrink at {shrink} s, DIB {on}..{off} s"
+    );
     // The position is held while it turns.
-    assert!(num(&r, "outcome.max_position_error_m") < 0.02, "{}", r["outcome"]);
+    assert!(
+        num(&r, "outcome.max_position_error_m") < 0.02,
+        "{}",
+        r["outcome"]
+    );
 }

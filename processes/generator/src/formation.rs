@@ -82,10 +82,11 @@ mod tests {
     }
 
     #[test]
-    fn nominal_elevation_is_forty_degrees_up() {
+    fn nominal_elevations_alternate_38_and_42_degrees_up() {
         let f = Formation::from_config(&Config::default());
         for i in 0..f.m {
-            assert!((f.pn_des[i].z - 40f64.to_radians().sin()).abs() < 1e-12);
+            let el: f64 = if i % 2 == 0 { 38.0 } else { 42.0 };
+            assert!((f.pn_des[i].z - el.to_radians().sin()).abs() < 1e-12);
         }
     }
 }

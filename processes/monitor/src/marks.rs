@@ -133,7 +133,10 @@ pub fn judge(cfg: &Config, o: &Value, end_s: f64) -> Vec<Mark> {
                 (None, _) => "never shrank".into(),
                 (Some(t), None) => format!("shrank at {t:.1} s outside any DIB interval"),
                 (Some(t), Some(r)) => {
-                    format!("shrank at {t:.1} s, {}", if r { "released" } else { "held" })
+                    format!(
+                        "shrank at {t:.1} s, {}",
+                        if r { "released" } else { "held" }
+                    )
                 }
             },
             limit: "shrink inside a DIB interval that ends".into(),

@@ -205,7 +205,9 @@ mod tests {
         let t = table(&[r, bad]);
         assert_eq!(t.lines().count(), 5, "{t}");
         assert!(t.contains("| PASS") && t.contains("| FAIL"), "{t}");
-        assert!(t.ends_with("translation missed tensions (N): 1.273 .. 3.589 (within [0.1, 10])\n"));
+        assert!(
+            t.ends_with("translation missed tensions (N): 1.273 .. 3.589 (within [0.1, 10])\n")
+        );
     }
 
     #[test]
