@@ -16,6 +16,8 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Capacity of every per-UAV array.
 pub const MAX_UAVS: usize = 16;
+/// Obstacles (the config's first ones) whose clearance the plant reports one by one.
+pub const MAX_OBSTACLE_CLEARANCES: usize = 32;
 /// Capacity of [`Header::inputs`].
 pub const MAX_INPUTS: usize = 4;
 
@@ -181,6 +183,9 @@ pub struct PlantState {
     pub clearance_payload: f64,
     pub clearance_cable: [f64; MAX_UAVS],
     pub clearance_uav: [f64; MAX_UAVS],
+    /// Per obstacle, in config order (the first [`MAX_OBSTACLE_CLEARANCES`]): clearance of the
+    /// payload, of the nearest cable and of the nearest UAV (m; f64::MAX past the last one).
+    pub clearance_obstacle: [[f64; 3]; MAX_OBSTACLE_CLEARANCES],
 }
 
 /// Percentiles of one per-cycle quantity, in microseconds.

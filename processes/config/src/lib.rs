@@ -469,6 +469,18 @@ pub enum Obstacle {
     },
 }
 
+impl Obstacle {
+    /// The shape's name as the config spells it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Obstacle::Cuboid { .. } => "cuboid",
+            Obstacle::Sphere { .. } => "sphere",
+            Obstacle::Capsule { .. } => "capsule",
+            Obstacle::TriMesh { .. } => "tri_mesh",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Disturbances {

@@ -427,6 +427,7 @@ message!(PlantState, "PlantState" {
     clearance_payload: f64,
     clearance_cable: [f64; 16],
     clearance_uav: [f64; 16],
+    clearance_obstacle: [[f64; 3]; 32],
 });
 
 message!(acts_shm_types::Percentiles, "Percentiles" {

@@ -271,7 +271,7 @@ fn run(args: Args) -> Result<(), String> {
     };
     let outcome = &tally.outcome;
     let input = ReportInput {
-        cfg: &cfg,
+        cfg,
         scenario: &cfg.scenario,
         mode: p.args.mode.as_str(),
         duration_s: outcome.last_time_s - outcome.first_time_s.unwrap_or(0.0),

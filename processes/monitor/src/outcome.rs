@@ -72,6 +72,9 @@ pub struct Outcome {
     pub min_clearance_payload_m: f64,
     pub min_clearance_cable_m: f64,
     pub min_clearance_uav_m: f64,
+    /// Per obstacle (config order, the first MAX_OBSTACLE_CLEARANCES): its shape and the
+    /// minimum clearance of the payload, the cables and the UAVs to it (m).
+    pub per_obstacle: Vec<(&'static str, [f64; 3])>,
     pub dib_active_ticks: u64,
     pub dib_intervals: Vec<(f64, f64)>,
     dib_open: Option<f64>,
@@ -136,6 +139,12 @@ impl Outcome {
             min_clearance_payload_m: f64::INFINITY,
             min_clearance_cable_m: f64::INFINITY,
             min_clearance_uav_m: f64::INFINITY,
+            per_obstacle: cfg
+                .obstacles
+                .iter()
+                .take(acts_shm_types::MAX_OBSTACLE_CLEARANCES)
+                .map(|o| (o.kind(), [f64::INFINITY; 3]))
+                .collect(),
             dib_active_ticks: 0,
             dib_intervals: Vec::new(),
             dib_open: None,
@@ -187,6 +196,11 @@ impl Outcome {
         self.min_clearance_cable_m = self.min_clearance_cable_m.min(cc);
         self.min_clearance_uav_m = self.min_clearance_uav_m.min(cu);
         self.min_obstacle_distance_m = self.min_obstacle_distance_m.min(cp.min(cc).min(cu));
+        for ((_, mins), now) in self.per_obstacle.iter_mut().zip(&s.clearance_obstacle) {
+            for (m, d) in mins.iter_mut().zip(now) {
+                *m = m.min(*d);
+            }
+        }
 
         let p = Vector3::from(t.payload_position);
         let q = Self::quat(&t.payload_orientation);
@@ -370,6 +384,35 @@ mod tests {
             position: p,
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn each_obstacle_keeps_its_closest_approach() {
+        let mut cfg = Config::default();
+        cfg.obstacles = vec![
+            acts_config::Obstacle::Sphere {
+                center: [5.0, 0.0, 4.0],
+                radius: 0.5,
+            },
+            acts_config::Obstacle::Capsule {
+                a: [0.0, 5.0, 0.0],
+                b: [0.0, 5.0, 8.0],
+                radius: 0.2,
+            },
+        ];
+        let mut o = Outcome::new(&cfg);
+        for (k, (d0, d1)) in [(2.0, 3.0), (1.5, 3.5), (1.8, 0.9)].into_iter().enumerate() {
+            let mut s = state([0.0, 0.0, 4.0], 2.0, k as f64 * 1e-3);
+            s.clearance_obstacle.fill([f64::MAX; 3]);
+            s.clearance_obstacle[0] = [d0, d0 + 0.1, d0 + 0.2];
+            s.clearance_obstacle[1] = [d1, d1 - 0.1, d1 - 0.2];
+            o.on_state(k as u64, &s);
+        }
+        assert_eq!(o.per_obstacle.len(), 2);
+        assert_eq!(o.per_obstacle[0].0, "sphere");
+        assert_eq!(o.per_obstacle[0].1, [1.5, 1.6, 1.7]);
+        assert_eq!(o.per_obstacle[1].0, "capsule");
+        assert!((o.per_obstacle[1].1[2] - 0.7).abs() < 1e-12);
     }
 
     #[test]

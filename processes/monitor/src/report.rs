@@ -99,6 +99,12 @@ pub fn to_json(r: &ReportInput) -> Value {
             "min_clearance_payload_m": finite_or_null(o.min_clearance_payload_m),
             "min_clearance_cable_m": finite_or_null(o.min_clearance_cable_m),
             "min_clearance_uav_m": finite_or_null(o.min_clearance_uav_m),
+            "clearance_per_obstacle": o.per_obstacle.iter().enumerate().map(|(k, (kind, c))| json!({
+                "obstacle": k, "shape": kind,
+                "payload_m": finite_or_null(c[0]),
+                "cable_m": finite_or_null(c[1]),
+                "uav_m": finite_or_null(c[2]),
+            })).collect::<Vec<_>>(),
             "collisions": o.collisions,
             "collision_ticks": o.collision_ticks,
             "tension_min_n": finite_or_null(o.tension_min_n),
@@ -254,6 +260,21 @@ pub fn to_text(j: &Value) -> String {
         ("max_feedback_force_n", "max feedback force (N)"),
     ] {
         s.push_str(&format!("  {label:<36} {}\n", f(&o[k])));
+    }
+    if let Some(per) = o["clearance_per_obstacle"].as_array()
+        && !per.is_empty()
+    {
+        s.push_str("\nclearance per obstacle (m)   payload   cables     UAVs\n");
+        for c in per {
+            s.push_str(&format!(
+                "  [{}] {:<22} {:>7}  {:>7}  {:>7}\n",
+                f(&c["obstacle"]),
+                c["shape"].as_str().unwrap_or("?"),
+                f(&c["payload_m"]),
+                f(&c["cable_m"]),
+                f(&c["uav_m"])
+            ));
+        }
     }
     if let Some(marks) = o["marks"].as_array()
         && !marks.is_empty()

@@ -89,6 +89,9 @@ fn run(args: Args) -> Result<(), String> {
             s.collision = clearance.collision as u32;
             s.clearance_payload = clearance.payload.min(f64::MAX);
             s.disturbance_payload = forces.payload.into();
+            for (o, c) in s.clearance_obstacle.iter_mut().zip(&clearance.per_obstacle) {
+                *o = c.map(|d| d.min(f64::MAX));
+            }
             for i in 0..m {
                 s.clearance_cable[i] = clearance.cable[i].min(f64::MAX);
                 s.clearance_uav[i] = clearance.uav[i].min(f64::MAX);

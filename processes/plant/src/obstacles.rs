@@ -16,6 +16,7 @@ use crate::conv::{iso_to_r, pose_to_r, vec_to_r};
 use crate::error::PlantError;
 use crate::params::{MAX_UAVS, check_finite, check_pos, check_vec_finite, check_vec_pos};
 use crate::state::PlantState;
+pub use acts_shm_types::MAX_OBSTACLE_CLEARANCES;
 
 /// One obstacle.
 #[derive(Debug, Clone, PartialEq)]
@@ -159,6 +160,9 @@ pub struct Clearance {
     pub cable: [f64; MAX_UAVS],
     /// UAV spheres (first m valid).
     pub uav: [f64; MAX_UAVS],
+    /// Per obstacle (the first [`MAX_OBSTACLE_CLEARANCES`]): payload, nearest cable, nearest
+    /// UAV; infinity past the last obstacle.
+    pub per_obstacle: [[f64; 3]; MAX_OBSTACLE_CLEARANCES],
     /// Minimum over all parts.
     pub min: f64,
     /// Some part touches or overlaps an obstacle (`min <= 0`).
@@ -192,16 +196,40 @@ impl ObstacleSet {
         self.shapes.is_empty()
     }
 
-    fn min_distance(&self, pose: &Pose, shape: &dyn Shape) -> f64 {
-        let mut d = f64::INFINITY;
-        for (op, os) in &self.shapes {
+    /// Distance of `shape` at `pose` to each obstacle, in order.
+    fn each_distance(&self, pose: &Pose, shape: &dyn Shape, mut f: impl FnMut(usize, f64)) {
+        for (k, (op, os)) in self.shapes.iter().enumerate() {
             // Every pair used here (box, segment, ball vs box, ball, capsule) is supported by
             // parry's dispatcher; NaN would flag an unsupported pair rather than hide it.
-            let di = query::distance(pose, shape, op, os.as_shape())
+            let d = query::distance(pose, shape, op, os.as_shape())
                 .map(|r| r.distance)
                 .unwrap_or(f64::NAN);
-            d = d.min(di);
+            f(k, d);
         }
+    }
+
+    fn min_distance(&self, pose: &Pose, shape: &dyn Shape) -> f64 {
+        let mut d = f64::INFINITY;
+        self.each_distance(pose, shape, |_, di| d = d.min(di));
+        d
+    }
+
+    /// Distance of `shape` to the nearest obstacle, folding each obstacle's distance into
+    /// `per[k][part]`.
+    fn min_distance_into(
+        &self,
+        pose: &Pose,
+        shape: &dyn Shape,
+        part: usize,
+        per: &mut [[f64; 3]; MAX_OBSTACLE_CLEARANCES],
+    ) -> f64 {
+        let mut d = f64::INFINITY;
+        self.each_distance(pose, shape, |k, di| {
+            d = d.min(di);
+            if let Some(p) = per.get_mut(k) {
+                p[part] = p[part].min(di);
+            }
+        });
         d
     }
 
@@ -237,22 +265,30 @@ impl ObstacleSet {
         uav_radius: f64,
     ) -> Clearance {
         let m = state.m.min(MAX_UAVS);
+        let mut per = [[f64::INFINITY; 3]; MAX_OBSTACLE_CLEARANCES];
+        let payload = self.min_distance_into(
+            &pose_to_r(&state.payload.position, &state.payload.orientation),
+            &Cuboid::new(vec_to_r(payload_half_extents)),
+            0,
+            &mut per,
+        );
         let mut c = Clearance {
             m,
-            payload: self.box_distance(
-                payload_half_extents,
-                &state.payload.position,
-                &state.payload.orientation,
-            ),
+            payload,
             cable: [f64::INFINITY; MAX_UAVS],
             uav: [f64::INFINITY; MAX_UAVS],
+            per_obstacle: per,
             min: f64::INFINITY,
             collision: false,
         };
+        let ball = Ball::new(uav_radius);
         let mut min = c.payload;
         for i in 0..m {
-            c.cable[i] = self.segment_distance(&state.cable[i].attachment, &state.uav[i].anchor);
-            c.uav[i] = self.sphere_distance(&state.uav[i].position, uav_radius);
+            let (a, b) = (&state.cable[i].attachment, &state.uav[i].anchor);
+            let seg = Segment::new(vec_to_r(a), vec_to_r(b));
+            c.cable[i] = self.min_distance_into(&Pose::IDENTITY, &seg, 1, &mut c.per_obstacle);
+            let at = Pose::from_translation(vec_to_r(&state.uav[i].position));
+            c.uav[i] = self.min_distance_into(&at, &ball, 2, &mut c.per_obstacle);
             min = min.min(c.cable[i]).min(c.uav[i]);
         }
         c.min = min;

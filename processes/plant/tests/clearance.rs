@@ -179,3 +179,32 @@ fn triangle_mesh_floor_distance() {
     let e = ObstacleSet::new(&[bad]).unwrap_err().to_string();
     assert!(e.contains("obstacles[0].indices[0]"), "{e}");
 }
+
+#[test]
+fn each_obstacle_gets_its_own_clearance() {
+    // A wall 0.6 m from the box (0.9 from the cable, 0.65 from the UAV) and a sphere nearer
+    // to all three: the overall minimum is the sphere's, and each keeps its own figures.
+    let sphere = Obstacle::Sphere {
+        center: Vector3::new(-0.5, 0.0, 0.6),
+        radius: 0.1,
+    };
+    let c = plant_with(vec![wall(0.9), sphere], 0.0).clearance();
+    let [wall_c, sphere_c] = [c.per_obstacle[0], c.per_obstacle[1]];
+    assert!((wall_c[0] - 0.6).abs() < 1e-9, "{wall_c:?}");
+    assert!((wall_c[1] - 0.9).abs() < 1e-9, "{wall_c:?}");
+    assert!((wall_c[2] - 0.65).abs() < 1e-9, "{wall_c:?}");
+    // Cable on the z axis: 0.5 - 0.1; box edge (-0.3, 0.1): |(0.2, 0.5)| - 0.1; UAV sphere at
+    // (0, 0, 1.15): |(0.5, 0.55)| - 0.35.
+    assert!((sphere_c[1] - 0.4).abs() < 1e-9, "{sphere_c:?}");
+    assert!(
+        (sphere_c[0] - (0.29f64.sqrt() - 0.1)).abs() < 1e-9,
+        "{sphere_c:?}"
+    );
+    assert!(
+        (sphere_c[2] - (0.5525f64.sqrt() - 0.35)).abs() < 1e-9,
+        "{sphere_c:?}"
+    );
+    assert!((c.min - sphere_c[2]).abs() < 1e-12);
+    // No third obstacle.
+    assert!(c.per_obstacle[2].iter().all(|d| d.is_infinite()));
+}
