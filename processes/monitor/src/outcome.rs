@@ -388,18 +388,20 @@ mod tests {
 
     #[test]
     fn each_obstacle_keeps_its_closest_approach() {
-        let mut cfg = Config::default();
-        cfg.obstacles = vec![
-            acts_config::Obstacle::Sphere {
-                center: [5.0, 0.0, 4.0],
-                radius: 0.5,
-            },
-            acts_config::Obstacle::Capsule {
-                a: [0.0, 5.0, 0.0],
-                b: [0.0, 5.0, 8.0],
-                radius: 0.2,
-            },
-        ];
+        let cfg = Config {
+            obstacles: vec![
+                acts_config::Obstacle::Sphere {
+                    center: [5.0, 0.0, 4.0],
+                    radius: 0.5,
+                },
+                acts_config::Obstacle::Capsule {
+                    a: [0.0, 5.0, 0.0],
+                    b: [0.0, 5.0, 8.0],
+                    radius: 0.2,
+                },
+            ],
+            ..Default::default()
+        };
         let mut o = Outcome::new(&cfg);
         for (k, (d0, d1)) in [(2.0, 3.0), (1.5, 3.5), (1.8, 0.9)].into_iter().enumerate() {
             let mut s = state([0.0, 0.0, 4.0], 2.0, k as f64 * 1e-3);
