@@ -1296,6 +1296,52 @@ mod tests {
     }
 
     #[test]
+    fn marks_and_operator_fields_are_checked() {
+        // A goal mark without a goal, a recovery mark without disturbances: nothing to judge.
+        assert_eq!(
+            field_of("[marks]\ngoal_reached = true\n"),
+            "marks.goal_reached"
+        );
+        assert_eq!(
+            field_of("[marks]\ndisturbances_recovered = true\n"),
+            "marks.disturbances_recovered"
+        );
+        assert_eq!(
+            field_of("[marks]\nmin_clearance_m = -0.3\n"),
+            "marks.min_clearance_m"
+        );
+        assert_eq!(
+            field_of("[marks]\nmax_orientation_error_deg = 0.0\n"),
+            "marks.max_orientation_error_deg"
+        );
+        let e = Config::parse("[haptic.operator]\nmin_shrink_s = -5.0\n").unwrap_err();
+        assert_eq!(e.field, "haptic.operator.min_shrink_s");
+        assert!(e.message.contains("-5"), "{e}");
+        assert_eq!(
+            field_of("[haptic.operator]\nmoved_on = 0.0\n"),
+            "haptic.operator.moved_on"
+        );
+        assert_eq!(
+            field_of("[haptic.operator]\ncruise_rate = -0.1\n"),
+            "haptic.operator.cruise_rate"
+        );
+        // Every shipped scenario parses and validates.
+        for f in [
+            "hover",
+            "disturbances",
+            "translation",
+            "rotation",
+            "wall",
+            "passage",
+        ] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../config")
+                .join(format!("{f}.toml"));
+            Config::load(&path).unwrap_or_else(|e| panic!("{f}: {e}"));
+        }
+    }
+
+    #[test]
     fn too_many_cables_is_rejected() {
         let pts: Vec<String> = (0..17).map(|i| format!("[{i}.0, 0.0, 0.0]")).collect();
         let text = format!(
