@@ -160,7 +160,11 @@ pub fn table(rows: &[Row]) -> String {
     }
     for r in rows {
         for m in &r.missed {
-            s.push_str(&format!("{} missed {m}\n", r.scenario));
+            if r.verdict == "error" {
+                s.push_str(&format!("{}: no report ({m})\n", r.scenario));
+            } else {
+                s.push_str(&format!("{} missed {m}\n", r.scenario));
+            }
         }
     }
     s
@@ -217,5 +221,6 @@ mod tests {
         assert_eq!(r.verdict, "error");
         assert!(!r.passed());
         assert!(r.missed[0].contains("report.json"), "{:?}", r.missed);
+        assert!(table(&[r]).contains("rotation: no report (/nonexistent/rotation/report.json"));
     }
 }
