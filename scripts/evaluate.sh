@@ -1,21 +1,25 @@
 #!/usr/bin/env bash
 # Run the paper's experiments (section 5) through all processes in lockstep and judge them:
-#   scripts/evaluate.sh [--out DIR] [--no-figures] [CONFIG...]
+#   scripts/evaluate.sh [--out DIR] [--no-figures] [--mode lockstep|realtime] [CONFIG...]
 # Default CONFIGs: hover, translation (5.1.1), rotation (5.1.2), disturbances (5.2). Each session
 # goes to DIR/<scenario>/ (report, logs, recording, figures/); then one table:
 #   scenario | goal reached | time | min clearance | tension range | max orientation error |
 #   DIB-active time | verdict
 # followed by every missed mark. Exits non-zero if any scenario misses a mark (its [marks]) or
-# does not complete. DIR defaults to runs/evaluate-<time>.
+# does not complete. DIR defaults to runs/evaluate-<time>. --mode realtime runs them on the wall
+# clock instead (as a hardware-in-the-loop session would; ~4 min for the four).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
-out="" figures=1 configs=()
+usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
+out="" figures=1 mode=lockstep configs=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --out) out="${2:?--out needs a directory}"; shift 2 ;;
     --no-figures) figures=0; shift ;;
+    --mode)
+      mode="${2:?--mode needs lockstep or realtime}"; shift 2
+      [[ $mode == lockstep || $mode == realtime ]] || { echo "evaluate.sh: --mode $mode: lockstep or realtime" >&2; exit 2; } ;;
     -h|--help) usage; exit 0 ;;
     -*) echo "evaluate.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
     *) configs+=("$1"); shift ;;
@@ -41,7 +45,7 @@ for c in "${configs[@]}"; do
   echo "[$i/$n] $name ($c)"
   # The launcher's progress bar and status lines go to the terminal (stderr), its report to
   # DIR/<scenario>.txt. A failed session still leaves its report (or none): the table says.
-  if ! target/release/acts-launch --config "$c" --mode lockstep --out "$dir" > "$out/$name.txt" \
+  if ! target/release/acts-launch --config "$c" --mode "$mode" --out "$dir" > "$out/$name.txt" \
       </dev/null; then
     echo "      session failed; see $dir/logs/"
   fi
