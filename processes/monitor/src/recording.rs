@@ -224,7 +224,7 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
             return out;
         }
     };
-    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut schemas: BTreeMap<u16, (String, Vec<u8>)> = BTreeMap::new();
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     for rec in reader {
         let rec = match rec {
@@ -238,12 +238,24 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
             }
         };
         match rec {
-            Record::Schema { header, .. } => {
-                schemas.insert(header.id, header.name.clone());
+            Record::Schema { header, data } => {
+                schemas.insert(header.id, (header.name.clone(), data.into_owned()));
             }
             Record::Channel(c) => {
-                let schema = schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                out.channels.insert(c.topic.clone(), schema);
+                let (name, text) = schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                // The sample layout is the schema: another layout cannot be decoded.
+                if let Some(want) = expected_schema(&c.topic)
+                    && want.as_bytes() != text.as_slice()
+                {
+                    out.error = Some(format!(
+                        "{}: recorded with another sample layout ({name}) than this acts \
+                         version's; read it with the acts revision that recorded it (its \
+                         `acts.session` metadata, key `git_revision`)",
+                        c.topic
+                    ));
+                    break;
+                }
+                out.channels.insert(c.topic.clone(), name);
                 topics.insert(c.id, c.topic);
             }
             Record::Metadata(m) => {
@@ -273,6 +285,17 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
         }
     }
     out
+}
+
+/// The schema text this version records on a sample topic (None: not a decoded topic).
+fn expected_schema(t: &str) -> Option<String> {
+    Some(match t {
+        topic::HAPTIC_COMMAND => codec::sample_schema::<HapticCommand>(),
+        topic::REFERENCE => codec::sample_schema::<Reference>(),
+        topic::ACTUATION => codec::sample_schema::<Actuation>(),
+        topic::PLANT_STATE => codec::sample_schema::<PlantState>(),
+        _ => return None,
+    })
 }
 
 fn dispatch(t: &str, data: &[u8], on: &mut dyn FnMut(Item)) -> Result<(), codec::DecodeError> {
@@ -305,4 +328,69 @@ fn dispatch(t: &str, data: &[u8], on: &mut dyn FnMut(Item)) -> Result<(), codec:
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    /// An MCAP file with one plant-state channel of `schema` text holding one sample.
+    fn recording_with(schema: &str) -> Vec<u8> {
+        let mut bytes = Vec::new();
+        {
+            let mut w = mcap::Writer::new(std::io::Cursor::new(&mut bytes)).unwrap();
+            let sid = w
+                .add_schema(
+                    &codec::sample_schema_name::<PlantState>(),
+                    "ros2msg",
+                    schema.as_bytes(),
+                )
+                .unwrap();
+            let cid = w
+                .add_channel(sid, topic::PLANT_STATE, "cdr", &BTreeMap::new())
+                .unwrap();
+            let s = PlantState {
+                count: 8,
+                time_s: 0.5,
+                ..Default::default()
+            };
+            let mut buf = codec::Writer::new();
+            codec::encode_sample(&mut buf, &Header::default(), &s);
+            let h = mcap::records::MessageHeader {
+                channel_id: cid,
+                sequence: 0,
+                log_time: 1,
+                publish_time: 1,
+            };
+            w.write_to_known_channel(&h, buf.bytes()).unwrap();
+            w.finish().unwrap();
+        }
+        bytes
+    }
+
+    #[test]
+    fn a_recording_of_this_layout_decodes() {
+        let file = recording_with(&codec::sample_schema::<PlantState>());
+        let mut times = Vec::new();
+        let c = read(&file, |it| {
+            if let Item::State(_, s) = it {
+                times.push(s.time_s);
+            }
+        });
+        assert_eq!(c.error, None);
+        assert_eq!(times, vec![0.5]);
+    }
+
+    #[test]
+    fn a_recording_of_another_layout_is_refused_with_the_reason() {
+        // As a recording made before PlantState grew a field would look.
+        let old = codec::sample_schema::<PlantState>().replace("float64[16] clearance_uav\n", "");
+        let mut seen = 0;
+        let c = read(&recording_with(&old), |_| seen += 1);
+        assert_eq!(seen, 0);
+        let e = c.error.expect("an error");
+        assert!(e.contains("another sample layout"), "{e}");
+        assert!(e.starts_with(topic::PLANT_STATE), "{e}");
+    }
 }

@@ -18,11 +18,19 @@ pub struct Written {
     pub report_txt: PathBuf,
     pub figures: Vec<PathBuf>,
     pub complete: bool,
+    /// Why reading stopped early, if it did.
+    pub error: Option<String>,
 }
 
 /// Regenerates `out/report.json`, `out/report.txt` and `out/figures/*.png` from `recording`.
 pub fn run(recording: &Path, out: &Path) -> Result<Written, String> {
     let l = data::load(recording)?;
+    // Nothing decoded (another sample layout, a damaged head): no report to make.
+    if l.states.is_empty()
+        && let Some(e) = &l.contents.error
+    {
+        return Err(format!("{}: {e}", recording.display()));
+    }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let report_json = out.join("report.json");
     let report_txt = out.join("report.txt");
@@ -36,5 +44,6 @@ pub fn run(recording: &Path, out: &Path) -> Result<Written, String> {
         report_txt,
         figures,
         complete: l.contents.complete(),
+        error: l.contents.error.clone(),
     })
 }

@@ -30,8 +30,9 @@ fn main() -> ExitCode {
         Ok(w) => {
             if !w.complete {
                 eprintln!(
-                    "acts-report: {} was cut short; the report covers what it holds",
-                    args.recording.display()
+                    "acts-report: {} was cut short{}; the report covers what it holds",
+                    args.recording.display(),
+                    w.error.map(|e| format!(" ({e})")).unwrap_or_default()
                 );
             }
             println!("{}", w.report_txt.display());
