@@ -64,7 +64,7 @@ pub fn judge(cfg: &Config, o: &Value, end_s: f64) -> Vec<Mark> {
         ]
         .into_iter()
         .flatten()
-        .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.min(x))));
+        .reduce(f64::min);
         out.push(Mark {
             name: "cable/UAV clearance (m)",
             value: show(c),

@@ -196,64 +196,35 @@ impl ObstacleSet {
         self.shapes.is_empty()
     }
 
-    /// Distance of `shape` at `pose` to each obstacle, in order.
-    fn each_distance(&self, pose: &Pose, shape: &dyn Shape, mut f: impl FnMut(usize, f64)) {
-        for (k, (op, os)) in self.shapes.iter().enumerate() {
-            // Every pair used here (box, segment, ball vs box, ball, capsule) is supported by
-            // parry's dispatcher; NaN would flag an unsupported pair rather than hide it.
-            let d = query::distance(pose, shape, op, os.as_shape())
-                .map(|r| r.distance)
-                .unwrap_or(f64::NAN);
-            f(k, d);
-        }
-    }
-
-    fn min_distance(&self, pose: &Pose, shape: &dyn Shape) -> f64 {
-        let mut d = f64::INFINITY;
-        self.each_distance(pose, shape, |_, di| d = d.min(di));
-        d
-    }
-
-    /// Distance of `shape` to the nearest obstacle, folding each obstacle's distance into
-    /// `per[k][part]`.
-    fn min_distance_into(
+    /// Distance of `shape` at `pose` to the nearest obstacle; with `per = (table, part)` each
+    /// obstacle's distance is also folded into `table[k][part]`.
+    fn min_distance(
         &self,
         pose: &Pose,
         shape: &dyn Shape,
-        part: usize,
-        per: &mut [[f64; 3]; MAX_OBSTACLE_CLEARANCES],
+        mut per: Option<(&mut [[f64; 3]; MAX_OBSTACLE_CLEARANCES], usize)>,
     ) -> f64 {
         let mut d = f64::INFINITY;
-        self.each_distance(pose, shape, |k, di| {
-            d = d.min(di);
-            if let Some(p) = per.get_mut(k) {
-                p[part] = p[part].min(di);
+        for (k, (op, os)) in self.shapes.iter().enumerate() {
+            // Every pair used here (box, segment, ball vs box, ball, capsule) is supported by
+            // parry's dispatcher; NaN would flag an unsupported pair rather than hide it.
+            let dk = query::distance(pose, shape, op, os.as_shape())
+                .map(|r| r.distance)
+                .unwrap_or(f64::NAN);
+            d = d.min(dk);
+            if let Some((table, part)) = per.as_mut()
+                && let Some(row) = table.get_mut(k)
+            {
+                row[*part] = row[*part].min(dk);
             }
-        });
+        }
         d
-    }
-
-    /// Distance of a box (half extents, centre position, rotation) to the nearest obstacle.
-    pub fn box_distance(
-        &self,
-        half_extents: &Vector3<f64>,
-        position: &Vector3<f64>,
-        orientation: &nalgebra::UnitQuaternion<f64>,
-    ) -> f64 {
-        let shape = Cuboid::new(vec_to_r(half_extents));
-        self.min_distance(&pose_to_r(position, orientation), &shape)
-    }
-
-    /// Distance of the segment a-b to the nearest obstacle.
-    pub fn segment_distance(&self, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-        let shape = Segment::new(vec_to_r(a), vec_to_r(b));
-        self.min_distance(&Pose::IDENTITY, &shape)
     }
 
     /// Distance of a sphere to the nearest obstacle.
     pub fn sphere_distance(&self, center: &Vector3<f64>, radius: f64) -> f64 {
         let shape = Ball::new(radius);
-        self.min_distance(&Pose::from_translation(vec_to_r(center)), &shape)
+        self.min_distance(&Pose::from_translation(vec_to_r(center)), &shape, None)
     }
 
     /// Clearance of a plant state (truth or measured) with the given payload half extents and
@@ -266,11 +237,10 @@ impl ObstacleSet {
     ) -> Clearance {
         let m = state.m.min(MAX_UAVS);
         let mut per = [[f64::INFINITY; 3]; MAX_OBSTACLE_CLEARANCES];
-        let payload = self.min_distance_into(
+        let payload = self.min_distance(
             &pose_to_r(&state.payload.position, &state.payload.orientation),
             &Cuboid::new(vec_to_r(payload_half_extents)),
-            0,
-            &mut per,
+            Some((&mut per, 0)),
         );
         let mut c = Clearance {
             m,
@@ -286,9 +256,9 @@ impl ObstacleSet {
         for i in 0..m {
             let (a, b) = (&state.cable[i].attachment, &state.uav[i].anchor);
             let seg = Segment::new(vec_to_r(a), vec_to_r(b));
-            c.cable[i] = self.min_distance_into(&Pose::IDENTITY, &seg, 1, &mut c.per_obstacle);
+            c.cable[i] = self.min_distance(&Pose::IDENTITY, &seg, Some((&mut c.per_obstacle, 1)));
             let at = Pose::from_translation(vec_to_r(&state.uav[i].position));
-            c.uav[i] = self.min_distance_into(&at, &ball, 2, &mut c.per_obstacle);
+            c.uav[i] = self.min_distance(&at, &ball, Some((&mut c.per_obstacle, 2)));
             min = min.min(c.cable[i]).min(c.uav[i]);
         }
         c.min = min;

@@ -60,7 +60,6 @@ fn main() {
             let qa = t.uav_orientation[i];
             let ra = UnitQuaternion::from_quaternion(Quaternion::new(qa[0], qa[1], qa[2], qa[3]));
             let anchor = Vector3::from(t.uav_position[i]) + ra * Vector3::new(0.0, 0.0, -0.05);
-            let _ = (r, p);
             let n = (anchor - p).normalize();
             let e = (anchor - Vector3::from(anchors[i])).dot(&n);
             print!(" | {i}: {:5.2}/{:5.2} {:+.3}", t.tension[i], req[i], e);
