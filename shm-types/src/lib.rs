@@ -14,6 +14,11 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+pub mod topology;
+mod validate;
+
+pub use validate::{Invalid, Reason, Validate};
+
 /// Capacity of every per-UAV array.
 pub const MAX_UAVS: usize = 16;
 /// Obstacles (the config's first ones) whose clearance the plant reports one by one.
@@ -249,16 +254,6 @@ impl CycleStats {
             *d = s;
         }
     }
-}
-
-/// Service names, relative to the session (the session isolation is the iceoryx2 prefix).
-pub mod service {
-    pub const HAPTIC_COMMAND: &str = "acts/haptic_command";
-    pub const REFERENCE: &str = "acts/reference";
-    pub const ACTUATION: &str = "acts/actuation";
-    pub const PLANT_STATE: &str = "acts/plant_state";
-    /// Followed by the process name.
-    pub const STATS_PREFIX: &str = "acts/stats/";
 }
 
 #[cfg(test)]

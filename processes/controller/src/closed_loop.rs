@@ -61,6 +61,8 @@ impl std::fmt::Display for StepError {
     }
 }
 
+impl std::error::Error for StepError {}
+
 impl ClosedLoop {
     pub fn from_config(cfg: &Config) -> Result<Self, String> {
         let m = cfg.uavs();

@@ -4,5 +4,6 @@
 
 pub mod closed_loop;
 pub mod quadrotor;
+pub mod task;
 pub mod task_space;
 pub mod tension;

@@ -16,3 +16,4 @@ pub mod internal;
 pub mod obstacles;
 pub mod potential;
 pub mod shaping;
+pub mod task;

@@ -8,4 +8,6 @@ pub mod operator;
 pub mod plugin;
 pub mod safety;
 pub mod script;
+pub mod setup;
 pub mod sim;
+pub mod task;

@@ -53,13 +53,11 @@ impl Args {
     }
 
     /// Loads and validates the config named by `--config`, applying `--duration`.
-    pub fn load_config(&self) -> Result<acts_config::Config, String> {
-        let mut cfg = acts_config::Config::load(&self.config).map_err(|e| e.to_string())?;
+    pub fn load_config(&self) -> Result<acts_config::Config, crate::KitError> {
+        let mut cfg = acts_config::Config::load(&self.config)?;
         if let Some(d) = self.duration {
             if !(d.is_finite() && d > 0.0) {
-                return Err(format!(
-                    "--duration {d}: must be a positive number of seconds"
-                ));
+                return Err(crate::KitError::Duration(d));
             }
             cfg.duration_s = d;
         }

@@ -10,6 +10,7 @@
 //! input at wake-up and deadline misses (release to `finish` beyond the deadline); a snapshot
 //! goes to the monitor every `stats_interval` and a final one at [`CycleLoop::close`].
 
+use crate::KitError;
 use crate::clock::{PeriodicTimer, now_ns};
 use crate::ipc::{InputPort, Output};
 use crate::shutdown::Shutdown;
@@ -105,11 +106,11 @@ impl<'a> CycleLoop<'a> {
     fn any_end(&self) -> bool {
         self.inputs
             .iter()
-            .any(|i| i.header().is_some_and(|h| h.flags & FLAG_END != 0))
+            .any(|i| i.arrival().is_some_and(|h| h.flags & FLAG_END != 0))
     }
 
     /// Waits for the next cycle. Input errors are returned; a shutdown request wins.
-    pub fn wait(&mut self) -> Result<Wake, String> {
+    pub fn wait(&mut self) -> Result<Wake, KitError> {
         if self.shutdown.requested() {
             return Ok(Wake::Shutdown);
         }
@@ -131,7 +132,8 @@ impl<'a> CycleLoop<'a> {
                 } else {
                     loop {
                         trigger.refresh()?;
-                        if let Some(h) = trigger.header()
+                        // Any new sample starts a cycle, an invalid one too (the task holds).
+                        if let Some(h) = trigger.arrival()
                             && Some(h.seq) != self.last_trigger_seq
                         {
                             self.last_trigger_seq = Some(h.seq);

@@ -9,18 +9,22 @@
 //!
 //! Isolation: the iceoryx2 global prefix is `acts_<session>_`, so every /dev/shm and
 //! /tmp/iceoryx2 entry of a session carries the session id and two sessions never meet.
+//!
+//! Validation: every received sample is checked ([`Validate`]); one that fails is counted and
+//! never latched, so a consumer keeps the last valid sample and sees the input as invalid.
+//! A wait interrupted by a signal (SIGSTOP/SIGCONT, EINTR) is a wake-up, not an error.
 
-use crate::Mode;
 use crate::clock::now_ns;
-use acts_shm_types::{Header, InputStamp};
-use iceoryx2::port::listener::Listener;
+use crate::{KitError, Mode};
+use acts_shm_types::{Header, InputStamp, Validate};
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
-use std::cell::{Cell, RefCell};
+use std::cell::{Cell, Ref, RefCell};
 use std::fmt::Debug;
 use std::time::Duration;
 
@@ -35,16 +39,14 @@ pub fn session_prefix(session: &str) -> String {
 }
 
 /// Checks a session id: it becomes part of file names.
-pub fn validate_session(session: &str) -> Result<(), String> {
+pub fn validate_session(session: &str) -> Result<(), KitError> {
     if session.is_empty()
         || session.len() > 64
         || !session
             .bytes()
             .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_')
     {
-        return Err(format!(
-            "--session {session:?}: use 1-64 characters from [A-Za-z0-9_-]"
-        ));
+        return Err(KitError::Session(session.to_string()));
     }
     Ok(())
 }
@@ -58,18 +60,21 @@ pub struct Session {
 impl Session {
     /// Creates this process's node with iceoryx2's signal handling disabled (ctrlc owns the
     /// signals) and the session prefix.
-    pub fn open(session: &str, process: &str, mode: Mode) -> Result<Self, String> {
+    pub fn open(session: &str, process: &str, mode: Mode) -> Result<Self, KitError> {
         validate_session(session)?;
         set_log_level(LogLevel::Warn);
         let mut config = Config::default();
         config.global.prefix = FileName::new(session_prefix(session).as_bytes())
-            .map_err(|e| format!("session prefix for {session:?}: {e:?}"))?;
+            .map_err(|e| KitError::ipc(format!("session prefix for {session:?}"), e))?;
         let node = NodeBuilder::new()
-            .name(&NodeName::new(process).map_err(|e| format!("node name {process:?}: {e:?}"))?)
+            .name(
+                &NodeName::new(process)
+                    .map_err(|e| KitError::ipc(format!("node name {process:?}"), e))?,
+            )
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))?;
+            .map_err(|e| KitError::ipc("cannot create the iceoryx2 node", e))?;
         Ok(Self {
             node,
             mode,
@@ -82,11 +87,11 @@ impl Session {
         service: &str,
     ) -> Result<
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
-        String,
+        KitError,
     > {
         let name: ServiceName = service
             .try_into()
-            .map_err(|e| format!("service name {service:?}: {e:?}"))?;
+            .map_err(|e| KitError::ipc(format!("service name {service:?}"), e))?;
         self.node
             .service_builder(&name)
             .publish_subscribe::<T>()
@@ -99,16 +104,27 @@ impl Session {
             .max_subscribers(8)
             .max_nodes(16)
             .open_or_create()
-            .map_err(|e| format!("service {service}: {e:?}"))
+            .map_err(|e| {
+                use iceoryx2::service::builder::publish_subscribe::{
+                    PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
+                };
+                match e {
+                    E::PublishSubscribeOpenError(O::IncompatibleTypes) => KitError::Layout {
+                        service: service.to_string(),
+                        detail: format!("{e:?}"),
+                    },
+                    e => KitError::ipc(format!("service {service}"), e),
+                }
+            })
     }
 
     fn event(
         &self,
         service: &str,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, String> {
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, KitError> {
         let name: ServiceName = service
             .try_into()
-            .map_err(|e| format!("event name {service:?}: {e:?}"))?;
+            .map_err(|e| KitError::ipc(format!("event name {service:?}"), e))?;
         self.node
             .service_builder(&name)
             .event()
@@ -116,7 +132,7 @@ impl Session {
             .max_listeners(8)
             .max_notifiers(4)
             .open_or_create()
-            .map_err(|e| format!("event service {service}: {e:?}"))
+            .map_err(|e| KitError::ipc(format!("event service {service}"), e))
     }
 
     /// Subscribes to `service`; `buffer` samples are kept (take [`CONTROL_BUFFER`] unless you
@@ -125,26 +141,29 @@ impl Session {
         &self,
         service: &str,
         buffer: usize,
-    ) -> Result<Input<T>, String> {
+    ) -> Result<Input<T>, KitError> {
         let ps = self.pubsub::<T>(service)?;
         let subscriber = ps
             .subscriber_builder()
             .buffer_size(buffer.clamp(1, MAX_BUFFER))
             .create()
-            .map_err(|e| format!("subscriber of {service}: {e:?}"))?;
+            .map_err(|e| KitError::ipc(format!("subscriber of {service}"), e))?;
         let listener = self
             .event(service)?
             .listener_builder()
             .create()
-            .map_err(|e| format!("listener of {service}: {e:?}"))?;
+            .map_err(|e| KitError::ipc(format!("listener of {service}"), e))?;
         Ok(Input {
             service: service.to_string(),
             factory: ps,
             subscriber,
             listener,
             latest: RefCell::new(None),
+            arrival: Cell::new(None),
+            newest_invalid: Cell::new(false),
             received: Cell::new(0),
             dropped: Cell::new(0),
+            rejected: Cell::new(0),
         })
     }
 
@@ -153,7 +172,7 @@ impl Session {
         &self,
         service: &str,
         subscribers: usize,
-    ) -> Result<Output<T>, String> {
+    ) -> Result<Output<T>, KitError> {
         let ps = self.pubsub::<T>(service)?;
         let strategy = match self.mode {
             Mode::Lockstep => BackpressureStrategy::RetryUntilDelivered,
@@ -164,12 +183,12 @@ impl Session {
             .max_loaned_samples(2)
             .backpressure_strategy(strategy)
             .create()
-            .map_err(|e| format!("publisher of {service}: {e:?}"))?;
+            .map_err(|e| KitError::ipc(format!("publisher of {service}"), e))?;
         let notifier = self
             .event(service)?
             .notifier_builder()
             .create()
-            .map_err(|e| format!("notifier of {service}: {e:?}"))?;
+            .map_err(|e| KitError::ipc(format!("notifier of {service}"), e))?;
         Ok(Output {
             service: service.to_string(),
             factory: ps,
@@ -181,7 +200,8 @@ impl Session {
     }
 }
 
-/// A typed input that keeps its latest sample borrowed (zero-copy) until a newer one arrives.
+/// A typed input that keeps its latest valid sample borrowed (zero-copy) until a newer valid
+/// one arrives.
 pub struct Input<T: Debug + ZeroCopySend + 'static> {
     pub service: String,
     factory:
@@ -189,25 +209,48 @@ pub struct Input<T: Debug + ZeroCopySend + 'static> {
     subscriber: Subscriber<ipc::Service, T, Header>,
     listener: Listener<ipc::Service>,
     latest: RefCell<Option<Sample<ipc::Service, T, Header>>>,
+    /// Header of the newest sample received, valid or not (what paces an input-driven cycle).
+    arrival: Cell<Option<Header>>,
+    newest_invalid: Cell<bool>,
     received: Cell<u64>,
     /// Samples that were overtaken before this process looked at them.
     dropped: Cell<u64>,
+    /// Samples that failed validation.
+    rejected: Cell<u64>,
 }
 
 /// What the cycle loop needs of any input, whatever its payload type.
 pub trait InputPort {
     fn service(&self) -> &str;
-    /// Drains the subscriber and keeps the newest sample; true when a new one arrived.
-    fn refresh(&self) -> Result<bool, String>;
+    /// Drains the subscriber and keeps the newest valid sample; true when any new one arrived.
+    fn refresh(&self) -> Result<bool, KitError>;
+    /// Stamp of the latest valid sample.
     fn stamp(&self) -> Option<InputStamp>;
+    /// Header of the latest valid sample.
     fn header(&self) -> Option<Header>;
-    /// Waits up to `timeout` for the publisher's notification.
-    fn wait_notified(&self, timeout: Duration) -> Result<(), String>;
+    /// Header of the newest sample received, valid or not.
+    fn arrival(&self) -> Option<Header>;
+    /// Waits up to `timeout` for the publisher's notification; a signal ends the wait early.
+    fn wait_notified(&self, timeout: Duration) -> Result<(), KitError>;
     fn has_publisher(&self) -> bool;
 }
 
 impl<T: Debug + ZeroCopySend + 'static> Input<T> {
-    /// The latest payload, if any arrived.
+    /// The latest valid payload, borrowed until the next refresh.
+    pub fn borrow(&self) -> Option<Ref<'_, T>> {
+        Ref::filter_map(self.latest.borrow(), |o| o.as_ref().map(|s| s.payload())).ok()
+    }
+
+    /// The newest sample received failed validation.
+    pub fn newest_invalid(&self) -> bool {
+        self.newest_invalid.get()
+    }
+
+    pub fn rejected(&self) -> u64 {
+        self.rejected.get()
+    }
+
+    /// The latest valid payload, if any arrived.
     pub fn with<R>(&self, f: impl FnOnce(&T, &Header) -> R) -> Option<R> {
         self.latest
             .borrow()
@@ -216,7 +259,7 @@ impl<T: Debug + ZeroCopySend + 'static> Input<T> {
     }
 
     /// Takes every queued sample in order (the monitor sees each one).
-    pub fn drain(&self, mut f: impl FnMut(&T, &Header)) -> Result<usize, String> {
+    pub fn drain(&self, mut f: impl FnMut(&T, &Header)) -> Result<usize, KitError> {
         let mut n = 0;
         loop {
             match self.subscriber.receive() {
@@ -227,7 +270,7 @@ impl<T: Debug + ZeroCopySend + 'static> Input<T> {
                     *self.latest.borrow_mut() = Some(s);
                 }
                 Ok(None) => return Ok(n),
-                Err(e) => return Err(format!("receive on {}: {e:?}", self.service)),
+                Err(e) => return Err(KitError::ipc(format!("receive on {}", self.service), e)),
             }
         }
     }
@@ -241,12 +284,12 @@ impl<T: Debug + ZeroCopySend + 'static> Input<T> {
     }
 }
 
-impl<T: Debug + ZeroCopySend + 'static> InputPort for Input<T> {
+impl<T: Debug + ZeroCopySend + Validate + 'static> InputPort for Input<T> {
     fn service(&self) -> &str {
         &self.service
     }
 
-    fn refresh(&self) -> Result<bool, String> {
+    fn refresh(&self) -> Result<bool, KitError> {
         let mut fresh = false;
         loop {
             match self.subscriber.receive() {
@@ -256,11 +299,29 @@ impl<T: Debug + ZeroCopySend + 'static> InputPort for Input<T> {
                     }
                     fresh = true;
                     self.received.set(self.received.get() + 1);
-                    // Drop the previous sample before holding the next (borrow limit).
-                    *self.latest.borrow_mut() = Some(s);
+                    self.arrival.set(Some(*s.user_header()));
+                    match s.payload().validate() {
+                        Ok(()) => {
+                            self.newest_invalid.set(false);
+                            // Drop the previous sample before holding the next (borrow limit).
+                            *self.latest.borrow_mut() = Some(s);
+                        }
+                        Err(why) => {
+                            self.newest_invalid.set(true);
+                            let n = self.rejected.get() + 1;
+                            self.rejected.set(n);
+                            if n <= 5 || n.is_power_of_two() {
+                                tracing::warn!(
+                                    count = n,
+                                    "{}: sample refused: {why}",
+                                    self.service
+                                );
+                            }
+                        }
+                    }
                 }
                 Ok(None) => return Ok(fresh),
-                Err(e) => return Err(format!("receive on {}: {e:?}", self.service)),
+                Err(e) => return Err(KitError::ipc(format!("receive on {}", self.service), e)),
             }
         }
     }
@@ -277,11 +338,16 @@ impl<T: Debug + ZeroCopySend + 'static> InputPort for Input<T> {
         self.latest.borrow().as_ref().map(|s| *s.user_header())
     }
 
-    fn wait_notified(&self, timeout: Duration) -> Result<(), String> {
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map(|_| ())
-            .map_err(|e| format!("wait on {}: {e:?}", self.service))
+    fn arrival(&self) -> Option<Header> {
+        self.arrival.get()
+    }
+
+    fn wait_notified(&self, timeout: Duration) -> Result<(), KitError> {
+        match self.listener.timed_wait(|_| {}, timeout) {
+            // SIGSTOP/SIGCONT and other signals: wake up and look again.
+            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+            Err(e) => Err(KitError::ipc(format!("wait on {}", self.service), e)),
+        }
     }
 
     fn has_publisher(&self) -> bool {
@@ -304,11 +370,15 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
     /// Fills a loaned sample with `fill` and sends it. The header's `seq` and `publish_ns` are
     /// set here; `header` gives tick, origin, flags and input stamps. An `origin_ns` of
     /// `u64::MAX` makes this sample the origin of a chain (its own stamp).
-    pub fn publish(&mut self, mut header: Header, fill: impl FnOnce(&mut T)) -> Result<(), String> {
+    pub fn publish(
+        &mut self,
+        mut header: Header,
+        fill: impl FnOnce(&mut T),
+    ) -> Result<(), KitError> {
         let mut sample = self
             .publisher
             .loan()
-            .map_err(|e| format!("loan on {}: {e:?}", self.service))?;
+            .map_err(|e| KitError::ipc(format!("loan on {}", self.service), e))?;
         fill(sample.payload_mut());
         header.seq = self.seq;
         header.publish_ns = now_ns();
@@ -320,7 +390,7 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
         *sample.user_header_mut() = header;
         sample
             .send()
-            .map_err(|e| format!("send on {}: {e:?}", self.service))?;
+            .map_err(|e| KitError::ipc(format!("send on {}", self.service), e))?;
         self.seq += 1;
         let _ = self.notifier.notify();
         Ok(())
@@ -330,10 +400,10 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
         self.factory.dynamic_config().number_of_subscribers()
     }
 
-    fn connect(&self) -> Result<bool, String> {
+    fn connect(&self) -> Result<bool, KitError> {
         self.publisher
             .update_connections()
-            .map_err(|e| format!("connections of {}: {e:?}", self.service))?;
+            .map_err(|e| KitError::ipc(format!("connections of {}", self.service), e))?;
         Ok(self.subscribers() >= self.expected_subscribers)
     }
 }
@@ -341,7 +411,7 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
 /// What the ready barrier needs of an output.
 pub trait OutputPort {
     fn service(&self) -> &str;
-    fn ready(&self) -> Result<bool, String>;
+    fn ready(&self) -> Result<bool, KitError>;
     fn describe(&self) -> String;
 }
 
@@ -349,7 +419,7 @@ impl<T: Debug + ZeroCopySend + Default + 'static> OutputPort for Output<T> {
     fn service(&self) -> &str {
         &self.service
     }
-    fn ready(&self) -> Result<bool, String> {
+    fn ready(&self) -> Result<bool, KitError> {
         self.connect()
     }
     fn describe(&self) -> String {
@@ -369,7 +439,7 @@ pub fn ready_barrier(
     inputs: &[&dyn InputPort],
     timeout: Duration,
     shutdown: &crate::shutdown::Shutdown,
-) -> Result<(), String> {
+) -> Result<(), KitError> {
     let start = std::time::Instant::now();
     loop {
         let mut missing = Vec::new();
@@ -387,14 +457,16 @@ pub fn ready_barrier(
             return Ok(());
         }
         if shutdown.requested() {
-            return Err("shutdown requested before the session started".into());
+            return Err(KitError::Barrier(
+                "shutdown requested before the session started".into(),
+            ));
         }
         if start.elapsed() > timeout {
-            return Err(format!(
+            return Err(KitError::Barrier(format!(
                 "ready barrier timed out after {:.1} s: {} (is every process of the session running?)",
                 timeout.as_secs_f64(),
                 missing.join("; ")
-            ));
+            )));
         }
         std::thread::sleep(Duration::from_millis(2));
     }

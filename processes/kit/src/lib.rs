@@ -6,22 +6,28 @@
 //! - [`rt`]: real-time options (SCHED_FIFO, mlockall, affinity, timer slack, cpu_dma_latency).
 //! - [`stats`]: per-cycle lateness, compute time, input age and deadline misses in HDR histograms.
 //! - [`cycle`]: the cycle loop in both clock modes (realtime and lockstep).
+//! - [`task`]: the [`Task`] trait and [`run_task`], the one runner of every control process.
 //! - [`shutdown`]: one shutdown path for Ctrl-C and SIGTERM.
 //!
-//! A process's `main` builds its pure algorithm, opens its ports, passes the ready barrier and
-//! then runs `wait -> step -> publish -> finish` cycles; statistics, logging and I/O stay here.
+//! A control process is a [`Task`] (its `main` is one call to [`run_task`]); the runner opens
+//! its ports from the topology (`acts_shm_types::topology`), passes the ready barrier and runs
+//! `wait -> step or hold -> publish -> finish` cycles. Statistics, logging and I/O stay here.
 
 pub mod cli;
 pub mod clock;
 pub mod cycle;
+mod error;
 pub mod ipc;
 pub mod rt;
 pub mod shutdown;
 pub mod stats;
+pub mod task;
 
 pub use cli::{Args, Mode};
 pub use cycle::{Cycle, CycleLoop, Pacing, Wake};
+pub use error::KitError;
 pub use ipc::{Input, InputPort, Output, Session};
+pub use task::{Task, run_task};
 
 use std::process::ExitCode;
 
@@ -40,7 +46,10 @@ pub fn init_logging(process: &str) {
 }
 
 /// Runs a process body and turns its error into a message and a non-zero exit code.
-pub fn main_with(process: &str, body: impl FnOnce(Args) -> Result<(), String>) -> ExitCode {
+pub fn main_with<E: std::fmt::Display>(
+    process: &str,
+    body: impl FnOnce(Args) -> Result<(), E>,
+) -> ExitCode {
     init_logging(process);
     let args = Args::parse_for(process);
     match body(args) {
@@ -66,7 +75,7 @@ pub struct Process {
 
 impl Process {
     /// `timed`: this process runs its own timer in realtime mode (haptic, plant).
-    pub fn start(name: &str, args: Args, timed: bool) -> Result<Self, String> {
+    pub fn start(name: &str, args: Args, timed: bool) -> Result<Self, KitError> {
         let shutdown = shutdown::Shutdown::install()?;
         let config = args.load_config()?;
         let session = Session::open(&args.session, name, args.mode)?;
@@ -102,9 +111,9 @@ impl Process {
     }
 
     /// This process's statistics output (read by the monitor).
-    pub fn stats_output(&self) -> Result<Output<acts_shm_types::CycleStats>, String> {
+    pub fn stats_output(&self) -> Result<Output<acts_shm_types::CycleStats>, KitError> {
         self.session.publish(
-            &format!("{}{}", acts_shm_types::service::STATS_PREFIX, self.name),
+            &format!("{}{}", acts_shm_types::topology::STATS_PREFIX, self.name),
             1,
         )
     }
@@ -133,17 +142,11 @@ impl Process {
         )
     }
 
-    /// Pacing of a timed process: its own timer in realtime, the trigger in lockstep.
-    pub fn timed_or<'a>(&self, trigger: &'a dyn InputPort, kick_first: bool) -> Pacing<'a> {
-        match self.args.mode {
-            Mode::Realtime => Pacing::Timer {
-                period_ns: (self.timing().period_us * 1e3) as u64,
-                spin_ns: (self.config.realtime.spin_us * 1e3) as u64,
-            },
-            Mode::Lockstep => Pacing::OnInput {
-                trigger,
-                kick_first,
-            },
+    /// This process's own absolute-deadline timer (realtime).
+    pub fn timer_pacing<'a>(&self) -> Pacing<'a> {
+        Pacing::Timer {
+            period_ns: (self.timing().period_us * 1e3) as u64,
+            spin_ns: (self.config.realtime.spin_us * 1e3) as u64,
         }
     }
 
@@ -151,7 +154,7 @@ impl Process {
         &self,
         outputs: &[&dyn ipc::OutputPort],
         inputs: &[&dyn InputPort],
-    ) -> Result<(), String> {
+    ) -> Result<(), KitError> {
         ipc::ready_barrier(
             outputs,
             inputs,
@@ -159,18 +162,4 @@ impl Process {
             &self.shutdown,
         )
     }
-}
-
-/// Subscriber counts of the fixed topology (design.md): who reads each service.
-pub mod topology {
-    /// haptic, generator, controller, monitor.
-    pub const PLANT_STATE_READERS: usize = 4;
-    /// generator, monitor.
-    pub const HAPTIC_COMMAND_READERS: usize = 2;
-    /// controller, monitor.
-    pub const REFERENCE_READERS: usize = 2;
-    /// plant, monitor.
-    pub const ACTUATION_READERS: usize = 2;
-    /// The processes whose statistics the monitor collects.
-    pub const PROCESSES: [&str; 4] = ["haptic", "generator", "controller", "plant"];
 }

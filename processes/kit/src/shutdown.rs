@@ -1,20 +1,27 @@
 //! One shutdown path: Ctrl-C and SIGTERM set a flag that every loop polls.
 //! iceoryx2's own signal handling is disabled on our nodes so that this is the only one.
 
-use std::sync::Arc;
+use crate::KitError;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+
+static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 
 #[derive(Clone, Debug)]
 pub struct Shutdown(Arc<AtomicBool>);
 
 impl Shutdown {
-    /// Installs the handler (once per process; ctrlc's `termination` feature covers SIGTERM).
-    pub fn install() -> Result<Self, String> {
+    /// Installs the handler on first use (ctrlc's `termination` feature covers SIGTERM); later
+    /// calls in the same process share it.
+    pub fn install() -> Result<Self, KitError> {
+        if let Some(f) = FLAG.get() {
+            return Ok(Self(f.clone()));
+        }
         let flag = Arc::new(AtomicBool::new(false));
         let f = flag.clone();
         ctrlc::set_handler(move || f.store(true, Ordering::SeqCst))
-            .map_err(|e| format!("cannot install the Ctrl-C/SIGTERM handler: {e}"))?;
-        Ok(Self(flag))
+            .map_err(|e| KitError::Signals(e.to_string()))?;
+        Ok(Self(FLAG.get_or_init(|| flag).clone()))
     }
 
     /// A flag no signal sets, for tests.

@@ -7,6 +7,7 @@
 //! session the same way (the report is still written). At the end every shared-memory entry of
 //! the session (prefix `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
 
+use acts_shm_types::topology;
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::{BufRead, BufReader};
@@ -16,7 +17,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-const PROCESSES: [&str; 5] = ["monitor", "plant", "controller", "generator", "haptic"];
 /// Nice value of the monitor (not real-time).
 const MONITOR_NICE: i32 = 10;
 
@@ -171,7 +171,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
             .map(Path::to_path_buf)
             .ok_or("cannot locate the binaries")?,
     };
-    for name in PROCESSES {
+    for name in topology::launch_order() {
         let b = bin_dir.join(format!("acts-{name}"));
         if !b.exists() {
             return Err(format!(
@@ -219,7 +219,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     let mut procs: Vec<Proc> = Vec::new();
     let progress = Arc::new(AtomicU64::new(0));
     let mut reader = None;
-    for name in PROCESSES {
+    for name in topology::launch_order() {
         let log = std::fs::File::create(logs.join(format!("{name}.log")))
             .map_err(|e| format!("log file for {name}: {e}"))?;
         let mut cmd = Command::new(bin_dir.join(format!("acts-{name}")));

@@ -9,7 +9,7 @@ use acts_monitor::recorder::{self, Recorder};
 use acts_monitor::recording;
 use acts_monitor::report::{self, ReportInput};
 use acts_monitor::session::SessionTally;
-use acts_shm_types::{Actuation, CycleStats, HapticCommand, PlantState, Reference, service};
+use acts_shm_types::{Actuation, CycleStats, HapticCommand, PlantState, Reference, topology};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -86,7 +86,7 @@ fn session_meta(p: &Process, t0_unix_ns: u64) -> (Value, BTreeMap<String, String
     (meta, m)
 }
 
-fn run(args: Args) -> Result<(), String> {
+fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     let out_dir = args
         .out
         .clone()
@@ -96,14 +96,14 @@ fn run(args: Args) -> Result<(), String> {
     let p = Process::start("monitor", args, false)?;
     let cfg = &p.config;
     let s = &p.session;
-    let state: Input<PlantState> = s.subscribe(service::PLANT_STATE, BUFFER)?;
-    let command: Input<HapticCommand> = s.subscribe(service::HAPTIC_COMMAND, BUFFER)?;
-    let reference: Input<Reference> = s.subscribe(service::REFERENCE, BUFFER)?;
-    let actuation: Input<Actuation> = s.subscribe(service::ACTUATION, BUFFER)?;
-    let stats: Vec<(&str, Input<CycleStats>)> = acts_kit::topology::PROCESSES
+    let state: Input<PlantState> = s.subscribe(topology::PLANT_STATE.name, BUFFER)?;
+    let command: Input<HapticCommand> = s.subscribe(topology::HAPTIC_COMMAND.name, BUFFER)?;
+    let reference: Input<Reference> = s.subscribe(topology::REFERENCE.name, BUFFER)?;
+    let actuation: Input<Actuation> = s.subscribe(topology::ACTUATION.name, BUFFER)?;
+    let stats: Vec<(&str, Input<CycleStats>)> = acts_shm_types::topology::process_names()
         .iter()
         .map(|n| {
-            s.subscribe(&format!("{}{n}", service::STATS_PREFIX), 64)
+            s.subscribe(&format!("{}{n}", topology::STATS_PREFIX), 64)
                 .map(|i| (*n, i))
         })
         .collect::<Result<_, _>>()?;
@@ -124,7 +124,7 @@ fn run(args: Args) -> Result<(), String> {
                 t0_unix_ns,
             },
             cfg,
-            &acts_kit::topology::PROCESSES,
+            &acts_shm_types::topology::process_names(),
             &meta_strings,
         )?;
         if let Some(port) = r.live_port() {
@@ -227,7 +227,7 @@ fn run(args: Args) -> Result<(), String> {
             let _ = writeln!(stdout, "progress {:.3} {duration:.3}", tally.sim_time);
             let _ = stdout.flush();
         }
-        let all_final = tally.finals.len() == acts_kit::topology::PROCESSES.len();
+        let all_final = tally.finals.len() == acts_shm_types::topology::PROCESSES.len();
         if all_final {
             ended = if shutdown_at.is_some() {
                 "interrupted"

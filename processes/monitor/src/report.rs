@@ -38,7 +38,7 @@ fn finite_or_null(x: f64) -> Value {
 
 pub fn to_json(r: &ReportInput) -> Value {
     let mut procs = serde_json::Map::new();
-    for name in acts_kit::topology::PROCESSES {
+    for name in acts_shm_types::topology::process_names() {
         let v = match r.stats.get(name) {
             Some(s) => json!({
                 "period_us": s.period_us,
@@ -215,7 +215,7 @@ pub fn to_text(j: &Value) -> String {
             f(&a["p99"])
         )
     };
-    for name in acts_kit::topology::PROCESSES {
+    for name in acts_shm_types::topology::process_names() {
         s.push_str(&row(name, &j["processes"][name]));
     }
     let mf = &j["machine_floor_us"];

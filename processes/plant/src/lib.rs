@@ -32,3 +32,4 @@ pub use sensor::{Sensor, SensorParams};
 pub use state::{
     CableState, InitialState, MeasuredState, PayloadState, PlantState, UavInitial, UavState,
 };
+pub mod task;

@@ -208,7 +208,7 @@ pub fn load(path: &Path) -> Result<Loaded, String> {
         mode: mode.clone(),
         ..Default::default()
     };
-    for p in acts_kit::topology::PROCESSES {
+    for p in acts_shm_types::topology::process_names() {
         let t = cfg_timing(&cfg, p);
         timing.processes.insert(
             p.to_string(),

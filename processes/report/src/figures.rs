@@ -172,7 +172,7 @@ fn latency(c: &Ctx, path: &Path) -> R<()> {
         &title(c, "Latency per process"),
         |root| {
             let areas = grid(root, 2, 3);
-            for (k, p) in acts_kit::topology::PROCESSES.iter().enumerate() {
+            for (k, p) in acts_shm_types::topology::process_names().iter().enumerate() {
                 let pt = &t.processes[*p];
                 let v = &pt.response_us;
                 let how = if pt.timer {
@@ -275,7 +275,7 @@ fn jitter(c: &Ctx, path: &Path) -> R<()> {
         &title(c, "Publish intervals per process"),
         |root| {
             let areas = grid(root, 2, 2);
-            for (k, p) in acts_kit::topology::PROCESSES.iter().enumerate() {
+            for (k, p) in acts_shm_types::topology::process_names().iter().enumerate() {
                 let pt = &t.processes[*p];
                 let v: Vec<f64> = if realtime {
                     pt.interval_us

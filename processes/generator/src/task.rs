@@ -1,0 +1,94 @@
+//! The generator process as a task: operator command and plant state in, reference out.
+//!
+//! Safe state: a stale or invalid operator command (or one the device flagged as not valid)
+//! counts as no input, so the generator keeps shaping toward a held payload; a failed step
+//! republishes the last good reference.
+
+use crate::generator::Generator;
+use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task};
+use acts_kit::{Cycle, Input};
+use acts_shm_types::topology::{self, ProcessSpec};
+use acts_shm_types::{HapticCommand, PlantState, Reference};
+
+#[derive(Debug, thiserror::Error)]
+pub enum GeneratorError {
+    #[error("{0}")]
+    Setup(String),
+    #[error("generator step: {0}")]
+    Step(String),
+}
+
+pub struct GeneratorTask {
+    generator: Generator,
+    stale_ns: u64,
+}
+
+impl GeneratorTask {
+    /// Steps with `cmd`; on failure `out` keeps the last good reference.
+    fn advance(
+        &mut self,
+        cmd: &HapticCommand,
+        out: &mut Out<Reference>,
+    ) -> Result<(), Fault<GeneratorError>> {
+        let mut next = out.sample;
+        self.generator
+            .step(cmd, &mut next)
+            .map_err(|e| Fault::Recoverable(GeneratorError::Step(e)))?;
+        out.sample = next;
+        Ok(())
+    }
+}
+
+impl Task for GeneratorTask {
+    const SPEC: &'static ProcessSpec = &topology::GENERATOR;
+    type Inputs = (Input<HapticCommand>, Input<PlantState>);
+    type Output = Reference;
+    type Error = GeneratorError;
+
+    fn new(ctx: &Context) -> Result<Self, Self::Error> {
+        let cfg = ctx.config;
+        Ok(Self {
+            generator: Generator::from_config(cfg).map_err(GeneratorError::Setup)?,
+            // A command older than this is not the operator's any more.
+            stale_ns: (cfg.haptic.stale_ms * 1e6) as u64,
+        })
+    }
+
+    fn start(&mut self, out: &mut Out<Reference>) -> Result<(), Self::Error> {
+        // The reference at rest, before any command.
+        self.generator
+            .step(&HapticCommand::default(), &mut out.sample)
+            .map_err(GeneratorError::Step)
+    }
+
+    fn stale_after_ns(&self, input: usize) -> u64 {
+        if input == 0 { self.stale_ns } else { u64::MAX }
+    }
+
+    fn step(
+        &mut self,
+        _: &Cycle,
+        (command, _): &Inputs<'_, Self>,
+        out: &mut Out<Reference>,
+    ) -> Result<(), Fault<Self::Error>> {
+        let cmd = match command.get() {
+            Some(c) if c.device_ok != 0 => *c,
+            _ => HapticCommand::default(),
+        };
+        self.advance(&cmd, out)
+    }
+
+    fn hold(
+        &mut self,
+        _: &Cycle,
+        _: &Inputs<'_, Self>,
+        out: &mut Out<Reference>,
+        cause: HoldCause,
+    ) -> Result<(), Fault<Self::Error>> {
+        match cause {
+            // No operator input: the payload is held where it is.
+            HoldCause::Inputs => self.advance(&HapticCommand::default(), out),
+            HoldCause::StepFailed => Ok(()),
+        }
+    }
+}

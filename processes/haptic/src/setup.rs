@@ -1,0 +1,129 @@
+//! Haptic parameters and drivers from a session config: the command mapping (Eq. 46), force
+//! feedback (Eq. 47), the safety limits, the configured device, and a recording's commands for
+//! the replay driver.
+
+use crate::driver::HapticDriver;
+use crate::feedback::FeedbackParams;
+use crate::mapping::{MappingParams, Mode as DeviceMode};
+use crate::operator::{OperatorParams, VirtualOperator};
+use crate::plugin::PluginDriver;
+use crate::safety::SafetyParams;
+use crate::sim::{SimDevice, SimParams};
+use acts_config::Config;
+use acts_shm_types::HapticCommand;
+use nalgebra::Vector3;
+
+pub fn mapping(cfg: &Config) -> MappingParams {
+    let h = &cfg.haptic;
+    MappingParams {
+        translation_scale: Vector3::repeat(h.translation_scale),
+        rotation_scale: Vector3::repeat(h.rotation_scale),
+        dead_band: h.dead_band_m,
+        initial_mode: if h.operator.mode == "rotation" {
+            DeviceMode::Rotation
+        } else {
+            DeviceMode::Translation
+        },
+        ..Default::default()
+    }
+}
+
+pub fn feedback(cfg: &Config) -> FeedbackParams {
+    let h = &cfg.haptic;
+    FeedbackParams {
+        dt: cfg.processes.haptic.period_us * 1e-6,
+        k1: h.feedback_k1,
+        k2_translation: h.feedback_k2_translation,
+        k2_rotation: h.feedback_k2_rotation,
+        max_force: h.force_max,
+        tank_initial: h.tank_initial_j,
+        tank_capacity: h.tank_capacity_j,
+        ..Default::default()
+    }
+}
+
+pub fn safety(cfg: &Config) -> SafetyParams {
+    SafetyParams {
+        dt: cfg.processes.haptic.period_us * 1e-6,
+        stale_s: cfg.haptic.stale_ms * 1e-3,
+        ..Default::default()
+    }
+}
+
+/// The configured device driver, opened.
+pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
+    let h = &cfg.haptic;
+    let mut d: Box<dyn HapticDriver> = match h.driver.as_str() {
+        "sim" => {
+            let o = &h.operator;
+            let rotation = o.mode == "rotation";
+            let waypoints: Vec<Vector3<f64>> = o
+                .waypoints
+                .iter()
+                .map(|w| {
+                    let v = Vector3::from(*w);
+                    if rotation { v.map(f64::to_radians) } else { v }
+                })
+                .collect();
+            let mut op = if rotation {
+                OperatorParams::rotation(waypoints)
+            } else {
+                OperatorParams::translation(waypoints)
+            };
+            op.dt = cfg.processes.haptic.period_us * 1e-6;
+            op.mapping = mapping(cfg);
+            op.reaction_time = o.reaction_s;
+            op.bandwidth_hz = o.bandwidth_hz;
+            if let Some(r) = o.cruise_rate {
+                op.cruise_rate = r;
+            }
+            op.block_time = o.block_s;
+            op.min_shrink_time = o.min_shrink_s;
+            op.max_shrink_time = op.max_shrink_time.max(o.min_shrink_s);
+            if let Some(d) = o.moved_on {
+                op.moved_on = if rotation { d.to_radians() } else { d };
+            }
+            let op = VirtualOperator::new(op).map_err(|e| format!("haptic.operator: {e}"))?;
+            let sim = SimParams {
+                dt: cfg.processes.haptic.period_us * 1e-6,
+                ..Default::default()
+            };
+            Box::new(SimDevice::with_operator(sim, op).map_err(|e| format!("haptic sim: {e}"))?)
+        }
+        "plugin" => {
+            let args = (!h.plugin_args.is_empty()).then_some(h.plugin_args.as_str());
+            Box::new(PluginDriver::load_with_args(&h.plugin_path, args).map_err(|e| e.to_string())?)
+        }
+        other => return Err(format!("haptic.driver {other:?} has no device")),
+    };
+    d.open().map_err(|e| format!("haptic driver open: {e}"))?;
+    Ok(d)
+}
+
+/// The operator commands of a recording, indexed by the tick they were issued at.
+pub fn recorded_commands(path: &str) -> Result<Vec<Option<HapticCommand>>, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
+    let mut cmds: Vec<Option<HapticCommand>> = Vec::new();
+    let contents = acts_monitor::recording::read(&bytes, |item| {
+        if let acts_monitor::recording::Item::Command(h, c) = item {
+            let k = h.tick as usize;
+            if cmds.len() <= k {
+                cmds.resize(k + 1, None);
+            }
+            cmds[k] = Some(*c);
+        }
+    });
+    if let Some(e) = contents.error {
+        tracing::warn!("replay: {e}; replaying what was read");
+    }
+    if cmds.is_empty() {
+        return Err(format!(
+            "haptic.replay_path {path:?}: the recording has no operator command"
+        ));
+    }
+    tracing::info!(
+        ticks = cmds.len(),
+        "replaying the operator commands of {path}"
+    );
+    Ok(cmds)
+}

@@ -1,0 +1,194 @@
+//! The haptic process as a task: the 1 kHz device loop. Plant state in, operator command out.
+//!
+//! One of three sources makes the command each cycle:
+//! - a device (simulated operator or plugin) through [`HapticLoop`]: Eq. 46 mapping, Eq. 47
+//!   feedback through the energy tank, and the safety monitor;
+//! - the script driver: commands from the config's script, with the force Eq. 47 would render;
+//! - the replay driver: the operator commands of a recording, tick by tick.
+//!
+//! Safe state: a stale plant state fades the rendered force (the safety monitor's stale limit);
+//! a driver fault zeroes the command and the force.
+
+use crate::driver::HapticDriver;
+use crate::feedback::{ForceFeedback, MeasuredPayload};
+use crate::safety::HapticLoop;
+use crate::script::ScriptDriver;
+use crate::setup::{feedback, mapping, open_device, recorded_commands, safety};
+use acts_kit::clock::now_ns;
+use acts_kit::task::{Context, Fault, HoldCause, Inputs, Latest, Out, Task};
+use acts_kit::{Cycle, Input, Mode};
+use acts_shm_types::topology::{self, ProcessSpec};
+use acts_shm_types::{HapticCommand, PlantState};
+use nalgebra::{Matrix3, Vector3};
+
+#[derive(Debug, thiserror::Error)]
+pub enum HapticError {
+    #[error("{0}")]
+    Setup(String),
+    #[error("haptic parameters: {0}")]
+    Params(#[from] crate::driver::ParamError),
+    #[error("driver fault: {fault:?}; zero command and force")]
+    Driver {
+        fault: crate::safety::Fault,
+        command: HapticCommand,
+    },
+}
+
+enum Source {
+    Device(Box<HapticLoop<Box<dyn HapticDriver>>>),
+    Script {
+        script: ScriptDriver,
+        feedback: ForceFeedback,
+    },
+    Replay(Vec<Option<HapticCommand>>),
+}
+
+pub struct HapticTask {
+    source: Source,
+    /// Device axes to world axes.
+    axes: Matrix3<f64>,
+    mode: Mode,
+    dt: f64,
+    start_ns: u64,
+    /// A plant state older than this fades the force (the safety monitor's limit).
+    stale_ns: u64,
+}
+
+impl HapticTask {
+    fn command(
+        &mut self,
+        c: &Cycle,
+        state: &Latest<'_, PlantState>,
+        tick: u64,
+    ) -> Result<HapticCommand, HapticError> {
+        Ok(match &mut self.source {
+            // The recorded command of this tick, as it was; none recorded: no input.
+            Source::Replay(r) => r.get(tick as usize).copied().flatten().unwrap_or_default(),
+            Source::Script { script, feedback } => {
+                let t = match self.mode {
+                    Mode::Lockstep => tick as f64 * self.dt,
+                    Mode::Realtime => c.wake_ns.saturating_sub(self.start_ns) as f64 * 1e-9,
+                };
+                let mut cmd = script.command_at(t);
+                let measured = state
+                    .get()
+                    .map(|x| MeasuredPayload::from_system(&x.measured));
+                let f = feedback.eq47(&cmd, measured.as_ref(), &Vector3::zeros());
+                cmd.feedback_force = f.into();
+                cmd.feedback_force_world = (self.axes * f).into();
+                cmd
+            }
+            Source::Device(d) => {
+                // In lockstep the state is always the current tick's.
+                let age_s = match self.mode {
+                    Mode::Lockstep => state.age_ns.map(|_| 0.0),
+                    Mode::Realtime => state.age_ns.map(|a| a as f64 * 1e-9),
+                };
+                let o = d.cycle(state.get().map(|x| &x.measured), age_s);
+                let mut cmd = o.command;
+                cmd.feedback_force_world = (self.axes * o.force).into();
+                if let Some(fault) = o.fault {
+                    return Err(HapticError::Driver {
+                        fault,
+                        command: cmd,
+                    });
+                }
+                cmd
+            }
+        })
+    }
+
+    fn cycle(
+        &mut self,
+        c: &Cycle,
+        state: &Latest<'_, PlantState>,
+        out: &mut Out<HapticCommand>,
+    ) -> Result<(), Fault<HapticError>> {
+        match self.command(c, state, out.tick) {
+            Ok(cmd) => {
+                out.sample = cmd;
+                Ok(())
+            }
+            Err(e) => {
+                if let HapticError::Driver { command, .. } = &e {
+                    out.sample = *command; // zeroed by the safety layer
+                }
+                Err(Fault::Recoverable(e))
+            }
+        }
+    }
+}
+
+impl Task for HapticTask {
+    const SPEC: &'static ProcessSpec = &topology::HAPTIC;
+    type Inputs = (Input<PlantState>,);
+    type Output = HapticCommand;
+    type Error = HapticError;
+
+    fn new(ctx: &Context) -> Result<Self, Self::Error> {
+        let cfg = ctx.config;
+        let source = match cfg.haptic.driver.as_str() {
+            "script" => Source::Script {
+                script: ScriptDriver::new(cfg.haptic.script.clone()),
+                feedback: ForceFeedback::new(feedback(cfg))?,
+            },
+            "replay" => Source::Replay(
+                recorded_commands(&cfg.haptic.replay_path).map_err(HapticError::Setup)?,
+            ),
+            _ => Source::Device(Box::new(HapticLoop::new(
+                open_device(cfg).map_err(HapticError::Setup)?,
+                mapping(cfg),
+                feedback(cfg),
+                safety(cfg),
+            )?)),
+        };
+        Ok(Self {
+            source,
+            axes: mapping(cfg).axes,
+            mode: ctx.mode,
+            dt: cfg.plant.dt,
+            start_ns: now_ns(),
+            stale_ns: (cfg.haptic.stale_ms * 1e6) as u64,
+        })
+    }
+
+    fn start(&mut self, _: &mut Out<HapticCommand>) -> Result<(), Self::Error> {
+        self.start_ns = now_ns();
+        Ok(())
+    }
+
+    fn stale_after_ns(&self, _: usize) -> u64 {
+        self.stale_ns
+    }
+
+    fn step(
+        &mut self,
+        c: &Cycle,
+        (state,): &Inputs<'_, Self>,
+        out: &mut Out<HapticCommand>,
+    ) -> Result<(), Fault<Self::Error>> {
+        self.cycle(c, state, out)
+    }
+
+    fn hold(
+        &mut self,
+        c: &Cycle,
+        (state,): &Inputs<'_, Self>,
+        out: &mut Out<HapticCommand>,
+        cause: HoldCause,
+    ) -> Result<(), Fault<Self::Error>> {
+        match cause {
+            // The device loop fades the force on a stale state by itself; it still runs.
+            HoldCause::Inputs => self.cycle(c, state, out),
+            // The faulted cycle already published a zero command.
+            HoldCause::StepFailed => Ok(()),
+        }
+    }
+
+    fn stop(&mut self) {
+        if let Source::Device(d) = &mut self.source {
+            let _ = d.driver_mut().write_force(&Vector3::zeros());
+            let _ = d.driver_mut().close();
+        }
+    }
+}

@@ -1,0 +1,246 @@
+//! A small task of the test's own through `run_task_with`: inputs in, outputs out, and a
+//! missing, invalid or stale input makes the runner call `hold` instead of `step`.
+
+use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task, run_task_with};
+use acts_kit::{Args, Cycle, Input, InputPort, Mode, Output, Session};
+use acts_shm_types::topology::{Origin, Pacing, ProcessSpec, STATS_PREFIX, ServiceSpec};
+use acts_shm_types::{CycleStats, FLAG_END, FLAG_STALE_INPUT, Header, Invalid, Reason, Validate};
+use iceoryx2::prelude::ZeroCopySend;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+struct Num {
+    v: f64,
+}
+
+impl Validate for Num {
+    fn validate(&self) -> Result<(), Invalid> {
+        if self.v.is_finite() {
+            Ok(())
+        } else {
+            Err(Invalid {
+                field: "v",
+                index: None,
+                reason: Reason::NotFinite,
+            })
+        }
+    }
+}
+
+static A: ServiceSpec = ServiceSpec::of::<Num>("test/a", "harness", &["sum"]);
+static B: ServiceSpec = ServiceSpec::of::<Num>("test/b", "harness", &["sum"]);
+static SUM_OUT: ServiceSpec = ServiceSpec::of::<Num>("test/sum", "sum", &["harness"]);
+static SUM: ProcessSpec = ProcessSpec {
+    name: "sum",
+    inputs: &[&A, &B],
+    output: Some(&SUM_OUT),
+    realtime: Pacing::OnInput(0),
+    lockstep: Pacing::OnInput(0),
+    kick_first: false,
+    origin: Origin::From(0),
+    chain_on: None,
+};
+
+/// The value `hold` publishes.
+const HELD: f64 = -1.0;
+
+/// out = 2 a + b when both are fresh; [`HELD`] otherwise.
+struct Sum;
+
+#[derive(Debug, thiserror::Error)]
+#[error("never")]
+struct Never;
+
+impl Task for Sum {
+    const SPEC: &'static ProcessSpec = &SUM;
+    type Inputs = (Input<Num>, Input<Num>);
+    type Output = Num;
+    type Error = Never;
+
+    fn new(_: &Context) -> Result<Self, Never> {
+        Ok(Sum)
+    }
+
+    fn stale_after_ns(&self, input: usize) -> u64 {
+        if input == 1 { 100_000_000 } else { u64::MAX }
+    }
+
+    fn step(
+        &mut self,
+        _: &Cycle,
+        (a, b): &Inputs<'_, Self>,
+        out: &mut Out<Num>,
+    ) -> Result<(), Fault<Never>> {
+        out.sample.v = 2.0 * a.get().map_or(0.0, |x| x.v) + b.get().map_or(0.0, |x| x.v);
+        Ok(())
+    }
+
+    fn hold(
+        &mut self,
+        _: &Cycle,
+        (a, b): &Inputs<'_, Self>,
+        out: &mut Out<Num>,
+        cause: HoldCause,
+    ) -> Result<(), Fault<Never>> {
+        assert_eq!(cause, HoldCause::Inputs);
+        assert!(a.is_fresh() && !b.is_fresh());
+        out.sample.v = HELD;
+        Ok(())
+    }
+}
+
+fn args(session: &str, mode: Mode) -> Args {
+    Args {
+        config: PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/hover.toml"
+        )),
+        session: session.into(),
+        mode,
+        duration: None,
+        out: None,
+    }
+}
+
+struct Harness {
+    _session: Session,
+    a: Output<Num>,
+    b: Output<Num>,
+    sum: Input<Num>,
+    stats: Input<CycleStats>,
+    seen: Option<u64>,
+}
+
+impl Harness {
+    fn open(session: &str, mode: Mode) -> Self {
+        let s = Session::open(session, "harness", mode).unwrap();
+        let a = s.publish::<Num>(A.name, 1).unwrap();
+        let b = s.publish::<Num>(B.name, 1).unwrap();
+        let sum = s.subscribe::<Num>(SUM_OUT.name, 16).unwrap();
+        let stats = s
+            .subscribe::<CycleStats>(&format!("{STATS_PREFIX}sum"), 16)
+            .unwrap();
+        let shutdown = acts_kit::shutdown::Shutdown::manual();
+        acts_kit::ipc::ready_barrier(
+            &[&a, &b],
+            &[&sum, &stats],
+            Duration::from_secs(20),
+            &shutdown,
+        )
+        .unwrap();
+        Self {
+            _session: s,
+            a,
+            b,
+            sum,
+            stats,
+            seen: None,
+        }
+    }
+
+    fn send(out: &mut Output<Num>, v: f64, flags: u32) {
+        let h = Header {
+            flags,
+            ..Default::default()
+        };
+        out.publish(h, |s| s.v = v).unwrap();
+    }
+
+    /// Publishes b (when given) then a, the trigger; returns the task's answer and its flags.
+    fn cycle(&mut self, a: f64, b: Option<f64>, flags: u32) -> (f64, u32) {
+        if let Some(b) = b {
+            Self::send(&mut self.b, b, 0);
+        }
+        Self::send(&mut self.a, a, flags);
+        let t0 = Instant::now();
+        loop {
+            self.sum.refresh().unwrap();
+            if let Some(h) = self.sum.arrival()
+                && Some(h.seq) != self.seen
+            {
+                self.seen = Some(h.seq);
+                return (self.sum.with(|s, _| s.v).unwrap(), h.flags);
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "no answer from the task"
+            );
+            self.sum.wait_notified(Duration::from_millis(50)).unwrap();
+        }
+    }
+
+    fn final_stats(&self) -> CycleStats {
+        let t0 = Instant::now();
+        loop {
+            self.stats.refresh().unwrap();
+            if let Some(s) = self.stats.with(|s, _| *s)
+                && s.final_ == 1
+            {
+                return s;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "no final statistics"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+fn session_id(name: &str) -> String {
+    format!("kit-task-{name}-{}", std::process::id())
+}
+
+#[test]
+fn lockstep_steps_on_fresh_inputs_and_holds_on_missing_or_invalid_ones() {
+    let id = session_id("lockstep");
+    let runner = {
+        let id = id.clone();
+        std::thread::spawn(move || run_task_with::<Sum>(args(&id, Mode::Lockstep)))
+    };
+    let mut h = Harness::open(&id, Mode::Lockstep);
+
+    // b never arrived: missing, so hold.
+    let (v, flags) = h.cycle(2.0, None, 0);
+    assert_eq!(v, HELD);
+    assert_ne!(flags & FLAG_STALE_INPUT, 0);
+    // Both fresh: step.
+    let (v, flags) = h.cycle(2.0, Some(1.0), 0);
+    assert_eq!(v, 5.0);
+    assert_eq!(flags & FLAG_STALE_INPUT, 0);
+    // An invalid b is refused, not latched: hold, although an older valid b exists.
+    assert_eq!(h.cycle(3.0, Some(f64::NAN), 0).0, HELD);
+    // A valid b again: step with it, not with the NaN.
+    assert_eq!(h.cycle(4.0, Some(2.0), 0).0, 10.0);
+    // The end flag travels through and ends the task.
+    let (v, flags) = h.cycle(1.0, Some(0.5), FLAG_END);
+    assert_eq!(v, 2.5);
+    assert_ne!(flags & FLAG_END, 0);
+
+    runner.join().unwrap().unwrap();
+    let s = h.final_stats();
+    assert_eq!(s.cycles, 5);
+    assert_eq!(s.stale_cycles, 2);
+    assert_eq!(s.step_errors, 0);
+}
+
+#[test]
+fn realtime_holds_while_an_input_is_older_than_its_limit() {
+    let id = session_id("realtime");
+    let runner = {
+        let id = id.clone();
+        std::thread::spawn(move || run_task_with::<Sum>(args(&id, Mode::Realtime)))
+    };
+    let mut h = Harness::open(&id, Mode::Realtime);
+
+    // b is published just before a: far inside its 100 ms limit.
+    assert_eq!(h.cycle(1.0, Some(1.0), 0).0, 3.0);
+    // Ten times the limit later, b is stale.
+    std::thread::sleep(Duration::from_secs(1));
+    assert_eq!(h.cycle(1.0, None, 0).0, HELD);
+    // Fresh again: back to step, no restart needed.
+    assert_eq!(h.cycle(1.0, Some(2.0), FLAG_END).0, 4.0);
+    runner.join().unwrap().unwrap();
+}

@@ -1,0 +1,204 @@
+//! The session's topology: every service (name, sample type, publisher, readers) and every
+//! process (inputs, output, pacing in both clock modes, launch order), in one table.
+//!
+//! The kit opens ports from it, the launcher starts processes in [`PROCESSES`] order and the
+//! monitor subscribes to every service in [`SERVICES`]. Adding a process or a service means one
+//! row here plus its task (see `docs/architecture.md`).
+//!
+//! Names are relative to the session: the session's isolation is the iceoryx2 prefix.
+
+use crate::{Actuation, HapticCommand, PlantState, Reference};
+
+/// One publish-subscribe service (plus the event service of the same name that wakes readers).
+#[derive(Debug)]
+pub struct ServiceSpec {
+    pub name: &'static str,
+    /// Rust type name of the payload, checked when a port is opened.
+    pub sample: fn() -> &'static str,
+    /// The one process that publishes it.
+    pub publisher: &'static str,
+    /// Every process that reads it; the ready barrier waits for all of them.
+    pub readers: &'static [&'static str],
+}
+
+impl ServiceSpec {
+    pub const fn of<T>(
+        name: &'static str,
+        publisher: &'static str,
+        readers: &'static [&'static str],
+    ) -> Self {
+        Self {
+            name,
+            sample: core::any::type_name::<T>,
+            publisher,
+            readers,
+        }
+    }
+}
+
+/// What starts a cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pacing {
+    /// The process's own absolute-deadline timer (period from its `[processes.<name>]`).
+    Timer,
+    /// A new sample on this input (an index into [`ProcessSpec::inputs`]).
+    OnInput(usize),
+}
+
+/// Where an output's chain origin (the operator command it descends from) comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Origin {
+    /// This output starts a chain (the operator command): stamped at publish.
+    Starts,
+    /// Carried from this input (an index into [`ProcessSpec::inputs`]).
+    From(usize),
+}
+
+/// One process of the session.
+#[derive(Debug)]
+pub struct ProcessSpec {
+    pub name: &'static str,
+    /// Its inputs, in the order its task's `Inputs` tuple lists them.
+    pub inputs: &'static [&'static ServiceSpec],
+    /// The one service it publishes (none for the monitor).
+    pub output: Option<&'static ServiceSpec>,
+    pub realtime: Pacing,
+    pub lockstep: Pacing,
+    /// Lockstep: run the first cycle without waiting (the plant publishes its initial state
+    /// before any actuation exists).
+    pub kick_first: bool,
+    pub origin: Origin,
+    /// Record the chain latency on this input: the first sample that carries our origin.
+    pub chain_on: Option<usize>,
+}
+
+/// Readers of every sample besides the control processes.
+pub const MONITOR: &str = "monitor";
+
+pub static HAPTIC_COMMAND: ServiceSpec =
+    ServiceSpec::of::<HapticCommand>("acts/haptic_command", "haptic", &["generator", MONITOR]);
+pub static REFERENCE: ServiceSpec =
+    ServiceSpec::of::<Reference>("acts/reference", "generator", &["controller", MONITOR]);
+pub static ACTUATION: ServiceSpec =
+    ServiceSpec::of::<Actuation>("acts/actuation", "controller", &["plant", MONITOR]);
+pub static PLANT_STATE: ServiceSpec = ServiceSpec::of::<PlantState>(
+    "acts/plant_state",
+    "plant",
+    &["haptic", "generator", "controller", MONITOR],
+);
+
+/// Every sample service, in chain order.
+pub static SERVICES: [&ServiceSpec; 4] = [&HAPTIC_COMMAND, &REFERENCE, &ACTUATION, &PLANT_STATE];
+
+/// The 1 kHz device loop (4.1.1, 4.4): plant state in, operator command out.
+pub static HAPTIC: ProcessSpec = ProcessSpec {
+    name: "haptic",
+    inputs: &[&PLANT_STATE],
+    output: Some(&HAPTIC_COMMAND),
+    realtime: Pacing::Timer,
+    lockstep: Pacing::OnInput(0),
+    kick_first: false,
+    origin: Origin::Starts,
+    chain_on: Some(0),
+};
+
+/// The shared-control generator (4.1.2, 4.2). Realtime: the plant state paces it and the
+/// latest command is used; lockstep: the command of tick k completes the inputs of tick k.
+pub static GENERATOR: ProcessSpec = ProcessSpec {
+    name: "generator",
+    inputs: &[&HAPTIC_COMMAND, &PLANT_STATE],
+    output: Some(&REFERENCE),
+    realtime: Pacing::OnInput(1),
+    lockstep: Pacing::OnInput(0),
+    kick_first: false,
+    origin: Origin::From(0),
+    chain_on: None,
+};
+
+/// The controller (4.3): reference and measured state in, UAV thrust and torque out.
+pub static CONTROLLER: ProcessSpec = ProcessSpec {
+    name: "controller",
+    inputs: &[&REFERENCE, &PLANT_STATE],
+    output: Some(&ACTUATION),
+    realtime: Pacing::OnInput(0),
+    lockstep: Pacing::OnInput(0),
+    kick_first: false,
+    origin: Origin::From(0),
+    chain_on: None,
+};
+
+/// The physics plant (5): actuation in, the state of tick k out.
+pub static PLANT: ProcessSpec = ProcessSpec {
+    name: "plant",
+    inputs: &[&ACTUATION],
+    output: Some(&PLANT_STATE),
+    realtime: Pacing::Timer,
+    lockstep: Pacing::OnInput(0),
+    kick_first: true,
+    origin: Origin::From(0),
+    chain_on: None,
+};
+
+/// The control processes in chain order (the order of reports). The launcher starts readers
+/// before publishers: the monitor first, then these in reverse ([`launch_order`]).
+pub static PROCESSES: [&ProcessSpec; 4] = [&HAPTIC, &GENERATOR, &CONTROLLER, &PLANT];
+
+/// Names of the control processes in chain order.
+pub fn process_names() -> [&'static str; 4] {
+    PROCESSES.map(|p| p.name)
+}
+
+/// Names of every process in the order the launcher starts them.
+pub fn launch_order() -> impl Iterator<Item = &'static str> {
+    core::iter::once(MONITOR).chain(PROCESSES.iter().rev().map(|p| p.name))
+}
+
+/// Prefix of the statistics service of a process (followed by its name); read by the monitor.
+pub const STATS_PREFIX: &str = "acts/stats/";
+
+/// The control process named `name`.
+pub fn process(name: &str) -> Option<&'static ProcessSpec> {
+    PROCESSES.iter().copied().find(|p| p.name == name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_reader_reads_what_the_table_says() {
+        for s in SERVICES {
+            let publishers: Vec<_> = PROCESSES
+                .iter()
+                .filter(|p| p.output.is_some_and(|o| core::ptr::eq(o, s)))
+                .map(|p| p.name)
+                .collect();
+            assert_eq!(publishers, [s.publisher], "{}", s.name);
+            let mut readers: Vec<_> = PROCESSES
+                .iter()
+                .filter(|p| p.inputs.iter().any(|i| core::ptr::eq(*i, s)))
+                .map(|p| p.name)
+                .collect();
+            readers.push(MONITOR);
+            let mut listed = s.readers.to_vec();
+            listed.sort_unstable();
+            readers.sort_unstable();
+            assert_eq!(readers, listed, "{}", s.name);
+        }
+    }
+
+    #[test]
+    fn pacing_and_origin_indices_name_inputs() {
+        for p in PROCESSES {
+            for pacing in [p.realtime, p.lockstep] {
+                if let Pacing::OnInput(i) = pacing {
+                    assert!(i < p.inputs.len(), "{}", p.name);
+                }
+            }
+            if let Origin::From(i) = p.origin {
+                assert!(i < p.inputs.len(), "{}", p.name);
+            }
+            assert!(p.chain_on.is_none_or(|i| i < p.inputs.len()));
+        }
+    }
+}
