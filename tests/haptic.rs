@@ -20,7 +20,7 @@ fn a_plugin_driver_that_returns_nan_leaves_the_payload_held() {
     let lib = repo().join("target/release/libacts_haptic_example_plugin.so");
     assert!(lib.exists(), "{}", lib.display());
     let cfg = config_variant("hover.toml", "plugin_nan", |c| {
-        c.haptic.driver = "plugin".into();
+        c.haptic.driver = acts_config::HapticDriver::Plugin;
         c.haptic.plugin_path = lib.display().to_string();
         // The device goes bad after 1 s and disconnects at 2 s.
         c.haptic.plugin_args = "nan_after=1000,disconnect_after=2000".into();

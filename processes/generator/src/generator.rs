@@ -16,7 +16,7 @@ use crate::internal::{ElevationSetpoint, InternalMotions, InternalParams};
 use crate::obstacles::{Obstacle, ObstacleSet, SystemShapes, SystemShapesParams};
 use crate::potential::{Potential, PotentialParams};
 use crate::shaping::{ElevationParams, ElevationShaper, ReferenceShaper, ShaperParams};
-use acts_config::Config;
+use acts_config::{Config, DibMetric};
 use acts_model::{
     MAX_CABLES, PayloadMotion, direction_from_angles, rotation_from_rpy,
     world_acceleration_from_rpy, world_rates_from_rpy_rates, wrench_matrix,
@@ -95,10 +95,9 @@ impl Generator {
             t_max: l.tension_max,
             eps_trn: g.eps_trn,
             eps_rot: g.eps_rot,
-            metric: if g.dib_metric == "lp" {
-                CapabilityMetric::BalancedLp
-            } else {
-                CapabilityMetric::ClosedForm
+            metric: match g.dib_metric {
+                DibMetric::Lp => CapabilityMetric::BalancedLp,
+                DibMetric::ClosedForm => CapabilityMetric::ClosedForm,
             },
             payload_mass: cfg.system.payload.mass,
             ..Default::default()

@@ -2,7 +2,7 @@
 //! (Eq. 46), renders the force feedback (Eq. 47, through the energy tank), publishes the command
 //! and measures the chain latency from its own command to the plant state that includes it.
 
-use acts_config::Config;
+use acts_config::{Config, HapticDriver as Driver, OperatorMode};
 use acts_haptic::driver::HapticDriver;
 use acts_haptic::feedback::{FeedbackParams, ForceFeedback, MeasuredPayload};
 use acts_haptic::mapping::{MappingParams, Mode as DeviceMode};
@@ -29,10 +29,9 @@ fn mapping(cfg: &Config) -> MappingParams {
         translation_scale: Vector3::repeat(h.translation_scale),
         rotation_scale: Vector3::repeat(h.rotation_scale),
         dead_band: h.dead_band_m,
-        initial_mode: if h.operator.mode == "rotation" {
-            DeviceMode::Rotation
-        } else {
-            DeviceMode::Translation
+        initial_mode: match h.operator.mode {
+            OperatorMode::Rotation => DeviceMode::Rotation,
+            OperatorMode::Translation => DeviceMode::Translation,
         },
         ..Default::default()
     }
@@ -63,10 +62,10 @@ fn safety(cfg: &Config) -> SafetyParams {
 /// The configured device driver, opened.
 fn device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
     let h = &cfg.haptic;
-    let mut d: Box<dyn HapticDriver> = match h.driver.as_str() {
-        "sim" => {
+    let mut d: Box<dyn HapticDriver> = match h.driver {
+        Driver::Sim => {
             let o = &h.operator;
-            let rotation = o.mode == "rotation";
+            let rotation = o.mode == OperatorMode::Rotation;
             let waypoints: Vec<Vector3<f64>> = o
                 .waypoints
                 .iter()
@@ -100,11 +99,13 @@ fn device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
             };
             Box::new(SimDevice::with_operator(sim, op).map_err(|e| format!("haptic sim: {e}"))?)
         }
-        "plugin" => {
+        Driver::Plugin => {
             let args = (!h.plugin_args.is_empty()).then_some(h.plugin_args.as_str());
             Box::new(PluginDriver::load_with_args(&h.plugin_path, args).map_err(|e| e.to_string())?)
         }
-        other => return Err(format!("haptic.driver {other:?} has no device")),
+        other @ (Driver::Script | Driver::Replay) => {
+            return Err(format!("haptic.driver {:?} has no device", other.as_str()));
+        }
     };
     d.open().map_err(|e| format!("haptic driver open: {e}"))?;
     Ok(d)
@@ -149,10 +150,10 @@ fn run(args: Args) -> Result<(), String> {
 
     // The script driver has no device: its force is what Eq. 47 would render, for the record.
     let mut script =
-        (cfg.haptic.driver == "script").then(|| ScriptDriver::new(cfg.haptic.script.clone()));
-    let replay = match cfg.haptic.driver.as_str() {
-        "replay" => Some(recorded_commands(&cfg.haptic.replay_path)?),
-        _ => None,
+        (cfg.haptic.driver == Driver::Script).then(|| ScriptDriver::new(cfg.haptic.script.clone()));
+    let replay = match cfg.haptic.driver {
+        Driver::Replay => Some(recorded_commands(&cfg.haptic.replay_path)?),
+        Driver::Script | Driver::Sim | Driver::Plugin => None,
     };
     let script_feedback =
         ForceFeedback::new(feedback(cfg)).map_err(|e| format!("haptic feedback: {e}"))?;

@@ -65,7 +65,7 @@ fn replay_config(recording: &Path, out: &Path) -> Result<PathBuf, String> {
         .map_err(|e| format!("--replay {}: recorded config: {e}", recording.display()))?;
     let abs = std::fs::canonicalize(recording)
         .map_err(|e| format!("--replay {}: {e}", recording.display()))?;
-    cfg.haptic.driver = "replay".into();
+    cfg.haptic.driver = acts_config::HapticDriver::Replay;
     cfg.haptic.replay_path = abs.display().to_string();
     std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;
     let path = out.join("replay.toml");

@@ -250,7 +250,7 @@ mod tests {
     fn disturbance_phases_must_all_recover_and_no_marks_is_no_verdict() {
         let mut cfg = Config::default();
         assert_eq!(verdict(&judge(&cfg, &outcome(), 10.0)), "none");
-        cfg.disturbances.preset = "paper".into();
+        cfg.disturbances.preset = acts_config::DisturbancePreset::Paper;
         cfg.marks.disturbances_recovered = true;
         let mut o = outcome();
         o["disturbances"] = json!([

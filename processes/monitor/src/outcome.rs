@@ -4,7 +4,7 @@
 //! references are matched by tick). Position error is |p - p_ref| (m), orientation error the
 //! angle of R_ref^T R (deg). Clearance is the plant's distance to the nearest obstacle.
 
-use acts_config::Config;
+use acts_config::{Config, DisturbancePreset};
 use acts_shm_types::{PlantState, Reference};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -89,7 +89,7 @@ impl Outcome {
     pub fn new(cfg: &Config) -> Self {
         let d = &cfg.disturbances;
         let mut phases = Vec::new();
-        if d.preset == "paper" {
+        if d.preset == DisturbancePreset::Paper {
             for (k, name) in ["D1", "D2", "D3", "D4"].iter().enumerate() {
                 let start = d.start_s + k as f64 * (d.phase_s + d.gap_s);
                 phases.push(PhaseRecovery {
@@ -466,7 +466,7 @@ mod tests {
     #[test]
     fn disturbance_recovery_is_judged_at_the_settle_window() {
         let mut cfg = Config::default();
-        cfg.disturbances.preset = "paper".into();
+        cfg.disturbances.preset = DisturbancePreset::Paper;
         cfg.disturbances.start_s = 1.0;
         cfg.disturbances.phase_s = 1.0;
         cfg.disturbances.gap_s = 5.0;

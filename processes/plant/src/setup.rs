@@ -169,7 +169,7 @@ pub fn hover_actuation(cfg: &Config) -> PlantActuation {
 /// The config's disturbance schedule (section 5.2 D1-D4 for `preset = "paper"`).
 pub fn schedule(cfg: &Config) -> Result<crate::DisturbanceSchedule, String> {
     let m = cfg.uavs();
-    if cfg.disturbances.preset == "paper" {
+    if cfg.disturbances.preset == acts_config::DisturbancePreset::Paper {
         crate::DisturbanceSchedule::paper_d1_d4(
             m,
             &crate::PaperScheduleParams {

@@ -1,0 +1,83 @@
+//! `[limits]`: the bounds the generator and controller keep (cable tensions, elevations, and the
+//! payload reference's rates, App. A).
+//!
+//! Tensions in N, elevations in deg, velocities in m/s and rad/s, accelerations in m/s^2 and
+//! rad/s^2.
+
+use crate::error::{Check, finite, invalid, non_negative, positive};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    pub tension_min: f64,
+    pub tension_max: f64,
+    pub elevation_min_deg: f64,
+    pub elevation_max_deg: f64,
+    /// Payload reference velocity and acceleration bounds (App. A).
+    pub velocity_max: f64,
+    pub acceleration_max: f64,
+    pub angular_velocity_max: f64,
+    pub angular_acceleration_max: f64,
+    pub elevation_rate_max: f64,
+    pub elevation_acceleration_max: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            tension_min: 0.1,
+            tension_max: 10.0,
+            elevation_min_deg: 25.0,
+            elevation_max_deg: 70.0,
+            velocity_max: 1.0,
+            acceleration_max: 0.5,
+            angular_velocity_max: 0.3,
+            angular_acceleration_max: 0.3,
+            elevation_rate_max: 0.15,
+            elevation_acceleration_max: 0.3,
+        }
+    }
+}
+
+impl Limits {
+    pub fn validate(&self) -> Check {
+        non_negative("limits.tension_min", self.tension_min)?;
+        positive("limits.tension_max", self.tension_max)?;
+        if self.tension_min >= self.tension_max {
+            return Err(invalid(
+                "limits.tension_min",
+                self.tension_min,
+                format!("must be below limits.tension_max = {}", self.tension_max),
+            ));
+        }
+        finite("limits.elevation_min_deg", self.elevation_min_deg)?;
+        finite("limits.elevation_max_deg", self.elevation_max_deg)?;
+        if !(0.0 < self.elevation_min_deg
+            && self.elevation_min_deg < self.elevation_max_deg
+            && self.elevation_max_deg < 90.0)
+        {
+            return Err(invalid(
+                "limits.elevation_min_deg",
+                self.elevation_min_deg,
+                format!(
+                    "need 0 < elevation_min_deg < elevation_max_deg ({}) < 90: \
+                     0 and 90 deg are singular (Fig. 7)",
+                    self.elevation_max_deg
+                ),
+            ));
+        }
+        positive("limits.velocity_max", self.velocity_max)?;
+        positive("limits.acceleration_max", self.acceleration_max)?;
+        positive("limits.angular_velocity_max", self.angular_velocity_max)?;
+        positive(
+            "limits.angular_acceleration_max",
+            self.angular_acceleration_max,
+        )?;
+        positive("limits.elevation_rate_max", self.elevation_rate_max)?;
+        positive(
+            "limits.elevation_acceleration_max",
+            self.elevation_acceleration_max,
+        )
+    }
+}

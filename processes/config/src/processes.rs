@@ -1,0 +1,75 @@
+//! `[processes.*]`: period and deadline of each timed process (us).
+//!
+//! The deadline counts from the cycle's release (its timer instant, or the publish time of the
+//! input that woke it) and is at most the period. The plant's period is its physics step.
+
+use crate::error::{Check, invalid, positive};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Processes {
+    pub haptic: Timing,
+    pub generator: Timing,
+    pub controller: Timing,
+    pub plant: Timing,
+}
+
+/// Period and deadline of one process (us).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Timing {
+    pub period_us: f64,
+    pub deadline_us: f64,
+}
+
+impl Default for Timing {
+    fn default() -> Self {
+        Self {
+            period_us: 1000.0,
+            deadline_us: 1000.0,
+        }
+    }
+}
+
+impl Timing {
+    /// `name` is the process, as in `processes.<name>`.
+    pub fn validate(&self, name: &str) -> Check {
+        positive(&format!("processes.{name}.period_us"), self.period_us)?;
+        positive(&format!("processes.{name}.deadline_us"), self.deadline_us)?;
+        if self.deadline_us > self.period_us {
+            return Err(invalid(
+                format!("processes.{name}.deadline_us"),
+                self.deadline_us,
+                format!("is longer than the period ({} us)", self.period_us),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Processes {
+    /// `plant_dt` (s): the plant publishes one state per step, so its period is the step.
+    pub fn validate(&self, plant_dt: f64) -> Check {
+        for (name, t) in [
+            ("haptic", &self.haptic),
+            ("generator", &self.generator),
+            ("controller", &self.controller),
+            ("plant", &self.plant),
+        ] {
+            t.validate(name)?;
+        }
+        let period = self.plant.period_us;
+        if (period - plant_dt * 1e6).abs() > 1e-6 {
+            return Err(invalid(
+                "processes.plant.period_us",
+                period,
+                format!(
+                    "must equal plant.dt ({} us): the plant publishes one state per step",
+                    plant_dt * 1e6
+                ),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,49 @@
+//! `[realtime]`: scheduling options of the timed loops, applied when asked and permitted; the
+//! report says which were in force.
+//!
+//! Slack in ns, spin time in us; `cpu = -1` and `fifo_priority = 0` leave the defaults alone.
+
+use crate::error::{Check, invalid, non_negative};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct Realtime {
+    /// SCHED_FIFO priority for the timed loops (haptic, plant); 0 leaves SCHED_OTHER.
+    pub fifo_priority: i32,
+    pub mlockall: bool,
+    /// CPU for the timed loops; -1 leaves the affinity alone.
+    pub cpu: i32,
+    /// Timer slack in ns (the kernel's default is 50 us).
+    pub timer_slack_ns: u64,
+    /// Hold /dev/cpu_dma_latency at 0 (keeps the CPU out of deep idle).
+    pub cpu_dma_latency: bool,
+    /// Sleep until this long before the deadline, then spin (us); 0 disables.
+    pub spin_us: f64,
+}
+
+impl Default for Realtime {
+    fn default() -> Self {
+        Self {
+            fifo_priority: 0,
+            mlockall: false,
+            cpu: -1,
+            timer_slack_ns: 1,
+            cpu_dma_latency: false,
+            spin_us: 0.0,
+        }
+    }
+}
+
+impl Realtime {
+    pub fn validate(&self) -> Check {
+        if !(0..=99).contains(&self.fifo_priority) {
+            return Err(invalid(
+                "realtime.fifo_priority",
+                self.fifo_priority,
+                "must be in 0..=99",
+            ));
+        }
+        non_negative("realtime.spin_us", self.spin_us)
+    }
+}
