@@ -1,7 +1,7 @@
 //! Choices the file spells as strings (`driver = "sim"`), held as enums.
 //!
 //! Each enum knows the one field it appears in, so an unknown value is rejected with the field,
-//! the value and the allowed spellings (serde's own message names none of the field).
+//! the value and the allowed spellings (serde's own message does not name the field).
 
 /// Declares a choice enum: its spellings, (de)serialization as that string, `FromStr`, `Display`.
 macro_rules! choice {
