@@ -9,7 +9,7 @@ use crate::operator::{OperatorParams, VirtualOperator};
 use crate::plugin::PluginDriver;
 use crate::safety::SafetyParams;
 use crate::sim::{SimDevice, SimParams};
-use acts_config::Config;
+use acts_config::{Config, HapticDriver as Driver, OperatorMode};
 use acts_shm_types::HapticCommand;
 use nalgebra::Vector3;
 
@@ -19,10 +19,9 @@ pub fn mapping(cfg: &Config) -> MappingParams {
         translation_scale: Vector3::repeat(h.translation_scale),
         rotation_scale: Vector3::repeat(h.rotation_scale),
         dead_band: h.dead_band_m,
-        initial_mode: if h.operator.mode == "rotation" {
-            DeviceMode::Rotation
-        } else {
-            DeviceMode::Translation
+        initial_mode: match h.operator.mode {
+            OperatorMode::Rotation => DeviceMode::Rotation,
+            OperatorMode::Translation => DeviceMode::Translation,
         },
         ..Default::default()
     }
@@ -53,10 +52,10 @@ pub fn safety(cfg: &Config) -> SafetyParams {
 /// The configured device driver, opened.
 pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
     let h = &cfg.haptic;
-    let mut d: Box<dyn HapticDriver> = match h.driver.as_str() {
-        "sim" => {
+    let mut d: Box<dyn HapticDriver> = match h.driver {
+        Driver::Sim => {
             let o = &h.operator;
-            let rotation = o.mode == "rotation";
+            let rotation = o.mode == OperatorMode::Rotation;
             let waypoints: Vec<Vector3<f64>> = o
                 .waypoints
                 .iter()
@@ -90,11 +89,13 @@ pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
             };
             Box::new(SimDevice::with_operator(sim, op).map_err(|e| format!("haptic sim: {e}"))?)
         }
-        "plugin" => {
+        Driver::Plugin => {
             let args = (!h.plugin_args.is_empty()).then_some(h.plugin_args.as_str());
             Box::new(PluginDriver::load_with_args(&h.plugin_path, args).map_err(|e| e.to_string())?)
         }
-        other => return Err(format!("haptic.driver {other:?} has no device")),
+        other @ (Driver::Script | Driver::Replay) => {
+            return Err(format!("haptic.driver {:?} has no device", other.as_str()));
+        }
     };
     d.open().map_err(|e| format!("haptic driver open: {e}"))?;
     Ok(d)

@@ -14,6 +14,7 @@ use crate::feedback::{ForceFeedback, MeasuredPayload};
 use crate::safety::HapticLoop;
 use crate::script::ScriptDriver;
 use crate::setup::{feedback, mapping, open_device, recorded_commands, safety};
+use acts_config::HapticDriver as Driver;
 use acts_kit::clock::now_ns;
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Latest, Out, Task};
 use acts_kit::{Cycle, Input, Mode};
@@ -127,15 +128,15 @@ impl Task for HapticTask {
 
     fn new(ctx: &Context) -> Result<Self, Self::Error> {
         let cfg = ctx.config;
-        let source = match cfg.haptic.driver.as_str() {
-            "script" => Source::Script {
+        let source = match cfg.haptic.driver {
+            Driver::Script => Source::Script {
                 script: ScriptDriver::new(cfg.haptic.script.clone()),
                 feedback: ForceFeedback::new(feedback(cfg))?,
             },
-            "replay" => Source::Replay(
+            Driver::Replay => Source::Replay(
                 recorded_commands(&cfg.haptic.replay_path).map_err(HapticError::Setup)?,
             ),
-            _ => Source::Device(Box::new(HapticLoop::new(
+            Driver::Sim | Driver::Plugin => Source::Device(Box::new(HapticLoop::new(
                 open_device(cfg).map_err(HapticError::Setup)?,
                 mapping(cfg),
                 feedback(cfg),

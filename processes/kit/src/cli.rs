@@ -60,6 +60,8 @@ impl Args {
                 return Err(crate::KitError::Duration(d));
             }
             cfg.duration_s = d;
+            // The override meets the same bounds as the file's value.
+            cfg.validate()?;
         }
         Ok(cfg)
     }
