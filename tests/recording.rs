@@ -1,8 +1,8 @@
 //! End-to-end: the session recording (issue "Hardware-in-the-loop sessions: recording, live 3D
 //! view, replay, figures"). Lockstep sessions of a few seconds, read back with the mcap crate.
 
-use acts_monitor::codec;
-use acts_monitor::recording::{self, topic};
+use acts_recording::codec;
+use acts_recording::{self as recording, topic};
 use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, Reference};
 use acts_tests::*;
 use serde_json::Value;

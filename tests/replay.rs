@@ -6,8 +6,8 @@ use acts_tests::*;
 fn last_truth(recording: &std::path::Path) -> acts_shm_types::SystemState {
     let bytes = std::fs::read(recording).unwrap();
     let mut last = None;
-    let c = acts_monitor::recording::read(&bytes, |item| {
-        if let acts_monitor::recording::Item::State(_, s) = item {
+    let c = acts_recording::read(&bytes, |item| {
+        if let acts_recording::Item::State(_, s) = item {
             last = Some(s.truth);
         }
     });

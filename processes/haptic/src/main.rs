@@ -114,8 +114,8 @@ fn device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
 fn recorded_commands(path: &str) -> Result<Vec<Option<HapticCommand>>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
     let mut cmds: Vec<Option<HapticCommand>> = Vec::new();
-    let contents = acts_monitor::recording::read(&bytes, |item| {
-        if let acts_monitor::recording::Item::Command(h, c) = item {
+    let contents = acts_recording::read(&bytes, |item| {
+        if let acts_recording::Item::Command(h, c) = item {
             let k = h.tick as usize;
             if cmds.len() <= k {
                 cmds.resize(k + 1, None);

@@ -58,7 +58,7 @@ struct Args {
 fn replay_config(recording: &Path, out: &Path) -> Result<PathBuf, String> {
     let bytes =
         std::fs::read(recording).map_err(|e| format!("--replay {}: {e}", recording.display()))?;
-    let text = acts_monitor::recording::head(&bytes)
+    let text = acts_recording::head(&bytes)
         .config_text()
         .ok_or_else(|| format!("--replay {}: no config recorded in it", recording.display()))?;
     let mut cfg = acts_config::Config::parse(&text)

@@ -2,19 +2,17 @@
 //! machine floor, records the session and serves its live view, and writes the session report.
 //! Not a real-time process: it is the only one that does file or socket I/O.
 //!
-//! - [`codec`]: the samples as CDR messages with ros2msg schemas (the recording's encoding).
-//! - [`recording`]: what `DIR/session.mcap` holds, and a reader for it.
+//! The recording's layout, codec and reader are `acts_recording`'s.
+//!
 //! - [`recorder`]: writes the recording and serves the live view (Foxglove SDK).
 //! - [`scene`], [`geometry`]: the 3D scene of a state.
 //! - [`session`], [`outcome`], [`report`]: what the report is computed from, and the report.
 //! - [`marks`]: the scenario's marks judged against the outcome (`outcome.verdict`).
 
-pub mod codec;
 pub mod geometry;
 pub mod marks;
 pub mod outcome;
 pub mod recorder;
-pub mod recording;
 pub mod report;
 pub mod scene;
 pub mod session;

@@ -4,11 +4,11 @@
 use acts_kit::clock::{PeriodicTimer, now_ns};
 use acts_kit::stats::Hist;
 use acts_kit::{Args, Input, InputPort, Process};
-use acts_monitor::codec::FloorSample;
 use acts_monitor::recorder::{self, Recorder};
-use acts_monitor::recording;
 use acts_monitor::report::{self, ReportInput};
 use acts_monitor::session::SessionTally;
+use acts_recording as recording;
+use acts_recording::codec::FloorSample;
 use acts_shm_types::{Actuation, CycleStats, HapticCommand, PlantState, Reference, service};
 use serde_json::Value;
 use std::collections::BTreeMap;

@@ -1,4 +1,4 @@
-//! The monitor's I/O edge: writes the session recording (see [`crate::recording`]) and serves
+//! The monitor's I/O edge: writes the session recording (see [`acts_recording::schema`]) and serves
 //! the live view, both through the Foxglove SDK (one `log` feeds the MCAP file and the
 //! WebSocket clients).
 //!
@@ -7,10 +7,10 @@
 //! file (no user-space buffer). A monitor killed with SIGKILL leaves every chunk written
 //! before: the file reads up to its last complete chunk.
 
-use crate::codec::{self, Cdr, FloorSample, Writer};
-use crate::recording::{self, Stamp, Tally, topic};
 use crate::scene::SceneBuilder;
 use acts_config::Config;
+use acts_recording::codec::{self, Cdr, FloorSample, Writer};
+use acts_recording::{self as recording, Stamp, Tally, topic};
 use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, Reference};
 use foxglove::messages::SceneUpdate;
 use foxglove::{
@@ -328,7 +328,7 @@ impl Recorder {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::recording::Item;
+    use acts_recording::Item;
 
     fn record(dir: &Path, ticks: u64, close: bool) -> (PathBuf, Tally) {
         let cfg = Config::default();

@@ -2,7 +2,7 @@
 //! tension, the UAV anchor's error to chi_ref along the cable (m, + = too far out) and the
 //! cable's elevation/azimuth reference rate. For debugging tension transients.
 //!   cargo run --release -p acts-report --example window -- DIR/session.mcap T0 T1 [EVERY_MS]
-use acts_monitor::recording::{self, Item};
+use acts_recording::{self as recording, Item};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::collections::BTreeMap;
 

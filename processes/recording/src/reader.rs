@@ -1,113 +1,16 @@
-//! The session recording: `DIR/session.mcap`, its topics and a reader.
+//! Reads a recording (layout in [`crate::schema`]) with the `mcap` crate and decodes every acts
+//! sample with [`crate::codec`].
 //!
-//! Contents (all written by the monitor, none by a real-time process):
-//! - one channel per service, every sample with its [`Header`] (`cdr`, `ros2msg` schemas from
-//!   [`crate::codec`]): `/acts/haptic_command`, `/acts/reference`, `/acts/actuation`,
-//!   `/acts/plant_state`, `/acts/stats/<process>`;
-//! - `/acts/machine_floor`: every wake-up of the monitor's bare 1 kHz timer;
-//! - `/scene`: `foxglove.SceneUpdate` at `monitor.scene_hz` per simulated second;
-//! - attachment `config.toml`: the effective config (`toml::to_string` of it, so its
-//!   `Config::hash_hex` is the session's `config_hash`);
-//! - metadata `acts.session` (written first: scenario, mode, seed, git revision, machine, ...,
-//!   and `meta_json`, the report's `meta` object) and `acts.end` (written last: how the session
-//!   ended). A file without `acts.end` was cut short (monitor killed): it reads up to its last
-//!   complete chunk.
-//!
-//! Message log time: `recording_start_unix_ns + tick * dt` for tick-stamped samples (simulated
-//! time, so Foxglove plays a lockstep session at its simulated speed); the statistics, the
-//! machine floor and the scene take the log time of the latest plant state. The measured
-//! stamps (CLOCK_MONOTONIC) stay in each message's header.
+//! Reading never panics on a bad file: it stops at the first record it cannot read or decode
+//! and says why in [`Contents::error`], keeping everything read before (a file cut short by a
+//! killed monitor reads up to its last complete chunk).
 
 use crate::codec::{self, FloorSample};
+use crate::schema::{CONFIG_ATTACHMENT, META_END, expected_schema, topic};
+use crate::tally::{Stamp, Tally, summary_json};
 use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, Reference};
-use serde_json::{Value, json};
+use serde_json::Value;
 use std::collections::BTreeMap;
-
-pub const FILE_NAME: &str = "session.mcap";
-pub const CONFIG_ATTACHMENT: &str = "config.toml";
-pub const META_SESSION: &str = "acts.session";
-pub const META_END: &str = "acts.end";
-/// Version of the layout above, in `acts.session` as `format`.
-pub const FORMAT: &str = "1";
-
-pub mod topic {
-    pub const HAPTIC_COMMAND: &str = "/acts/haptic_command";
-    pub const REFERENCE: &str = "/acts/reference";
-    pub const ACTUATION: &str = "/acts/actuation";
-    pub const PLANT_STATE: &str = "/acts/plant_state";
-    pub const STATS_PREFIX: &str = "/acts/stats/";
-    pub const MACHINE_FLOOR: &str = "/acts/machine_floor";
-    pub const SCENE: &str = "/scene";
-
-    pub fn stats(process: &str) -> String {
-        format!("{STATS_PREFIX}{process}")
-    }
-}
-
-/// Stamps of one recorded message.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Stamp {
-    pub seq: u64,
-    pub tick: u64,
-    pub publish_ns: u64,
-}
-
-impl Stamp {
-    pub fn of(h: &Header) -> Self {
-        Self {
-            seq: h.seq,
-            tick: h.tick,
-            publish_ns: h.publish_ns,
-        }
-    }
-}
-
-/// Messages per channel and the stamps of the first and the last.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct ChannelTally {
-    pub messages: u64,
-    pub first: Option<Stamp>,
-    pub last: Option<Stamp>,
-}
-
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Tally(pub BTreeMap<String, ChannelTally>);
-
-impl Tally {
-    pub fn see(&mut self, topic: &str, stamp: Option<Stamp>) {
-        let c = self.0.entry(topic.to_string()).or_default();
-        c.messages += 1;
-        if let Some(s) = stamp {
-            c.first.get_or_insert(s);
-            c.last = Some(s);
-        }
-    }
-
-    pub fn messages(&self) -> u64 {
-        self.0.values().map(|c| c.messages).sum()
-    }
-
-    /// The report's `recording.channels`.
-    pub fn to_json(&self) -> Value {
-        let st = |s: &Option<Stamp>| {
-            s.map_or(
-                Value::Null,
-                |s| json!({ "seq": s.seq, "tick": s.tick, "publish_ns": s.publish_ns }),
-            )
-        };
-        let m: serde_json::Map<String, Value> = self
-            .0
-            .iter()
-            .map(|(k, c)| {
-                (
-                    k.clone(),
-                    json!({ "messages": c.messages, "first": st(&c.first), "last": st(&c.last) }),
-                )
-            })
-            .collect();
-        Value::Object(m)
-    }
-}
 
 /// One decoded message of a recording.
 pub enum Item<'a> {
@@ -142,18 +45,6 @@ impl Contents {
     pub fn complete(&self) -> bool {
         self.metadata.contains_key(META_END) && self.error.is_none()
     }
-}
-
-/// The report's `recording` object.
-pub fn summary_json(file: &str, complete: bool, tally: &Tally, error: Option<&str>) -> Value {
-    json!({
-        "enabled": true,
-        "file": file,
-        "complete": complete,
-        "messages": tally.messages(),
-        "channels": tally.to_json(),
-        "error": error,
-    })
 }
 
 impl Contents {
@@ -285,17 +176,6 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
         }
     }
     out
-}
-
-/// The schema text this version records on a sample topic (None: not a decoded topic).
-fn expected_schema(t: &str) -> Option<String> {
-    Some(match t {
-        topic::HAPTIC_COMMAND => codec::sample_schema::<HapticCommand>(),
-        topic::REFERENCE => codec::sample_schema::<Reference>(),
-        topic::ACTUATION => codec::sample_schema::<Actuation>(),
-        topic::PLANT_STATE => codec::sample_schema::<PlantState>(),
-        _ => return None,
-    })
 }
 
 fn dispatch(t: &str, data: &[u8], on: &mut dyn FnMut(Item)) -> Result<(), codec::DecodeError> {
