@@ -13,9 +13,8 @@
 
 use acts_shm_types::{
     Actuation, CycleStats, GeneratorDiagnostics, HapticCommand, Header, InputStamp, MAX_INPUTS,
-    PlantState, Reference, SystemState,
+    MAX_UAVS, PlantState, Reference, SystemState,
 };
-use std::fmt;
 
 /// Package name of the message types.
 pub const PACKAGE: &str = "acts_msgs";
@@ -24,16 +23,26 @@ const ENCAPSULATION: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 const SEPARATOR: &str =
     "================================================================================";
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct DecodeError(pub String);
-
-impl fmt::Display for DecodeError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "CDR decode: {}", self.0)
-    }
+/// Why a message does not decode. A decoder never panics on any input: every way bytes can be
+/// wrong ends here.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("CDR decode: not a little-endian CDR message (header {header:02x?})")]
+    Encapsulation { header: Vec<u8> },
+    #[error("CDR decode: message ends at byte {len}, wanted {wanted}")]
+    Truncated { len: usize, wanted: usize },
+    #[error("CDR decode: {0} bytes left after the message")]
+    Trailing(usize),
+    /// A count or index field beyond the capacity of its arrays: using it would index out of
+    /// bounds, so the sample is refused (no sample acts writes has one).
+    #[error("CDR decode: {message}.{field} = {value}, above its capacity {max}")]
+    OutOfRange {
+        message: &'static str,
+        field: &'static str,
+        value: u64,
+        max: u64,
+    },
 }
-
-impl std::error::Error for DecodeError {}
 
 /// A reusable output buffer (allocates once, then only grows).
 #[derive(Debug, Default)]
@@ -93,10 +102,9 @@ pub struct Reader<'a> {
 impl<'a> Reader<'a> {
     pub fn new(buf: &'a [u8]) -> Result<Self, DecodeError> {
         if buf.len() < 4 || buf[..4] != ENCAPSULATION {
-            return Err(DecodeError(format!(
-                "not a little-endian CDR message (header {:02x?})",
-                &buf[..buf.len().min(4)]
-            )));
+            return Err(DecodeError::Encapsulation {
+                header: buf[..buf.len().min(4)].to_vec(),
+            });
         }
         Ok(Self { buf, pos: 4 })
     }
@@ -107,12 +115,13 @@ impl<'a> Reader<'a> {
             self.pos += 1;
         }
         let end = self.pos + N;
-        let bytes = self.buf.get(self.pos..end).ok_or_else(|| {
-            DecodeError(format!(
-                "message ends at byte {}, wanted {end}",
-                self.buf.len()
-            ))
-        })?;
+        let bytes = self
+            .buf
+            .get(self.pos..end)
+            .ok_or(DecodeError::Truncated {
+                len: self.buf.len(),
+                wanted: end,
+            })?;
         self.pos = end;
         let mut out = [0u8; N];
         out.copy_from_slice(bytes);
@@ -140,10 +149,7 @@ impl<'a> Reader<'a> {
         if self.pos == self.buf.len() {
             Ok(())
         } else {
-            Err(DecodeError(format!(
-                "{} bytes left after the message",
-                self.buf.len() - self.pos
-            )))
+            Err(DecodeError::Trailing(self.buf.len() - self.pos))
         }
     }
 }
@@ -304,10 +310,27 @@ macro_rules! field_name {
     };
 }
 
+/// Refuses a count beyond the capacity `max` of the arrays it counts.
+fn at_most(message: &'static str, field: &'static str, value: u32, max: usize) -> Result<(), DecodeError> {
+    if value as usize <= max {
+        Ok(())
+    } else {
+        Err(DecodeError::OutOfRange {
+            message,
+            field,
+            value: value.into(),
+            max: max as u64,
+        })
+    }
+}
+
 /// One message type: its ros2msg name and its fields in declaration order (`as "name"`
-/// renames a field whose Rust name is not a valid ROS field name).
+/// renames a field whose Rust name is not a valid ROS field name), then the count fields
+/// (`u32`) and the capacity each must not exceed: decoding refuses a sample beyond them, so
+/// no reader indexes `arr[..count]` out of bounds. Schema and bytes ignore the limits.
 macro_rules! message {
-    ($t:ty, $name:literal { $($f:ident $(as $rename:literal)? : $ft:ty),* $(,)? }) => {
+    ($t:ty, $name:literal { $($f:ident $(as $rename:literal)? : $ft:ty),* $(,)? }
+     $(limits { $($lf:ident <= $max:expr),* $(,)? })?) => {
         impl Cdr for $t {
             fn ros_type() -> String {
                 format!("{PACKAGE}/{}", $name)
@@ -331,7 +354,9 @@ macro_rules! message {
                 $( <$ft as Cdr>::write(&self.$f, w); )*
             }
             fn read(r: &mut Reader) -> Result<Self, DecodeError> {
-                Ok(Self { $( $f: <$ft as Cdr>::read(r)?, )* })
+                let v = Self { $( $f: <$ft as Cdr>::read(r)?, )* };
+                $($( at_most($name, stringify!($lf), v.$lf, $max)?; )*)?
+                Ok(v)
             }
         }
     };
@@ -348,7 +373,7 @@ message!(Header, "Header" {
     flags: u32,
     input_count: u32,
     inputs: [InputStamp; MAX_INPUTS],
-});
+} limits { input_count <= MAX_INPUTS });
 
 message!(HapticCommand, "HapticCommand" {
     velocity: [f64; 3],
@@ -392,7 +417,7 @@ message!(Reference, "Reference" {
     anchor_acceleration: [[f64; 3]; 16],
     cable_direction: [[f64; 3]; 16],
     diag: GeneratorDiagnostics,
-});
+} limits { count <= MAX_UAVS });
 
 message!(Actuation, "Actuation" {
     count: u32,
@@ -402,7 +427,7 @@ message!(Actuation, "Actuation" {
     tension_ref: [f64; 16],
     wrench_ref: [f64; 6],
     infeasible_count: u64,
-});
+} limits { count <= MAX_UAVS });
 
 message!(SystemState, "SystemState" {
     payload_position: [f64; 3],
@@ -428,7 +453,7 @@ message!(PlantState, "PlantState" {
     clearance_cable: [f64; 16],
     clearance_uav: [f64; 16],
     clearance_obstacle: [[f64; 3]; 32],
-});
+} limits { count <= MAX_UAVS });
 
 message!(acts_shm_types::Percentiles, "Percentiles" {
     p50: f64,

@@ -12,6 +12,37 @@ use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, R
 use serde_json::Value;
 use std::collections::BTreeMap;
 
+/// Why reading stopped before the end of a recording.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("not an MCAP file: {0}")]
+    NotMcap(#[source] mcap::McapError),
+    /// A bad or truncated record before the data end (by [`head`]).
+    #[error("reading the metadata stopped: {0}")]
+    Head(#[source] mcap::McapError),
+    /// A bad or truncated record (a file cut short ends with one).
+    #[error("reading stopped after {messages} messages: {source}")]
+    Record {
+        messages: u64,
+        #[source]
+        source: mcap::McapError,
+    },
+    #[error(
+        "{topic}: recorded with another sample layout ({schema}) than this acts version's; read \
+         it with the acts revision that recorded it (its `acts.session` metadata, key \
+         `git_revision`)"
+    )]
+    Layout { topic: String, schema: String },
+    #[error("message on unknown channel {0}")]
+    UnknownChannel(u16),
+    #[error("{topic}: {source}")]
+    Decode {
+        topic: String,
+        #[source]
+        source: codec::DecodeError,
+    },
+}
+
 /// One decoded message of a recording.
 pub enum Item<'a> {
     Command(&'a Header, &'a HapticCommand),
@@ -31,7 +62,7 @@ pub struct Contents {
     /// Topics seen with their schema names.
     pub channels: BTreeMap<String, String>,
     /// Why reading stopped before the end of the file (truncated tail, bad record).
-    pub error: Option<String>,
+    pub error: Option<ReadError>,
 }
 
 impl Contents {
@@ -50,7 +81,8 @@ impl Contents {
 impl Contents {
     /// The report's `recording` object for this recording, read from `file`.
     pub fn summary_json(&self, file: &str) -> Value {
-        summary_json(file, self.complete(), &self.tally, self.error.as_deref())
+        let error = self.error.as_ref().map(ToString::to_string);
+        summary_json(file, self.complete(), &self.tally, error.as_deref())
     }
 }
 
@@ -78,7 +110,7 @@ pub fn head(bytes: &[u8]) -> Contents {
     let reader = match mcap::read::LinearReader::new_with_options(bytes, opts) {
         Ok(r) => r,
         Err(e) => {
-            out.error = Some(format!("not an MCAP file: {e}"));
+            out.error = Some(ReadError::NotMcap(e));
             return out;
         }
     };
@@ -93,7 +125,7 @@ pub fn head(bytes: &[u8]) -> Contents {
             Ok(Record::DataEnd(_)) => break,
             Ok(_) => {}
             Err(e) => {
-                out.error = Some(e.to_string());
+                out.error = Some(ReadError::Head(e));
                 break;
             }
         }
@@ -111,7 +143,7 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
     let reader = match mcap::read::ChunkFlattener::new_with_options(bytes, opts) {
         Ok(r) => r,
         Err(e) => {
-            out.error = Some(format!("not an MCAP file: {e}"));
+            out.error = Some(ReadError::NotMcap(e));
             return out;
         }
     };
@@ -121,10 +153,10 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
-                out.error = Some(format!(
-                    "reading stopped after {} messages: {e}",
-                    out.tally.messages()
-                ));
+                out.error = Some(ReadError::Record {
+                    messages: out.tally.messages(),
+                    source: e,
+                });
                 break;
             }
         };
@@ -138,12 +170,10 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
                 if let Some(want) = expected_schema(&c.topic)
                     && want.as_bytes() != text.as_slice()
                 {
-                    out.error = Some(format!(
-                        "{}: recorded with another sample layout ({name}) than this acts \
-                         version's; read it with the acts revision that recorded it (its \
-                         `acts.session` metadata, key `git_revision`)",
-                        c.topic
-                    ));
+                    out.error = Some(ReadError::Layout {
+                        topic: c.topic.to_string(),
+                        schema: name,
+                    });
                     break;
                 }
                 out.channels.insert(c.topic.clone(), name);
@@ -157,14 +187,17 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
             }
             Record::Message { header, data } => {
                 let Some(t) = topics.get(&header.channel_id) else {
-                    out.error = Some(format!("message on unknown channel {}", header.channel_id));
+                    out.error = Some(ReadError::UnknownChannel(header.channel_id));
                     break;
                 };
                 if let Err(e) = dispatch(t, &data, &mut |item| {
                     out.tally.see(t, stamp_of(&item));
                     on(item)
                 }) {
-                    out.error = Some(format!("{t}: {e}"));
+                    out.error = Some(ReadError::Decode {
+                        topic: t.clone(),
+                        source: e,
+                    });
                     break;
                 }
                 if t.as_str() == topic::SCENE {
@@ -258,7 +291,7 @@ mod tests {
                 times.push(s.time_s);
             }
         });
-        assert_eq!(c.error, None);
+        assert!(c.error.is_none(), "{:?}", c.error);
         assert_eq!(times, vec![0.5]);
     }
 
@@ -269,7 +302,7 @@ mod tests {
         let mut seen = 0;
         let c = read(&recording_with(&old), |_| seen += 1);
         assert_eq!(seen, 0);
-        let e = c.error.expect("an error");
+        let e = c.error.expect("an error").to_string();
         assert!(e.contains("another sample layout"), "{e}");
         assert!(e.starts_with(topic::PLANT_STATE), "{e}");
     }

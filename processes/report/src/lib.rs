@@ -44,6 +44,6 @@ pub fn run(recording: &Path, out: &Path) -> Result<Written, String> {
         report_txt,
         figures,
         complete: l.contents.complete(),
-        error: l.contents.error.clone(),
+        error: l.contents.error.as_ref().map(ToString::to_string),
     })
 }
