@@ -6,6 +6,7 @@ pub mod feedback;
 pub mod mapping;
 pub mod operator;
 pub mod plugin;
+pub mod replay;
 pub mod safety;
 pub mod script;
 pub mod sim;

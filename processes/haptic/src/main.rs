@@ -8,6 +8,7 @@ use acts_haptic::feedback::{FeedbackParams, ForceFeedback, MeasuredPayload};
 use acts_haptic::mapping::{MappingParams, Mode as DeviceMode};
 use acts_haptic::operator::{OperatorParams, VirtualOperator};
 use acts_haptic::plugin::PluginDriver;
+use acts_haptic::replay::Replay;
 use acts_haptic::safety::{HapticLoop, SafetyParams};
 use acts_haptic::script::ScriptDriver;
 use acts_haptic::sim::{SimDevice, SimParams};
@@ -110,32 +111,25 @@ fn device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
     Ok(d)
 }
 
-/// The operator commands of a recording, indexed by the tick they were issued at.
-fn recorded_commands(path: &str) -> Result<Vec<Option<HapticCommand>>, String> {
+/// The operator commands of a recording for a session of `session_ticks` ticks.
+fn recorded_commands(path: &str, session_ticks: u64) -> Result<Replay, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
-    let mut cmds: Vec<Option<HapticCommand>> = Vec::new();
-    let contents = acts_recording::read(&bytes, |item| {
-        if let acts_recording::Item::Command(h, c) = item {
-            let k = h.tick as usize;
-            if cmds.len() <= k {
-                cmds.resize(k + 1, None);
-            }
-            cmds[k] = Some(*c);
-        }
-    });
-    if let Some(e) = contents.error {
+    let r = Replay::from_recording(&bytes, session_ticks)
+        .map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
+    if let Some(e) = &r.error {
         tracing::warn!("replay: {e}; replaying what was read");
     }
-    if cmds.is_empty() {
-        return Err(format!(
-            "haptic.replay_path {path:?}: the recording has no operator command"
-        ));
+    if r.dropped > 0 {
+        tracing::info!(
+            dropped = r.dropped,
+            "replay: commands after the session's last tick {session_ticks} are not replayed"
+        );
     }
     tracing::info!(
-        ticks = cmds.len(),
+        ticks = r.ticks(),
         "replaying the operator commands of {path}"
     );
-    Ok(cmds)
+    Ok(r)
 }
 
 fn run(args: Args) -> Result<(), String> {
@@ -151,7 +145,10 @@ fn run(args: Args) -> Result<(), String> {
     let mut script =
         (cfg.haptic.driver == "script").then(|| ScriptDriver::new(cfg.haptic.script.clone()));
     let replay = match cfg.haptic.driver.as_str() {
-        "replay" => Some(recorded_commands(&cfg.haptic.replay_path)?),
+        "replay" => Some(recorded_commands(
+            &cfg.haptic.replay_path,
+            p.session_ticks(),
+        )?),
         _ => None,
     };
     let script_feedback =
@@ -196,8 +193,7 @@ fn run(args: Args) -> Result<(), String> {
             && header.is_none_or(|h| c.wake_ns.saturating_sub(h.publish_ns) > stale_ns);
         let mut fault = false;
         let cmd = if let Some(r) = replay.as_ref() {
-            // The recorded command of this tick, as it was; none recorded: no input.
-            r.get(tick as usize).copied().flatten().unwrap_or_default()
+            r.command(tick)
         } else if let Some(s) = script.as_mut() {
             let t = match p.args.mode {
                 Mode::Lockstep => tick as f64 * dt,

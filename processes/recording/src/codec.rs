@@ -115,13 +115,10 @@ impl<'a> Reader<'a> {
             self.pos += 1;
         }
         let end = self.pos + N;
-        let bytes = self
-            .buf
-            .get(self.pos..end)
-            .ok_or(DecodeError::Truncated {
-                len: self.buf.len(),
-                wanted: end,
-            })?;
+        let bytes = self.buf.get(self.pos..end).ok_or(DecodeError::Truncated {
+            len: self.buf.len(),
+            wanted: end,
+        })?;
         self.pos = end;
         let mut out = [0u8; N];
         out.copy_from_slice(bytes);
@@ -311,7 +308,12 @@ macro_rules! field_name {
 }
 
 /// Refuses a count beyond the capacity `max` of the arrays it counts.
-fn at_most(message: &'static str, field: &'static str, value: u32, max: usize) -> Result<(), DecodeError> {
+fn at_most(
+    message: &'static str,
+    field: &'static str,
+    value: u32,
+    max: usize,
+) -> Result<(), DecodeError> {
     if value as usize <= max {
         Ok(())
     } else {

@@ -16,6 +16,6 @@ pub mod reader;
 pub mod schema;
 pub mod tally;
 
-pub use reader::{Contents, Item, head, read};
+pub use reader::{Contents, Item, ReadError, head, read};
 pub use schema::{CONFIG_ATTACHMENT, FILE_NAME, FORMAT, META_END, META_SESSION, topic};
 pub use tally::{ChannelTally, Stamp, Tally, summary_json};
