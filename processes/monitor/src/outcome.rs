@@ -5,7 +5,7 @@
 //! angle of R_ref^T R (deg). Clearance is the plant's distance to the nearest obstacle.
 
 use acts_config::Config;
-use acts_shm_types::{PlantState, Reference};
+use acts_shm_types::{MAX_UAVS, PlantState, Reference};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// Ticks kept until the other stream catches up: more than the two subscriber buffers
@@ -162,7 +162,8 @@ impl Outcome {
 
     /// One plant state (ground truth).
     pub fn on_state(&mut self, tick: u64, s: &PlantState) {
-        let m = s.count as usize;
+        // Live samples skip the decoder's range check: clamp, never index past the arrays.
+        let m = (s.count as usize).min(MAX_UAVS);
         let t = &s.truth;
         self.ticks += 1;
         self.first_time_s.get_or_insert(s.time_s);

@@ -21,7 +21,7 @@ impl SeqTrack {
     pub fn see(&mut self, h: &Header) {
         self.seen += 1;
         if let Some(l) = self.last
-            && h.seq > l + 1
+            && h.seq > l.saturating_add(1)
         {
             self.lost += h.seq - l - 1;
         }
@@ -114,6 +114,25 @@ mod tests {
         }
         assert_eq!(t.seen, 6);
         assert_eq!(t.lost, 2 + 3);
+    }
+
+    #[test]
+    fn out_of_range_samples_do_not_panic() {
+        let mut s = SessionTally::new(&Config::default());
+        let h = |seq| Header {
+            seq,
+            tick: u64::MAX,
+            ..Default::default()
+        };
+        let st = PlantState {
+            count: u32::MAX,
+            ..Default::default()
+        };
+        s.on_state(&h(u64::MAX), &st);
+        s.on_state(&h(0), &st);
+        s.on_state(&h(u64::MAX), &st);
+        let (_, samples) = s.finish();
+        assert_eq!(samples["plant_state"], 3);
     }
 
     #[test]

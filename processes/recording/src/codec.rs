@@ -678,6 +678,68 @@ mod tests {
     }
 
     #[test]
+    fn counts_beyond_the_arrays_are_refused_not_indexed() {
+        let mut w = Writer::new();
+        let max = MAX_UAVS as u32;
+        encode_sample(
+            &mut w,
+            &header(),
+            &PlantState {
+                count: max,
+                ..Default::default()
+            },
+        );
+        assert!(decode_sample::<PlantState>(w.bytes()).is_ok());
+        for count in [max + 1, u32::MAX] {
+            encode_sample(
+                &mut w,
+                &header(),
+                &PlantState {
+                    count,
+                    ..Default::default()
+                },
+            );
+            assert_eq!(
+                decode_sample::<PlantState>(w.bytes()),
+                Err(DecodeError::OutOfRange {
+                    message: "PlantState",
+                    field: "count",
+                    value: count.into(),
+                    max: MAX_UAVS as u64,
+                })
+            );
+            encode_sample(
+                &mut w,
+                &header(),
+                &Reference {
+                    count,
+                    ..Default::default()
+                },
+            );
+            assert!(decode_sample::<Reference>(w.bytes()).is_err());
+            encode_sample(
+                &mut w,
+                &header(),
+                &Actuation {
+                    count,
+                    ..Default::default()
+                },
+            );
+            assert!(decode_sample::<Actuation>(w.bytes()).is_err());
+        }
+        let h = Header {
+            input_count: MAX_INPUTS as u32 + 1,
+            ..header()
+        };
+        encode_sample(&mut w, &h, &HapticCommand::default());
+        let e = decode_sample::<HapticCommand>(w.bytes()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "CDR decode: Header.input_count = 5, above its capacity 4"
+        );
+    }
+
+    #[test]
     fn schema_lists_every_field_and_nested_type_once() {
         let s = sample_schema::<PlantState>();
         assert!(s.starts_with("acts_msgs/Header header\nacts_msgs/PlantState data\n"));

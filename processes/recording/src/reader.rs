@@ -9,6 +9,7 @@ use crate::codec::{self, FloorSample};
 use crate::schema::{CONFIG_ATTACHMENT, META_END, expected_schema, topic};
 use crate::tally::{Stamp, Tally, summary_json};
 use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, Reference};
+use mcap::records::Record;
 use serde_json::Value;
 use std::collections::BTreeMap;
 
@@ -17,6 +18,8 @@ use std::collections::BTreeMap;
 pub enum ReadError {
     #[error("not an MCAP file: {0}")]
     NotMcap(#[source] mcap::McapError),
+    #[error("not an MCAP file: no record (empty, or cut before its first record)")]
+    Empty,
     /// A bad or truncated record before the data end (by [`head`]).
     #[error("reading the metadata stopped: {0}")]
     Head(#[source] mcap::McapError),
@@ -96,7 +99,7 @@ fn stamp_of(item: &Item) -> Option<Stamp> {
         Item::Floor(f) => Some(Stamp {
             seq: f.seq,
             tick: 0,
-            publish_ns: f.release_ns + f.lateness_ns,
+            publish_ns: f.release_ns.saturating_add(f.lateness_ns),
         }),
     }
 }
@@ -104,7 +107,6 @@ fn stamp_of(item: &Item) -> Option<Stamp> {
 /// Metadata and attachments only (they sit outside the chunks): a quick scan that does not
 /// decompress any message.
 pub fn head(bytes: &[u8]) -> Contents {
-    use mcap::records::Record;
     let mut out = Contents::default();
     let opts = mcap::read::Options::IgnoreEndMagic.into();
     let reader = match mcap::read::LinearReader::new_with_options(bytes, opts) {
@@ -114,7 +116,9 @@ pub fn head(bytes: &[u8]) -> Contents {
             return out;
         }
     };
+    let mut seen = false;
     for rec in reader {
+        let seen_before = std::mem::replace(&mut seen, true);
         match rec {
             Ok(Record::Metadata(m)) => {
                 out.metadata.insert(m.name, m.metadata);
@@ -124,11 +128,18 @@ pub fn head(bytes: &[u8]) -> Contents {
             }
             Ok(Record::DataEnd(_)) => break,
             Ok(_) => {}
+            Err(e) if !seen_before => {
+                out.error = Some(ReadError::NotMcap(e));
+                break;
+            }
             Err(e) => {
                 out.error = Some(ReadError::Head(e));
                 break;
             }
         }
+    }
+    if !seen && out.error.is_none() {
+        out.error = Some(ReadError::Empty);
     }
     out
 }
@@ -137,25 +148,22 @@ pub fn head(bytes: &[u8]) -> Contents {
 /// every acts sample. Tolerates a file cut short: reading stops at the first bad or truncated
 /// record and [`Contents::error`] says why. Scene messages are counted, not decoded.
 pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
-    use mcap::records::Record;
     let mut out = Contents::default();
-    let opts = mcap::read::Options::IgnoreEndMagic.into();
-    let reader = match mcap::read::ChunkFlattener::new_with_options(bytes, opts) {
-        Ok(r) => r,
-        Err(e) => {
-            out.error = Some(ReadError::NotMcap(e));
-            return out;
-        }
-    };
     let mut schemas: BTreeMap<u16, (String, Vec<u8>)> = BTreeMap::new();
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
-    for rec in reader {
+    let mut seen = 0usize;
+    for (k, rec) in records(bytes).enumerate() {
+        seen = k + 1;
         let rec = match rec {
             Ok(r) => r,
             Err(e) => {
-                out.error = Some(ReadError::Record {
-                    messages: out.tally.messages(),
-                    source: e,
+                out.error = Some(if k == 0 {
+                    ReadError::NotMcap(e)
+                } else {
+                    ReadError::Record {
+                        messages: out.tally.messages(),
+                        source: e,
+                    }
                 });
                 break;
             }
@@ -208,7 +216,47 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
             _ => {}
         }
     }
+    if seen == 0 && out.error.is_none() {
+        out.error = Some(ReadError::Empty);
+    }
     out
+}
+
+/// Largest record [`read`] loads, after decompression. No record acts writes comes near (a
+/// sample is a few KiB, a chunk 1 MiB); a corrupt length field beyond it is an error, not an
+/// allocation of that size.
+pub const MAX_RECORD_BYTES: usize = 64 << 20;
+
+/// The records of an MCAP file in file order, chunks unpacked (no end magic needed: a file cut
+/// short reads up to its last complete chunk). Each chunk is decompressed whole and its CRC
+/// checked before any of its records is parsed: a damaged chunk is an error, not garbage.
+fn records(bytes: &[u8]) -> impl Iterator<Item = mcap::McapResult<Record<'static>>> + '_ {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut rest = bytes;
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_record_length_limit(MAX_RECORD_BYTES)
+            .with_prevalidate_chunk_crcs(true),
+    );
+    std::iter::from_fn(move || {
+        while let Some(event) = reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    // 0 bytes at the end of the file: the reader sees the end.
+                    let n = need.min(rest.len());
+                    reader.insert(n).copy_from_slice(&rest[..n]);
+                    reader.notify_read(n);
+                    rest = &rest[n..];
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    return Some(mcap::parse_record(opcode, data).map(Record::into_owned));
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    })
 }
 
 fn dispatch(t: &str, data: &[u8], on: &mut dyn FnMut(Item)) -> Result<(), codec::DecodeError> {
@@ -250,9 +298,19 @@ mod tests {
 
     /// An MCAP file with one plant-state channel of `schema` text holding one sample.
     fn recording_with(schema: &str) -> Vec<u8> {
+        let s = PlantState {
+            count: 8,
+            time_s: 0.5,
+            ..Default::default()
+        };
+        recording_of(schema, &[s], mcap::WriteOptions::new())
+    }
+
+    /// An MCAP file with one plant-state channel of `schema` text holding `states`.
+    fn recording_of(schema: &str, states: &[PlantState], opts: mcap::WriteOptions) -> Vec<u8> {
         let mut bytes = Vec::new();
         {
-            let mut w = mcap::Writer::new(std::io::Cursor::new(&mut bytes)).unwrap();
+            let mut w = opts.create(std::io::Cursor::new(&mut bytes)).unwrap();
             let sid = w
                 .add_schema(
                     &codec::sample_schema_name::<PlantState>(),
@@ -263,20 +321,22 @@ mod tests {
             let cid = w
                 .add_channel(sid, topic::PLANT_STATE, "cdr", &BTreeMap::new())
                 .unwrap();
-            let s = PlantState {
-                count: 8,
-                time_s: 0.5,
-                ..Default::default()
-            };
             let mut buf = codec::Writer::new();
-            codec::encode_sample(&mut buf, &Header::default(), &s);
-            let h = mcap::records::MessageHeader {
-                channel_id: cid,
-                sequence: 0,
-                log_time: 1,
-                publish_time: 1,
-            };
-            w.write_to_known_channel(&h, buf.bytes()).unwrap();
+            for s in states {
+                codec::encode_sample(&mut buf, &Header::default(), s);
+                let h = mcap::records::MessageHeader {
+                    channel_id: cid,
+                    sequence: 0,
+                    log_time: 1,
+                    publish_time: 1,
+                };
+                w.write_to_known_channel(&h, buf.bytes()).unwrap();
+            }
+            w.write_metadata(&mcap::records::Metadata {
+                name: META_END.into(),
+                metadata: BTreeMap::from([("ended".into(), "completed".into())]),
+            })
+            .unwrap();
             w.finish().unwrap();
         }
         bytes
@@ -305,5 +365,135 @@ mod tests {
         let e = c.error.expect("an error").to_string();
         assert!(e.contains("another sample layout"), "{e}");
         assert!(e.starts_with(topic::PLANT_STATE), "{e}");
+    }
+
+    fn states(counts: &[u32]) -> Vec<PlantState> {
+        counts
+            .iter()
+            .enumerate()
+            .map(|(i, &count)| PlantState {
+                count,
+                time_s: i as f64,
+                ..Default::default()
+            })
+            .collect()
+    }
+
+    fn read_times(file: &[u8]) -> (Vec<f64>, Contents) {
+        let mut times = Vec::new();
+        let c = read(file, |it| {
+            if let Item::State(_, s) = it {
+                times.push(s.time_s);
+            }
+        });
+        (times, c)
+    }
+
+    #[test]
+    fn a_count_above_max_uavs_stops_reading_with_the_reason() {
+        let schema = codec::sample_schema::<PlantState>();
+        let file = recording_of(&schema, &states(&[16, 17, 8]), mcap::WriteOptions::new());
+        let (times, c) = read_times(&file);
+        assert_eq!(times, vec![0.0], "the samples before the bad one are read");
+        let e = c.error.expect("an error");
+        assert!(
+            matches!(
+                e,
+                ReadError::Decode {
+                    source: codec::DecodeError::OutOfRange { value: 17, .. },
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "/acts/plant_state: CDR decode: PlantState.count = 17, above its capacity 16"
+        );
+    }
+
+    #[test]
+    fn not_an_mcap_file_is_said_so() {
+        for bytes in [
+            &b""[..],
+            b"garbage, not a recording",
+            &[0x89, b'M', b'C', b'A'],
+        ] {
+            let c = read(bytes, |_| panic!("no item"));
+            let e = c.error.expect("an error").to_string();
+            assert!(e.starts_with("not an MCAP file"), "{e}");
+            let e = head(bytes).error.expect("an error").to_string();
+            assert!(e.starts_with("not an MCAP file"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_cut_or_damaged_recording_is_an_error_never_a_panic() {
+        let schema = codec::sample_schema::<PlantState>();
+        for opts in [
+            mcap::WriteOptions::new(),
+            mcap::WriteOptions::new().compression(None),
+        ] {
+            let file = recording_of(&schema, &states(&[8, 8, 8]), opts);
+            let (times, c) = read_times(&file);
+            assert_eq!(times.len(), 3);
+            assert!(c.complete(), "{:?}", c.error);
+            // Cut before the last record: what was read, and never taken for complete.
+            let end = file
+                .windows(META_END.len())
+                .position(|w| w == META_END.as_bytes())
+                .unwrap();
+            for cut in 0..end {
+                let (times, c) = read_times(&file[..cut]);
+                assert!(times.len() <= 3);
+                assert!(!c.complete(), "cut at {cut}");
+                if cut < 8 {
+                    assert!(c.error.is_some(), "cut at {cut}: no error");
+                }
+                let _ = head(&file[..cut]);
+            }
+            // Any byte damaged: no panic (the reader has no checksum to catch every one).
+            for i in 0..file.len() {
+                let mut bad = file.clone();
+                bad[i] ^= 0xff;
+                let _ = read_times(&bad);
+                let _ = head(&bad);
+            }
+        }
+    }
+
+    #[test]
+    fn a_huge_record_length_is_refused_not_allocated() {
+        let schema = codec::sample_schema::<PlantState>();
+        let mut file = recording_of(
+            &schema,
+            &states(&[8]),
+            mcap::WriteOptions::new().compression(None),
+        );
+        // A chunk's CRC at 0 is not checked (the chunk record: opcode 0x06, u64 length,
+        // start and end time, uncompressed size, then the u32 CRC).
+        let chunk = file.windows(1).position(|w| w[0] == 0x06).unwrap();
+        file[chunk + 33..chunk + 37].fill(0);
+        // The message record: opcode 0x05, then its u64 length, then channel id 1.
+        let at = file
+            .windows(12)
+            .position(|w| w[0] == 0x05 && w[9..11] == [1, 0])
+            .expect("the message record");
+        file[at + 1..at + 9].copy_from_slice(&(1u64 << 40).to_le_bytes());
+        let (times, c) = read_times(&file);
+        assert!(times.is_empty());
+        let e = c.error.expect("an error").to_string();
+        assert!(e.contains("reading stopped after 0 messages"), "{e}");
+        assert!(e.contains("exceeds limit"), "{e}");
+    }
+
+    #[test]
+    fn a_floor_sample_at_the_end_of_time_does_not_overflow() {
+        let f = FloorSample {
+            seq: u64::MAX,
+            release_ns: u64::MAX,
+            lateness_ns: u64::MAX,
+        };
+        assert_eq!(stamp_of(&Item::Floor(&f)).unwrap().publish_ns, u64::MAX);
     }
 }

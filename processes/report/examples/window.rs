@@ -44,7 +44,7 @@ fn main() {
         _ => {}
     });
     for (tick, s) in states {
-        let m = s.count as usize;
+        let m = (s.count as usize).min(acts_shm_types::MAX_UAVS);
         let t = &s.truth;
         let q = t.payload_orientation;
         let r = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
