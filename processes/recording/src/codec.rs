@@ -10,6 +10,11 @@
 //! decoding builds the struct literal, so a field added to a sample type and missing here is
 //! a compile error. Values and units are those of `acts_shm_types` (SI, quaternions
 //! `[w, x, y, z]`).
+//!
+//! The schema text is the layout: a change to any field list changes the recorded bytes, and
+//! the reader refuses a channel whose schema differs from this version's (see
+//! [`crate::schema::FORMAT`] for the file layout around the samples). Decoding also refuses a
+//! count beyond the capacity of the arrays it counts ([`DecodeError::OutOfRange`]).
 
 use acts_shm_types::{
     Actuation, CycleStats, GeneratorDiagnostics, HapticCommand, Header, InputStamp, MAX_INPUTS,

@@ -25,7 +25,8 @@ pub const FILE_NAME: &str = "session.mcap";
 pub const CONFIG_ATTACHMENT: &str = "config.toml";
 pub const META_SESSION: &str = "acts.session";
 pub const META_END: &str = "acts.end";
-/// Version of the layout above, in `acts.session` as `format`.
+/// Version of the layout above, in `acts.session` as `format`. The sample layouts are versioned
+/// by their schema text instead (see [`crate::codec`]).
 pub const FORMAT: &str = "1";
 
 pub mod topic {
@@ -42,7 +43,7 @@ pub mod topic {
     }
 }
 
-/// The schema text this version records on a sample topic (None: not a decoded topic).
+/// The schema text this version records on a sample topic (None: not a checked topic).
 pub fn expected_schema(t: &str) -> Option<String> {
     Some(match t {
         topic::HAPTIC_COMMAND => codec::sample_schema::<HapticCommand>(),
