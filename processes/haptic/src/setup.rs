@@ -7,10 +7,10 @@ use crate::feedback::FeedbackParams;
 use crate::mapping::{MappingParams, Mode as DeviceMode};
 use crate::operator::{OperatorParams, VirtualOperator};
 use crate::plugin::PluginDriver;
+use crate::replay::Replay;
 use crate::safety::SafetyParams;
 use crate::sim::{SimDevice, SimParams};
 use acts_config::{Config, HapticDriver as Driver, OperatorMode};
-use acts_shm_types::HapticCommand;
 use nalgebra::Vector3;
 
 pub fn mapping(cfg: &Config) -> MappingParams {
@@ -101,30 +101,23 @@ pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
     Ok(d)
 }
 
-/// The operator commands of a recording, indexed by the tick they were issued at.
-pub fn recorded_commands(path: &str) -> Result<Vec<Option<HapticCommand>>, String> {
+/// The operator commands of a recording for a session of `session_ticks` ticks.
+pub fn recorded_commands(path: &str, session_ticks: u64) -> Result<Replay, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
-    let mut cmds: Vec<Option<HapticCommand>> = Vec::new();
-    let contents = acts_monitor::recording::read(&bytes, |item| {
-        if let acts_monitor::recording::Item::Command(h, c) = item {
-            let k = h.tick as usize;
-            if cmds.len() <= k {
-                cmds.resize(k + 1, None);
-            }
-            cmds[k] = Some(*c);
-        }
-    });
-    if let Some(e) = contents.error {
+    let r = Replay::from_recording(&bytes, session_ticks)
+        .map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
+    if let Some(e) = &r.error {
         tracing::warn!("replay: {e}; replaying what was read");
     }
-    if cmds.is_empty() {
-        return Err(format!(
-            "haptic.replay_path {path:?}: the recording has no operator command"
-        ));
+    if r.dropped > 0 {
+        tracing::info!(
+            dropped = r.dropped,
+            "replay: commands after the session's last tick {session_ticks} are not replayed"
+        );
     }
     tracing::info!(
-        ticks = cmds.len(),
+        ticks = r.ticks(),
         "replaying the operator commands of {path}"
     );
-    Ok(cmds)
+    Ok(r)
 }

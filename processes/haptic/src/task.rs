@@ -11,6 +11,7 @@
 
 use crate::driver::HapticDriver;
 use crate::feedback::{ForceFeedback, MeasuredPayload};
+use crate::replay::Replay;
 use crate::safety::HapticLoop;
 use crate::script::ScriptDriver;
 use crate::setup::{feedback, mapping, open_device, recorded_commands, safety};
@@ -41,7 +42,7 @@ enum Source {
         script: ScriptDriver,
         feedback: ForceFeedback,
     },
-    Replay(Vec<Option<HapticCommand>>),
+    Replay(Replay),
 }
 
 pub struct HapticTask {
@@ -64,7 +65,7 @@ impl HapticTask {
     ) -> Result<HapticCommand, HapticError> {
         Ok(match &mut self.source {
             // The recorded command of this tick, as it was; none recorded: no input.
-            Source::Replay(r) => r.get(tick as usize).copied().flatten().unwrap_or_default(),
+            Source::Replay(r) => r.command(tick),
             Source::Script { script, feedback } => {
                 let t = match self.mode {
                     Mode::Lockstep => tick as f64 * self.dt,
@@ -134,7 +135,8 @@ impl Task for HapticTask {
                 feedback: ForceFeedback::new(feedback(cfg))?,
             },
             Driver::Replay => Source::Replay(
-                recorded_commands(&cfg.haptic.replay_path).map_err(HapticError::Setup)?,
+                recorded_commands(&cfg.haptic.replay_path, ctx.ticks)
+                    .map_err(HapticError::Setup)?,
             ),
             Driver::Sim | Driver::Plugin => Source::Device(Box::new(HapticLoop::new(
                 open_device(cfg).map_err(HapticError::Setup)?,
