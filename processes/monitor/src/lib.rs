@@ -7,12 +7,17 @@
 //! - [`recorder`]: writes the recording and serves the live view (Foxglove SDK).
 //! - [`scene`], [`geometry`]: the 3D scene of a state.
 //! - [`session`], [`outcome`], [`report`]: what the report is computed from, and the report.
+//! - [`run`]: the monitor process's session loop.
 //! - [`marks`]: the scenario's marks judged against the outcome (`outcome.verdict`).
 
+mod error;
 pub mod geometry;
 pub mod marks;
 pub mod outcome;
 pub mod recorder;
 pub mod report;
+pub mod run;
 pub mod scene;
 pub mod session;
+
+pub use error::MonitorError;

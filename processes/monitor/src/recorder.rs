@@ -7,6 +7,7 @@
 //! file (no user-space buffer). A monitor killed with SIGKILL leaves every chunk written
 //! before: the file reads up to its last complete chunk.
 
+use crate::MonitorError;
 use crate::scene::SceneBuilder;
 use acts_config::Config;
 use acts_recording::codec::{self, Cdr, FloorSample, Writer};
@@ -71,7 +72,7 @@ pub struct Recorder {
     error: Option<String>,
 }
 
-fn sample_channel<T: Cdr>(ctx: &Arc<Context>, t: &str) -> Result<Arc<RawChannel>, String> {
+fn sample_channel<T: Cdr>(ctx: &Arc<Context>, t: &str) -> Result<Arc<RawChannel>, MonitorError> {
     ctx.channel_builder(t)
         .message_encoding("cdr")
         .schema(Schema::new(
@@ -80,7 +81,7 @@ fn sample_channel<T: Cdr>(ctx: &Arc<Context>, t: &str) -> Result<Arc<RawChannel>
             codec::sample_schema::<T>().into_bytes(),
         ))
         .build_raw()
-        .map_err(|e| format!("channel {t}: {e}"))
+        .map_err(|e| MonitorError::recording(format!("channel {t}"), e))
 }
 
 impl Recorder {
@@ -90,7 +91,7 @@ impl Recorder {
         cfg: &Config,
         processes: &[&str],
         meta: &BTreeMap<String, String>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, MonitorError> {
         let ctx = Context::new();
         let (floor_name, floor_schema) = codec::message_schema::<FloorSample>();
         let mut stats = BTreeMap::new();
@@ -114,7 +115,9 @@ impl Recorder {
                     floor_schema.into_bytes(),
                 ))
                 .build_raw()
-                .map_err(|e| format!("channel {}: {e}", topic::MACHINE_FLOOR))?,
+                .map_err(|e| {
+                    MonitorError::recording(format!("channel {}", topic::MACHINE_FLOOR), e)
+                })?,
             stats,
             scene: ctx.channel_builder(topic::SCENE).build::<SceneUpdate>(),
         };
@@ -136,7 +139,9 @@ impl Recorder {
                     .name("acts")
                     .bind("127.0.0.1", port)
                     .start_blocking()
-                    .map_err(|e| format!("live view on 127.0.0.1:{port}: {e}"))?,
+                    .map_err(|e| {
+                        MonitorError::recording(format!("live view on 127.0.0.1:{port}"), e)
+                    })?,
             ),
         };
         let dt_ns = (opts.dt * 1e9).round().max(1.0) as u64;
@@ -166,8 +171,9 @@ impl Recorder {
         cfg: &Config,
         meta: &BTreeMap<String, String>,
         t0: u64,
-    ) -> Result<McapWriterHandle<NoSeek<File>>, String> {
-        let file = File::create(path).map_err(|e| format!("recording {}: {e}", path.display()))?;
+    ) -> Result<McapWriterHandle<NoSeek<File>>, MonitorError> {
+        let file = File::create(path)
+            .map_err(|e| MonitorError::io(format!("recording {}", path.display()), e))?;
         // zstd at its fastest level (2 % more bytes than the default level on these samples),
         // in this thread: no worker threads competing with the real-time processes.
         let opts = McapWriteOptions::new()
@@ -180,10 +186,11 @@ impl Recorder {
         let h = ctx
             .mcap_writer_with_options(opts)
             .create(NoSeek::new(file))
-            .map_err(|e| format!("recording {}: {e}", path.display()))?;
+            .map_err(|e| MonitorError::recording(format!("recording {}", path.display()), e))?;
         h.write_metadata(recording::META_SESSION, meta.clone())
-            .map_err(|e| format!("recording metadata: {e}"))?;
-        let text = toml::to_string(cfg).map_err(|e| format!("config as TOML: {e}"))?;
+            .map_err(|e| MonitorError::recording("recording metadata", e))?;
+        let text =
+            toml::to_string(cfg).map_err(|e| MonitorError::recording("config as TOML", e))?;
         h.attach(&foxglove::McapAttachment {
             log_time: t0,
             create_time: t0,
@@ -191,8 +198,9 @@ impl Recorder {
             media_type: "application/toml".into(),
             data: Cow::Owned(text.into_bytes()),
         })
-        .map_err(|e| format!("recording config attachment: {e}"))?;
-        h.flush().map_err(|e| format!("recording flush: {e}"))?;
+        .map_err(|e| MonitorError::recording("recording config attachment", e))?;
+        h.flush()
+            .map_err(|e| MonitorError::recording("recording flush", e))?;
         Ok(h)
     }
 
