@@ -1,4 +1,7 @@
-//! Model of the cable-suspended aerial transportation system (paper, section 3).
+//! Model of the cable-suspended aerial transportation system (paper, section 3), and the pure
+//! geometry and algorithms that several processes share: the desired formation ([`formation`],
+//! section 4.1.1), the obstacle geometry ([`obstacle`]) and the tension distribution
+//! ([`tension`], section 4.3.1).
 //!
 //! Pure math, no state, no allocation in the per-cycle functions. Conventions (section 3):
 //! world frame z up, gravity `-GRAVITY * e3`, SI units. The payload pose is `(p, R)` with
@@ -15,18 +18,23 @@
 #![warn(missing_docs)]
 
 mod error;
+pub mod formation;
 pub mod kinematics;
+pub mod obstacle;
 pub mod payload;
 pub mod polar;
 pub mod quadrotor;
 pub mod so3;
+pub mod tension;
 
 pub use error::{ModelError, ParamError};
+pub use formation::{Formation, FormationCable, Hover};
 pub use kinematics::{
     AnchorKinematics, CableGeometry, CableMotion, PayloadMotion, anchor_positions,
     attachment_points, cable_angular_velocity, cable_directions, cables_matrix, forward_kinematics,
     integrate_unit_vector, j_k, j_r, stack, stacked_g, wrench_matrix,
 };
+pub use obstacle::{MeshClass, Obstacle, ObstacleError};
 pub use payload::PayloadInertia;
 pub use polar::{
     PolarRates, angle_rates, angles_from_direction, direction_from_angles, polar_kinematics,
