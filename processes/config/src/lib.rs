@@ -6,6 +6,8 @@
 //!
 //! Units: SI; angles in the file are in degrees where the key ends in `_deg`, radians elsewhere.
 
+mod convert;
+
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;

@@ -1,55 +1,22 @@
-//! The desired formation N_des (section 4.1.1, Eq. 26).
+//! The desired formation N_des (section 4.1.1, Eq. 26) of a session config.
 //!
-//! Elevation `P_eta` and azimuth `P_alpha` are given in the payload frame F_P; the world
-//! direction is `n_i = R P_n_i`. Attachment points `P_b_i` are in F_P (m), lengths in m.
+//! Elevation `P_eta` and azimuth `P_alpha` are given in the payload frame F_P (degrees in the
+//! file, radians here); the world direction is `n_i = R P_n_i`. Attachment points `P_b_i` are in
+//! F_P (m), lengths in m. The geometry itself is [`acts_model::Formation`].
 
 use acts_config::Config;
-use acts_model::{MAX_CABLES, direction_from_angles};
-use nalgebra::{Matrix3, Vector3};
+pub use acts_model::formation::{Formation, FormationCable};
+use nalgebra::Vector3;
 
-/// Geometry of the formation, as the config gives it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Formation {
-    pub m: usize,
-    /// Attachment points in the payload frame.
-    pub pb: [Vector3<f64>; MAX_CABLES],
-    pub rho: [f64; MAX_CABLES],
-    /// Desired directions in the payload frame (Eq. 26).
-    pub pn_des: [Vector3<f64>; MAX_CABLES],
-    pub elevation: [f64; MAX_CABLES],
-    pub azimuth: [f64; MAX_CABLES],
-}
-
-impl Formation {
-    pub fn from_config(cfg: &Config) -> Self {
-        let f = &cfg.system.formation;
-        let m = f.count().min(MAX_CABLES);
-        let mut out = Self {
-            m,
-            pb: [Vector3::zeros(); MAX_CABLES],
-            rho: [0.0; MAX_CABLES],
-            pn_des: [Vector3::zeros(); MAX_CABLES],
-            elevation: [0.0; MAX_CABLES],
-            azimuth: [0.0; MAX_CABLES],
-        };
-        for i in 0..m {
-            out.pb[i] = Vector3::from(f.attachments[i]);
-            out.rho[i] = f.cable_length_of(i);
-            out.elevation[i] = f.elevation_of(i);
-            out.azimuth[i] = f.azimuth_of(i);
-            out.pn_des[i] = direction_from_angles(out.elevation[i], out.azimuth[i]);
-        }
-        out
-    }
-
-    /// N_des in the world frame for payload rotation `r`.
-    pub fn n_des_world(&self, r: &Matrix3<f64>) -> [Vector3<f64>; MAX_CABLES] {
-        let mut n = [Vector3::zeros(); MAX_CABLES];
-        for i in 0..self.m {
-            n[i] = r * self.pn_des[i];
-        }
-        n
-    }
+/// The config's formation (its first [`acts_model::MAX_CABLES`] cables).
+pub fn from_config(cfg: &Config) -> Formation {
+    let f = &cfg.system.formation;
+    Formation::from_cables((0..f.count()).map(|i| FormationCable {
+        attachment: Vector3::from(f.attachments[i]),
+        length: f.cable_length_of(i),
+        elevation: f.elevation_of(i),
+        azimuth: f.azimuth_of(i),
+    }))
 }
 
 #[cfg(test)]
@@ -60,7 +27,7 @@ mod tests {
     #[test]
     fn default_formation_keeps_uavs_apart_and_is_well_conditioned() {
         let cfg = Config::default();
-        let f = Formation::from_config(&cfg);
+        let f = from_config(&cfg);
         assert_eq!(f.m, 8);
         let r = rotation_from_rpy(&Vector3::zeros());
         let n = f.n_des_world(&r);
@@ -83,7 +50,7 @@ mod tests {
 
     #[test]
     fn nominal_elevations_alternate_38_and_42_degrees_up() {
-        let f = Formation::from_config(&Config::default());
+        let f = from_config(&Config::default());
         for i in 0..f.m {
             let el: f64 = if i % 2 == 0 { 38.0 } else { 42.0 };
             assert!((f.pn_des[i].z - el.to_radians().sin()).abs() < 1e-12);

@@ -8,17 +8,19 @@
 //! (a noisy ratio would chatter around eps). N_des follows the operator's shaped elevation, so
 //! a shrunk formation is the new desired one (the DIB compares against it).
 
-use crate::anchors::{AnchorReferences, anchor_references_from};
+use crate::anchors::{AnchorError, AnchorReferences, anchor_references_from};
 use crate::avoidance::{Clearance, ObstacleAvoidance};
 use crate::dib::{CapabilityMetric, Dib, DibInput, DibParams};
 use crate::formation::Formation;
-use crate::internal::{ElevationSetpoint, InternalMotions, InternalParams};
-use crate::obstacles::{Obstacle, ObstacleSet, SystemShapes, SystemShapesParams};
+use crate::internal::{ElevationSetpoint, InternalError, InternalMotions, InternalParams};
+use crate::obstacles::{
+    InputError, Obstacle, ObstacleError, ObstacleSet, SystemShapes, SystemShapesParams,
+};
 use crate::potential::{Potential, PotentialParams};
 use crate::shaping::{ElevationParams, ElevationShaper, ReferenceShaper, ShaperParams};
 use acts_config::Config;
 use acts_model::{
-    MAX_CABLES, PayloadMotion, direction_from_angles, rotation_from_rpy,
+    MAX_CABLES, ModelError, ParamError, PayloadMotion, direction_from_angles, rotation_from_rpy,
     world_acceleration_from_rpy, world_rates_from_rpy_rates, wrench_matrix,
 };
 use acts_shm_types::{HapticCommand, Reference};
@@ -38,42 +40,64 @@ pub struct Generator {
     pub clearance: Clearance,
 }
 
-fn obstacle(o: &acts_config::Obstacle) -> Obstacle {
-    match o {
-        acts_config::Obstacle::Cuboid {
-            center,
-            half_extents,
-            yaw_deg,
-        } => Obstacle::Cuboid {
-            center: Vector3::from(*center),
-            half_extents: Vector3::from(*half_extents),
-            yaw: yaw_deg.to_radians(),
-        },
-        acts_config::Obstacle::Sphere { center, radius } => Obstacle::Sphere {
-            center: Vector3::from(*center),
-            radius: *radius,
-        },
-        acts_config::Obstacle::Capsule { a, b, radius } => Obstacle::Capsule {
-            a: Vector3::from(*a),
-            b: Vector3::from(*b),
-            radius: *radius,
-        },
-        acts_config::Obstacle::TriMesh { vertices, indices } => Obstacle::TriMesh {
-            vertices: vertices.clone(),
-            indices: indices.clone(),
-        },
-    }
+/// Why a generator could not be built from a config; names the config section.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GeneratorError {
+    /// An obstacle of the scenario.
+    #[error(transparent)]
+    Obstacle(#[from] ObstacleError),
+    /// A parameter of one stage (`shapes`, `potential`, `DIB`, shaping, ...).
+    #[error("generator {stage}: {source}")]
+    Param {
+        /// The stage.
+        stage: &'static str,
+        /// The parameter.
+        source: ParamError,
+    },
+    /// The elevation shaping of one cable.
+    #[error("generator elevation shaping, cable {cable}: {source}")]
+    Elevation {
+        /// Cable index.
+        cable: usize,
+        /// The parameter.
+        source: ParamError,
+    },
+    /// The internal motions generator.
+    #[error("generator {0}")]
+    Internal(#[from] InternalError),
+}
+
+/// Why one cycle produced no reference (the previous one should be held). `Copy`: no
+/// allocation per cycle.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// The obstacle inputs (Eqs. 27-28).
+    #[error("obstacle inputs: {0}")]
+    ObstacleInputs(#[from] InputError),
+    /// The wrench matrices of the DIB.
+    #[error("wrench matrix: {0}")]
+    WrenchMatrix(#[from] ModelError),
+    /// The internal motions (Eqs. 29-30).
+    #[error("{0}")]
+    Internal(#[from] InternalError),
+    /// The anchor references (Eq. 2).
+    #[error("anchor references: {0}")]
+    Anchors(#[from] AnchorError),
+}
+
+fn param(stage: &'static str) -> impl Fn(ParamError) -> GeneratorError {
+    move |source| GeneratorError::Param { stage, source }
 }
 
 impl Generator {
-    pub fn from_config(cfg: &Config) -> Result<Self, String> {
+    pub fn from_config(cfg: &Config) -> Result<Self, GeneratorError> {
         let g = &cfg.generator;
         let l = &cfg.limits;
         let dt = cfg.plant.dt;
-        let formation = Formation::from_config(cfg);
+        let formation = crate::formation::from_config(cfg);
         let m = formation.m;
-        let obstacles: Vec<Obstacle> = cfg.obstacles.iter().map(obstacle).collect();
-        let set = ObstacleSet::new(&obstacles).map_err(|e| e.to_string())?;
+        let obstacles: Vec<Obstacle> = cfg.obstacles.iter().map(Obstacle::from).collect();
+        let set = ObstacleSet::new(&obstacles)?;
         let shapes = SystemShapes::new(&SystemShapesParams {
             payload_radius: g.payload_sphere_radius,
             cable_spheres: g.cable_spheres as usize,
@@ -81,14 +105,14 @@ impl Generator {
             uav_radius: cfg.system.uav.radius,
             ..Default::default()
         })
-        .map_err(|e| format!("generator shapes: {e}"))?;
+        .map_err(param("shapes"))?;
         let potential = Potential::new(PotentialParams {
             gain: g.potential_gain,
             delta_min: g.delta_min,
             delta_max: g.delta_max,
             u_max: g.potential_max,
         })
-        .map_err(|e| format!("generator potential: {e}"))?;
+        .map_err(param("potential"))?;
         let dib = Dib::new(DibParams {
             m,
             t_min: l.tension_min,
@@ -103,7 +127,7 @@ impl Generator {
             payload_mass: cfg.system.payload.mass,
             ..Default::default()
         })
-        .map_err(|e| format!("generator DIB: {e}"))?;
+        .map_err(param("DIB"))?;
         let p0 = Vector3::from(cfg.initial.position);
         let rpy0 = Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians);
         let position = ReferenceShaper::new(
@@ -116,7 +140,7 @@ impl Generator {
             },
             p0,
         )
-        .map_err(|e| format!("generator translation shaping: {e}"))?;
+        .map_err(param("translation shaping"))?;
         let attitude = ReferenceShaper::new(
             ShaperParams {
                 dt,
@@ -127,7 +151,7 @@ impl Generator {
             },
             rpy0,
         )
-        .map_err(|e| format!("generator rotation shaping: {e}"))?;
+        .map_err(param("rotation shaping"))?;
         let ep = ElevationParams {
             dt,
             tau: g.shaping_time_constant_s,
@@ -138,11 +162,10 @@ impl Generator {
             accel_max: l.elevation_acceleration_max,
         };
         let mut elevation = [ElevationShaper::new(ep, formation.elevation[0])
-            .map_err(|e| format!("generator elevation shaping: {e}"))?;
-            MAX_CABLES];
+            .map_err(param("elevation shaping"))?; MAX_CABLES];
         for i in 0..m {
             elevation[i] = ElevationShaper::new(ep, formation.elevation[i])
-                .map_err(|e| format!("generator elevation shaping, cable {i}: {e}"))?;
+                .map_err(|source| GeneratorError::Elevation { cable: i, source })?;
         }
         let internal = InternalMotions::from_formation(
             InternalParams {
@@ -154,8 +177,7 @@ impl Generator {
             },
             &formation,
             &rotation_from_rpy(&rpy0),
-        )
-        .map_err(|e| format!("generator internal motions: {e:?}"))?;
+        )?;
         Ok(Self {
             m,
             formation,
@@ -171,7 +193,7 @@ impl Generator {
     }
 
     /// One cycle: the operator command in, the reference (with diagnostics) out.
-    pub fn step(&mut self, cmd: &HapticCommand, out: &mut Reference) -> Result<(), String> {
+    pub fn step(&mut self, cmd: &HapticCommand, out: &mut Reference) -> Result<(), StepError> {
         let m = self.m;
         let f = &self.formation;
         // The reference configuration this cycle starts from.
@@ -207,13 +229,12 @@ impl Generator {
         let omega_hmn = world_rates_from_rpy_rates(&rpy, &rpy_rate_hmn);
         let obs = self
             .avoidance
-            .compute(&p, &r, &f.pb[..m], &n_ref[..m], &f.rho[..m])
-            .map_err(|e| format!("obstacle inputs: {e:?}"))?;
+            .compute(&p, &r, &f.pb[..m], &n_ref[..m], &f.rho[..m])?;
         self.clearance = obs.clearance;
 
         // DIB (Eqs. 31-34) on N_ref against N_des.
-        let a_ref = wrench_matrix(&n_ref[..m], &b[..m]).map_err(|e| format!("{e:?}"))?;
-        let a_des = wrench_matrix(&n_des[..m], &b[..m]).map_err(|e| format!("{e:?}"))?;
+        let a_ref = wrench_matrix(&n_ref[..m], &b[..m])?;
+        let a_des = wrench_matrix(&n_des[..m], &b[..m])?;
         let d = self.dib.step(&DibInput {
             p_dot_hmn,
             p_dot_obs: obs.p_dot_obs,
@@ -257,16 +278,12 @@ impl Generator {
         }
 
         // Internal motions (Eqs. 29-30) and the anchors (Eq. 2, Prop. 1).
-        let cables = self
-            .internal
-            .step(&crate::internal::InternalInputs {
-                payload: &payload,
-                elevation: &setpoints[..m],
-                omega_obs: &obs.omega_obs[..m],
-            })
-            .map_err(|e| format!("internal motions: {e:?}"))?;
-        anchor_references_from(&payload, &f.pb[..m], &f.rho[..m], cables, &mut self.anchors)
-            .map_err(|e| format!("anchor references: {e:?}"))?;
+        let cables = self.internal.step(&crate::internal::InternalInputs {
+            payload: &payload,
+            elevation: &setpoints[..m],
+            omega_obs: &obs.omega_obs[..m],
+        })?;
+        anchor_references_from(&payload, &f.pb[..m], &f.rho[..m], cables, &mut self.anchors)?;
 
         out.position = sp.x.into();
         out.rpy = sa.x.into();
@@ -307,7 +324,7 @@ mod tests {
         let cfg = Config::default();
         let mut g = Generator::from_config(&cfg).unwrap();
         let hover = crate::hover::HoverReference::new(
-            Formation::from_config(&cfg),
+            crate::formation::from_config(&cfg),
             Vector3::from(cfg.initial.position),
             Vector3::zeros(),
         );
@@ -344,7 +361,7 @@ mod tests {
         );
         // Loop closure of Eq. 1 for every anchor.
         let rm = rotation_from_rpy(&Vector3::from(r.rpy));
-        let f = Formation::from_config(&cfg);
+        let f = crate::formation::from_config(&cfg);
         for i in 0..8 {
             let l = Vector3::from(r.anchor[i]) - Vector3::from(r.position) - rm * f.pb[i];
             assert!((l.norm() - f.rho[i]).abs() < 1e-9);

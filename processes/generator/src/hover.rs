@@ -1,7 +1,6 @@
 //! The hover reference: x_ref held, N_ref = N_des, chi_ref from Eq. 2, all rates zero.
 
-use crate::formation::Formation;
-use acts_model::{MAX_CABLES, anchor_positions, rotation_from_rpy};
+use acts_model::{Formation, Hover};
 use acts_shm_types::Reference;
 use nalgebra::Vector3;
 
@@ -10,38 +9,26 @@ pub struct HoverReference {
     formation: Formation,
     position: Vector3<f64>,
     rpy: Vector3<f64>,
-    anchors: [Vector3<f64>; MAX_CABLES],
-    n: [Vector3<f64>; MAX_CABLES],
+    hover: Hover,
 }
 
 impl HoverReference {
     pub fn new(formation: Formation, position: Vector3<f64>, rpy: Vector3<f64>) -> Self {
-        let r = rotation_from_rpy(&rpy);
-        let n = formation.n_des_world(&r);
-        let m = formation.m;
-        let anchors = anchor_positions(
-            &position,
-            &r,
-            &formation.pb[..m],
-            &n[..m],
-            &formation.rho[..m],
-        )
-        .unwrap_or([Vector3::zeros(); MAX_CABLES]);
+        let hover = formation.hover(&position, &rpy);
         Self {
             formation,
             position,
             rpy,
-            anchors,
-            n,
+            hover,
         }
     }
 
     pub fn anchors(&self) -> &[Vector3<f64>] {
-        &self.anchors[..self.formation.m]
+        self.hover.anchors()
     }
 
     pub fn directions(&self) -> &[Vector3<f64>] {
-        &self.n[..self.formation.m]
+        self.hover.directions()
     }
 
     pub fn formation(&self) -> &Formation {
@@ -59,10 +46,10 @@ impl HoverReference {
         out.acceleration = [0.0; 3];
         out.angular_acceleration = [0.0; 3];
         for i in 0..m {
-            out.anchor[i] = self.anchors[i].into();
+            out.anchor[i] = self.hover.anchors()[i].into();
             out.anchor_velocity[i] = [0.0; 3];
             out.anchor_acceleration[i] = [0.0; 3];
-            out.cable_direction[i] = self.n[i].into();
+            out.cable_direction[i] = self.hover.directions()[i].into();
             out.diag.elevation_des[i] = self.formation.elevation[i];
             out.diag.elevation_ref[i] = self.formation.elevation[i];
             out.diag.azimuth_des[i] = self.formation.azimuth[i];
@@ -76,12 +63,14 @@ impl HoverReference {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::formation::from_config;
     use acts_config::Config;
+    use acts_model::rotation_from_rpy;
 
     #[test]
     fn anchors_close_the_loop_of_eq_1() {
         let cfg = Config::default();
-        let f = Formation::from_config(&cfg);
+        let f = from_config(&cfg);
         let rpy = Vector3::new(0.05, -0.03, 0.4);
         let p = Vector3::new(1.0, -2.0, 4.0);
         let h = HoverReference::new(f.clone(), p, rpy);

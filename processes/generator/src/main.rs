@@ -24,9 +24,11 @@ fn run(args: Args) -> Result<(), String> {
     let stats = p.stats_output()?;
     p.barrier(&[&out, &stats], &[&command, &state])?;
 
-    let mut generator = Generator::from_config(cfg)?;
+    let mut generator = Generator::from_config(cfg).map_err(|e| e.to_string())?;
     let mut last = Reference::default();
-    generator.step(&HapticCommand::default(), &mut last)?;
+    generator
+        .step(&HapticCommand::default(), &mut last)
+        .map_err(|e| e.to_string())?;
     // A command older than this is not the operator's any more: zero input (payload held).
     let stale_ns = (cfg.haptic.stale_ms * 1e6) as u64;
     // Lockstep: the operator command of tick k completes the inputs of tick k.

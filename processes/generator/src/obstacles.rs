@@ -18,6 +18,8 @@
 //!
 //! glam (parry's math) and nalgebra (the rest of acts) meet only in the private `conv` module.
 
+use acts_model::obstacle::classify_mesh;
+pub use acts_model::obstacle::{MeshClass, Obstacle, ObstacleError};
 use acts_model::{MAX_CABLES, ParamError, UNIT_TOLERANCE};
 use conv::{to_glam, to_na};
 use nalgebra::{Matrix3, Vector3};
@@ -25,7 +27,6 @@ use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy};
 use parry3d_f64::shape::{Ball, Capsule, Cuboid, Shape, TriMesh, TriMeshFlags};
-use std::collections::HashMap;
 use std::fmt;
 
 /// The one place where nalgebra and glam types are converted (nalgebra `convert-glam033`).
@@ -56,57 +57,6 @@ pub const MAX_CANDIDATES: usize = 1024;
 
 /// Below this centre-to-surface distance (m) the direction comes from the surface normal.
 const DIRECTION_EPS: f64 = 1e-9;
-
-/// A static obstacle in the world frame (m, rad).
-#[derive(Debug, Clone, PartialEq)]
-pub enum Obstacle {
-    /// Box rotated by `yaw` about world z.
-    Cuboid {
-        center: Vector3<f64>,
-        half_extents: Vector3<f64>,
-        yaw: f64,
-    },
-    Sphere {
-        center: Vector3<f64>,
-        radius: f64,
-    },
-    /// All points within `radius` of the segment `a b` (a column when vertical).
-    Capsule {
-        a: Vector3<f64>,
-        b: Vector3<f64>,
-        radius: f64,
-    },
-    /// Triangles (walls, columns, floors). A closed mesh (every edge shared by exactly two
-    /// triangles, after merging equal vertices) is a solid: a centre inside it has a negative
-    /// distance; its winding is fixed to outward if given inward. An open mesh is a two-sided
-    /// surface: distances are unsigned, so a thin wall should be a closed mesh or a Cuboid.
-    TriMesh {
-        vertices: Vec<[f64; 3]>,
-        indices: Vec<[u32; 3]>,
-    },
-}
-
-/// A bad obstacle: `obstacles[index].field = value` and why.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ObstacleError {
-    pub index: usize,
-    /// Field name, with the element for arrays (e.g. `half_extents[2]`, `indices[4][1]`).
-    pub field: String,
-    pub value: f64,
-    pub reason: &'static str,
-}
-
-impl fmt::Display for ObstacleError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "obstacles[{}].{} = {}: {}",
-            self.index, self.field, self.value, self.reason
-        )
-    }
-}
-
-impl std::error::Error for ObstacleError {}
 
 /// Bad per-cycle input to [`SystemShapes::place`], [`ObstacleSet::query`] or the avoidance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -373,114 +323,37 @@ fn signed<S: Shape>(shape: &S, pose: &Pose, c: Vector, max_dist: f64) -> Option<
     Some((0.0, -(pose.rotation * outward)))
 }
 
-fn err(index: usize, field: impl Into<String>, value: f64, reason: &'static str) -> ObstacleError {
-    ObstacleError {
-        index,
-        field: field.into(),
-        value,
-        reason,
-    }
-}
-
-fn check_point(index: usize, field: &str, v: &Vector3<f64>) -> Result<(), ObstacleError> {
-    for (c, x) in v.iter().enumerate() {
-        if !x.is_finite() {
-            return Err(err(index, format!("{field}[{c}]"), *x, "must be finite"));
-        }
-    }
-    Ok(())
-}
-
-fn check_positive(index: usize, field: String, x: f64) -> Result<(), ObstacleError> {
-    if x.is_finite() && x > 0.0 {
-        Ok(())
-    } else {
-        Err(err(index, field, x, "must be finite and > 0"))
-    }
-}
-
-/// Builds the parry mesh: validated, closed meshes made solid with outward winding.
+/// Builds the parry mesh of a validated mesh; closed meshes are made solid, outward-wound.
 fn build_mesh(
     index: usize,
     vertices: &[[f64; 3]],
     indices: &[[u32; 3]],
 ) -> Result<Geometry, ObstacleError> {
-    if indices.is_empty() {
-        return Err(err(
-            index,
-            "indices.len",
-            0.0,
-            "needs at least one triangle",
-        ));
-    }
-    for (v, p) in vertices.iter().enumerate() {
-        for (c, x) in p.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(err(
-                    index,
-                    format!("vertices[{v}][{c}]"),
-                    *x,
-                    "must be finite",
-                ));
-            }
-        }
-    }
-    let vtx: Vec<Vector3<f64>> = vertices.iter().map(|p| Vector3::from(*p)).collect();
-    let mut volume6 = 0.0;
-    for (t, tri) in indices.iter().enumerate() {
-        for (c, &i) in tri.iter().enumerate() {
-            if i as usize >= vtx.len() {
-                return Err(err(
-                    index,
-                    format!("indices[{t}][{c}]"),
-                    f64::from(i),
-                    "vertex index out of range",
-                ));
-            }
-        }
-        let [a, b, c] = tri.map(|i| vtx[i as usize]);
-        let area2 = (b - a).cross(&(c - a)).norm();
-        if area2.is_nan() || area2 <= 1e-12 {
-            return Err(err(
-                index,
-                format!("indices[{t}]"),
-                0.5 * area2,
-                "degenerate triangle (zero area)",
-            ));
-        }
-        volume6 += a.dot(&b.cross(&c));
-    }
-    // Closedness on vertices merged by exact position.
-    let mut canon: HashMap<[u64; 3], u32> = HashMap::new();
-    let ids: Vec<u32> = vertices
-        .iter()
-        .map(|p| {
-            let n = canon.len() as u32;
-            *canon.entry(p.map(f64::to_bits)).or_insert(n)
-        })
-        .collect();
-    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
-    for tri in indices {
-        let t = tri.map(|i| ids[i as usize]);
-        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
-            *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
-        }
-    }
-    let closed = edges.values().all(|&n| n == 2) && volume6.abs() > 1e-12;
+    let class = classify_mesh(vertices, indices);
     let mut idx = indices.to_vec();
-    if closed && volume6 < 0.0 {
+    if class == MeshClass::ClosedInward {
         for t in &mut idx {
             t.swap(1, 2);
         }
     }
+    let closed = class != MeshClass::Open;
     let flags = if closed {
         TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES
     } else {
         TriMeshFlags::empty()
     };
-    let points = vtx.iter().map(to_glam).collect();
-    let mesh = TriMesh::with_flags(points, idx, flags)
-        .map_err(|_| err(index, "indices", indices.len() as f64, "rejected by parry"))?;
+    let points = vertices
+        .iter()
+        .map(|p| to_glam(&Vector3::from(*p)))
+        .collect();
+    let mesh = TriMesh::with_flags(points, idx, flags).map_err(|_| {
+        ObstacleError::new(
+            index,
+            "indices",
+            indices.len() as f64,
+            "a mesh parry accepts",
+        )
+    })?;
     Ok(Geometry::Mesh {
         mesh: Box::new(mesh),
         solid: closed,
@@ -488,36 +361,21 @@ fn build_mesh(
 }
 
 fn build_entry(index: usize, o: &Obstacle) -> Result<Entry, ObstacleError> {
+    o.validate(index)?;
     Ok(match o {
         Obstacle::Cuboid {
             center,
             half_extents,
             yaw,
-        } => {
-            check_point(index, "center", center)?;
-            for c in 0..3 {
-                check_positive(index, format!("half_extents[{c}]"), half_extents[c])?;
-            }
-            if !yaw.is_finite() {
-                return Err(err(index, "yaw", *yaw, "must be finite"));
-            }
-            Entry {
-                pose: Pose::new(to_glam(center), Vector::new(0.0, 0.0, *yaw)),
-                geometry: Geometry::Cuboid(Cuboid::new(to_glam(half_extents))),
-            }
-        }
-        Obstacle::Sphere { center, radius } => {
-            check_point(index, "center", center)?;
-            check_positive(index, "radius".into(), *radius)?;
-            Entry {
-                pose: Pose::from_translation(to_glam(center)),
-                geometry: Geometry::Ball(Ball::new(*radius)),
-            }
-        }
+        } => Entry {
+            pose: Pose::new(to_glam(center), Vector::new(0.0, 0.0, *yaw)),
+            geometry: Geometry::Cuboid(Cuboid::new(to_glam(half_extents))),
+        },
+        Obstacle::Sphere { center, radius } => Entry {
+            pose: Pose::from_translation(to_glam(center)),
+            geometry: Geometry::Ball(Ball::new(*radius)),
+        },
         Obstacle::Capsule { a, b, radius } => {
-            check_point(index, "a", a)?;
-            check_point(index, "b", b)?;
-            check_positive(index, "radius".into(), *radius)?;
             if a == b {
                 Entry {
                     pose: Pose::from_translation(to_glam(a)),
@@ -550,11 +408,11 @@ impl ObstacleSet {
     /// the shapes and the BVH. An empty slice gives an empty environment.
     pub fn new(obstacles: &[Obstacle]) -> Result<Self, ObstacleError> {
         if obstacles.len() >= u32::MAX as usize {
-            return Err(err(
+            return Err(ObstacleError::new(
                 obstacles.len(),
                 "len",
                 obstacles.len() as f64,
-                "too many obstacles",
+                "fewer than 2^32 - 1 obstacles",
             ));
         }
         let entries = obstacles

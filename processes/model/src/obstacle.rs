@@ -116,7 +116,11 @@ fn check_positive(index: usize, field: String, x: f64) -> Result<(), ObstacleErr
     }
 }
 
-fn check_mesh(index: usize, vertices: &[[f64; 3]], indices: &[[u32; 3]]) -> Result<(), ObstacleError> {
+fn check_mesh(
+    index: usize,
+    vertices: &[[f64; 3]],
+    indices: &[[u32; 3]],
+) -> Result<(), ObstacleError> {
     if indices.is_empty() {
         return Err(ObstacleError::new(
             index,
@@ -284,6 +288,9 @@ mod tests {
         .validate(3)
         .unwrap_err();
         assert_eq!((e.index, e.field.as_str(), e.value), (3, "radius", 0.0));
-        assert_eq!(e.to_string(), "obstacles[3].radius = 0: must be finite and > 0");
+        assert_eq!(
+            e.to_string(),
+            "obstacles[3].radius = 0: must be finite and > 0"
+        );
     }
 }

@@ -25,7 +25,6 @@ use nalgebra::{SVector, Vector6};
 
 use crate::{MAX_CABLES, WrenchMatrix};
 
-
 /// Largest task dimension: a full payload wrench.
 pub const MAX_TASK_DIM: usize = 6;
 /// Cable tensions in N; entries `m..` are zero.
@@ -737,7 +736,6 @@ impl TensionDistributor {
         })
     }
 }
-
 
 #[cfg(test)]
 mod tests {
