@@ -1,8 +1,7 @@
 //! In-process closed loop (plant + controller + hover reference, no IPC), printing a trace
 //! every 0.1 s: for tuning gains and debugging physics without the processes.
-//!   cargo run --release -p acts-plant --example hover_trace -- config/hover.toml 5
+//!   cargo run --release -p acts-tests --example hover_trace -- config/hover.toml 5
 use acts_controller::closed_loop::ClosedLoop;
-use acts_generator::formation::Formation;
 use acts_generator::hover::HoverReference;
 use acts_plant::Plant;
 use acts_plant::setup::{export, hover_actuation, initial_state, params, schedule};
@@ -21,7 +20,7 @@ fn main() {
     let schedule = schedule(&cfg).unwrap();
     let rpy = Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians);
     let hover = HoverReference::new(
-        Formation::from_config(&cfg),
+        acts_generator::formation::from_config(&cfg),
         Vector3::from(cfg.initial.position),
         rpy,
     );

@@ -12,7 +12,7 @@ use std::time::Instant;
 use acts_plant::{
     Actuation, ExternalForces, InitialState, Obstacle, Plant, PlantParams, PlantState,
 };
-use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 const WARMUP: usize = 2_000;
 const STEPS: usize = 20_000;
@@ -61,8 +61,9 @@ fn main() {
     }
     // A wall 2 m beside the formation: clearance has one obstacle to query.
     p.obstacles.push(Obstacle::Cuboid {
+        center: Vector3::new(3.5, 0.0, 2.0),
         half_extents: Vector3::new(0.1, 5.0, 5.0),
-        pose: Isometry3::translation(3.5, 0.0, 2.0),
+        yaw: 0.0,
     });
     let init = InitialState::symmetric(
         &p,

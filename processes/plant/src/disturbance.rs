@@ -15,9 +15,10 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::check::{check_finite, check_nonneg, check_pos, check_vec_finite};
 use crate::error::PlantError;
 use crate::inputs::ExternalForces;
-use crate::params::{MAX_UAVS, check_finite, check_nonneg, check_pos, check_vec_finite};
+use acts_shm_types::MAX_UAVS;
 
 /// What a disturbance event pushes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -3,10 +3,13 @@
 
 use core::fmt;
 
+use acts_model::ObstacleError;
+
 /// Error found while building a plant, a sensor, an obstacle set or a disturbance schedule.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
     /// A parameter is out of range or not finite.
+    #[error("invalid parameter `{field}` = {value}: must be {requirement}")]
     InvalidParam {
         /// Dotted path of the field, e.g. `uav.inertia.x` or `cables[3].length`.
         field: String,
@@ -16,6 +19,9 @@ pub enum PlantError {
         requirement: &'static str,
     },
     /// The initial anchor distance of a cable exceeds its length by more than the tolerance.
+    #[error(
+        "cable {cable}: initial anchor distance {distance:.6} m exceeds its length {length:.6} m by more than 1 mm"
+    )]
     CableOverstretched {
         /// Cable index (0-based).
         cable: usize,
@@ -25,6 +31,7 @@ pub enum PlantError {
         length: f64,
     },
     /// An index (UAV or cable) outside the active count m.
+    #[error("{what} index {index} out of range (count {count})")]
     IndexOutOfRange {
         /// What was indexed.
         what: &'static str,
@@ -49,33 +56,16 @@ impl PlantError {
     }
 }
 
-impl fmt::Display for PlantError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::InvalidParam {
-                field,
-                value,
-                requirement,
-            } => write!(
-                f,
-                "invalid parameter `{field}` = {value}: must be {requirement}"
-            ),
-            Self::CableOverstretched {
-                cable,
-                distance,
-                length,
-            } => write!(
-                f,
-                "cable {cable}: initial anchor distance {distance:.6} m exceeds its length {length:.6} m by more than 1 mm"
-            ),
-            Self::IndexOutOfRange { what, index, count } => {
-                write!(f, "{what} index {index} out of range (count {count})")
-            }
+impl From<ObstacleError> for PlantError {
+    /// The obstacle's field as `obstacles[i].field`.
+    fn from(e: ObstacleError) -> Self {
+        Self::InvalidParam {
+            field: format!("obstacles[{}].{}", e.index, e.field),
+            value: format!("{:?}", e.value),
+            requirement: e.requirement,
         }
     }
 }
-
-impl std::error::Error for PlantError {}
 
 /// Input channel of a rejected step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -92,9 +82,10 @@ pub enum InputChannel {
 
 /// Error of one [`crate::Plant::step`]. No allocation; the state is unchanged when the input
 /// was rejected.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum StepError {
     /// A non-finite input (NaN or infinite). The step was not taken, the state is unchanged.
+    #[error("non-finite {channel:?} input{}: step rejected", for_uav(.uav))]
     NonFiniteInput {
         /// Which input.
         channel: InputChannel,
@@ -103,19 +94,10 @@ pub enum StepError {
     },
     /// The simulation produced a non-finite state (rapier quarantined a body). The plant is
     /// unusable afterwards; rebuild it.
+    #[error("simulation state became non-finite")]
     NonFiniteState,
 }
 
-impl fmt::Display for StepError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::NonFiniteInput { channel, uav } => match uav {
-                Some(i) => write!(f, "non-finite {channel:?} input for UAV {i}: step rejected"),
-                None => write!(f, "non-finite {channel:?} input: step rejected"),
-            },
-            Self::NonFiniteState => write!(f, "simulation state became non-finite"),
-        }
-    }
+fn for_uav(uav: &Option<usize>) -> String {
+    uav.map(|i| format!(" for UAV {i}")).unwrap_or_default()
 }
-
-impl std::error::Error for StepError {}

@@ -6,7 +6,7 @@
 
 use nalgebra::Vector3;
 
-use crate::params::MAX_UAVS;
+use acts_shm_types::MAX_UAVS;
 
 /// Command of one quadrotor.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -11,6 +11,8 @@
 //! in the world frame, UAV angular velocity in the body frame; cable tension t_i >= 0 pulls the
 //! payload along +n_i (from attachment B_i to anchor A_i) and the UAV along -n_i.
 
+mod cable;
+mod check;
 mod conv;
 pub mod disturbance;
 pub mod error;
@@ -22,11 +24,13 @@ pub mod sensor;
 pub mod setup;
 pub mod state;
 
+pub use acts_model::{Obstacle, ObstacleError};
+pub use acts_shm_types::MAX_UAVS;
 pub use disturbance::{DisturbanceSchedule, Event, PaperScheduleParams, Profile, Target};
 pub use error::{InputChannel, PlantError, StepError};
 pub use inputs::{Actuation, ExternalForces, UavCommand};
-pub use obstacles::{Clearance, Obstacle, ObstacleSet};
-pub use params::{CableParams, G, MAX_UAVS, PayloadParams, PlantParams, SolverParams, UavParams};
+pub use obstacles::{Clearance, ObstacleSet};
+pub use params::{CableParams, G, PayloadParams, PlantParams, SolverParams, UavParams};
 pub use plant::{Plant, PlantCounters};
 pub use sensor::{Sensor, SensorParams};
 pub use state::{

@@ -19,9 +19,9 @@ fn run(args: Args) -> Result<(), String> {
     let cfg = &p.config;
     let m = cfg.uavs();
     let pp = params(cfg);
-    let init = initial_state(cfg, &pp)?;
+    let init = initial_state(cfg, &pp).map_err(|e| e.to_string())?;
     let mut plant = Plant::new(pp, &init).map_err(|e| format!("plant: {e}"))?;
-    let schedule = schedule(cfg)?;
+    let schedule = schedule(cfg).map_err(|e| e.to_string())?;
 
     let actuation: Input<Actuation> = p.session.subscribe(service::ACTUATION, CONTROL_BUFFER)?;
     let mut out = p

@@ -7,126 +7,66 @@
 //! an obstacle when its distance is <= 0 (parry reports 0 for touching or overlapping shapes).
 //! Brute force over parts x obstacles, no allocation per query.
 
-use nalgebra::{Isometry3, Vector3};
-use rapier3d_f64::math::Pose;
+use acts_model::Obstacle;
+use acts_shm_types::MAX_UAVS;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rapier3d_f64::math::{Pose, Vector};
 use rapier3d_f64::parry::query;
 use rapier3d_f64::parry::shape::{Ball, Capsule, Cuboid, Segment, Shape, TriMesh};
 
 use crate::conv::{iso_to_r, pose_to_r, vec_to_r};
 use crate::error::PlantError;
-use crate::params::{MAX_UAVS, check_finite, check_pos, check_vec_finite, check_vec_pos};
 use crate::state::PlantState;
 pub use acts_shm_types::MAX_OBSTACLE_CLEARANCES;
 
-/// One obstacle.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Obstacle {
-    /// Box with the given half extents, placed by `pose` (box frame to world).
-    Cuboid {
-        /// Half extents along the box axes (m).
-        half_extents: Vector3<f64>,
-        /// Box frame to world.
-        pose: Isometry3<f64>,
-    },
-    /// Sphere.
-    Sphere {
-        /// Centre (m, world).
-        center: Vector3<f64>,
-        /// Radius (m).
-        radius: f64,
-    },
-    /// Capsule: all points within `radius` of the segment a-b.
-    Capsule {
-        /// First end of the axis (m, world).
-        a: Vector3<f64>,
-        /// Second end of the axis (m, world).
-        b: Vector3<f64>,
-        /// Radius (m).
-        radius: f64,
-    },
-    /// Triangle mesh (walls, floors, terrain), vertices in world frame (m).
-    TriMesh {
-        vertices: Vec<Vector3<f64>>,
-        indices: Vec<[u32; 3]>,
-    },
+/// Obstacle frame to world: the cuboid's centre and its yaw about world z.
+pub(crate) fn cuboid_pose(center: &Vector3<f64>, yaw: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::from(*center),
+        UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+    )
 }
 
-impl Obstacle {
-    /// Checks the geometry; `index` names the obstacle in the error.
-    pub fn validate(&self, index: usize) -> Result<(), PlantError> {
-        let f = |s: &str| format!("obstacles[{index}].{s}");
-        match self {
-            Obstacle::Cuboid { half_extents, pose } => {
-                check_vec_pos(&f("half_extents"), half_extents)?;
-                check_vec_finite(&f("pose.translation"), &pose.translation.vector)?;
-                let q = pose.rotation.coords;
-                for k in 0..4 {
-                    check_finite(&f("pose.rotation"), q[k])?;
-                }
-                Ok(())
-            }
-            Obstacle::Sphere { center, radius } => {
-                check_vec_finite(&f("center"), center)?;
-                check_pos(&f("radius"), *radius)
-            }
-            Obstacle::Capsule { a, b, radius } => {
-                check_vec_finite(&f("a"), a)?;
-                check_vec_finite(&f("b"), b)?;
-                check_pos(&f("radius"), *radius)
-            }
-            Obstacle::TriMesh { vertices, indices } => {
-                for (k, v) in vertices.iter().enumerate() {
-                    check_vec_finite(&f(&format!("vertices[{k}]")), v)?;
-                }
-                if indices.is_empty() {
-                    return Err(PlantError::param(
-                        f("indices"),
-                        0usize,
-                        "at least one triangle",
-                    ));
-                }
-                for (k, t) in indices.iter().enumerate() {
-                    if let Some(&bad) = t.iter().find(|&&i| i as usize >= vertices.len()) {
-                        return Err(PlantError::param(
-                            f(&format!("indices[{k}]")),
-                            bad as usize,
-                            "an index into vertices",
-                        ));
-                    }
-                }
-                Ok(())
-            }
-        }
-    }
+fn vertex(p: &[f64; 3]) -> Vector {
+    vec_to_r(&Vector3::from(*p))
+}
 
-    /// The parry shape and its pose.
-    pub(crate) fn shape(&self) -> (Pose, ObstacleShape) {
-        match self {
-            Obstacle::Cuboid { half_extents, pose } => (
-                iso_to_r(pose),
-                ObstacleShape::Cuboid(Cuboid::new(vec_to_r(half_extents))),
-            ),
-            Obstacle::Sphere { center, radius } => (
-                Pose::from_translation(vec_to_r(center)),
-                ObstacleShape::Ball(Ball::new(*radius)),
-            ),
-            Obstacle::Capsule { a, b, radius } => (
-                Pose::IDENTITY,
-                ObstacleShape::Capsule(Capsule::new(vec_to_r(a), vec_to_r(b), *radius)),
-            ),
-            Obstacle::TriMesh { vertices, indices } => (
-                Pose::IDENTITY,
-                ObstacleShape::TriMesh(Box::new(
-                    TriMesh::new(vertices.iter().map(vec_to_r).collect(), indices.clone())
-                        // validate() ran first: the index buffer is consistent.
-                        .unwrap_or_else(|_| {
-                            TriMesh::new(vec![vec_to_r(&Vector3::zeros()); 3], vec![[0, 1, 2]])
-                                .expect("one degenerate triangle")
-                        }),
-                )),
-            ),
-        }
+/// The parry shape of a validated obstacle and its pose.
+fn shape(o: &Obstacle) -> (Pose, ObstacleShape) {
+    match o {
+        Obstacle::Cuboid {
+            center,
+            half_extents,
+            yaw,
+        } => (
+            iso_to_r(&cuboid_pose(center, *yaw)),
+            ObstacleShape::Cuboid(Cuboid::new(vec_to_r(half_extents))),
+        ),
+        Obstacle::Sphere { center, radius } => (
+            Pose::from_translation(vec_to_r(center)),
+            ObstacleShape::Ball(Ball::new(*radius)),
+        ),
+        Obstacle::Capsule { a, b, radius } => (
+            Pose::IDENTITY,
+            ObstacleShape::Capsule(Capsule::new(vec_to_r(a), vec_to_r(b), *radius)),
+        ),
+        Obstacle::TriMesh { vertices, indices } => (
+            Pose::IDENTITY,
+            ObstacleShape::TriMesh(Box::new(
+                TriMesh::new(vertices.iter().map(vertex).collect(), indices.clone())
+                    // Validated first: the index buffer is consistent.
+                    .unwrap_or_else(|_| {
+                        TriMesh::new(vec![vec_to_r(&Vector3::zeros()); 3], vec![[0, 1, 2]])
+                            .expect("one degenerate triangle")
+                    }),
+            )),
+        ),
     }
+}
+
+/// The vertices of a mesh obstacle in rapier's vector type.
+pub(crate) fn mesh_vertices(vertices: &[[f64; 3]]) -> Vec<Vector> {
+    vertices.iter().map(vertex).collect()
 }
 
 /// parry shape of an obstacle.
@@ -178,11 +118,9 @@ pub struct ObstacleSet {
 impl ObstacleSet {
     /// Validates and converts the obstacles.
     pub fn new(obstacles: &[Obstacle]) -> Result<Self, PlantError> {
-        for (i, o) in obstacles.iter().enumerate() {
-            o.validate(i)?;
-        }
+        Obstacle::validate_all(obstacles)?;
         Ok(Self {
-            shapes: obstacles.iter().map(Obstacle::shape).collect(),
+            shapes: obstacles.iter().map(shape).collect(),
         })
     }
 

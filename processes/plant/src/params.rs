@@ -2,14 +2,16 @@
 //! construction. SI units; vectors in the body frame they belong to (payload frame F_P for the
 //! attachment points P_b_i, UAV body frame, north-west-up, for the anchor offset).
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 
+use acts_model::Obstacle;
+use acts_shm_types::MAX_UAVS;
+
+pub use crate::cable::CableParams;
+use crate::check::{check_nonneg, check_pos, check_vec_finite, check_vec_pos};
 use crate::error::PlantError;
-use crate::obstacles::Obstacle;
 use crate::sensor::SensorParams;
-
-/// Capacity of every per-UAV array (m <= 16).
-pub const MAX_UAVS: usize = 16;
+use crate::state::InitialState;
 
 /// Standard gravity used by the paper (m/s^2).
 pub const G: f64 = 9.81;
@@ -83,31 +85,6 @@ impl Default for UavParams {
             thrust_max: 20.0,
             torque_max: Vector3::new(0.5, 0.5, 0.1),
         }
-    }
-}
-
-/// One cable: attachment point on the payload and length.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CableParams {
-    /// Attachment point P_b_i in the payload frame F_P (m).
-    pub attachment: Vector3<f64>,
-    /// Cable length rho_i (m): the rope's maximum anchor distance.
-    pub length: f64,
-}
-
-impl CableParams {
-    /// m cables attached on a circle of `radius` at height `height` in F_P, at azimuths
-    /// 2 pi i / m (i = 0..m), all of the same `length`.
-    pub fn ring(m: usize, radius: f64, height: f64, length: f64) -> Vec<CableParams> {
-        (0..m)
-            .map(|i| {
-                let a = core::f64::consts::TAU * i as f64 / m as f64;
-                CableParams {
-                    attachment: Vector3::new(radius * a.cos(), radius * a.sin(), height),
-                    length,
-                }
-            })
-            .collect()
     }
 }
 
@@ -193,44 +170,6 @@ impl Default for PlantParams {
             physical_obstacles: true,
         }
     }
-}
-
-pub(crate) fn check_pos(field: &str, v: f64) -> Result<(), PlantError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(PlantError::param(field, v, "finite and > 0"))
-    }
-}
-
-pub(crate) fn check_nonneg(field: &str, v: f64) -> Result<(), PlantError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(PlantError::param(field, v, "finite and >= 0"))
-    }
-}
-
-pub(crate) fn check_finite(field: &str, v: f64) -> Result<(), PlantError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(PlantError::param(field, v, "finite"))
-    }
-}
-
-pub(crate) fn check_vec_finite(field: &str, v: &Vector3<f64>) -> Result<(), PlantError> {
-    for (k, c) in ["x", "y", "z"].iter().enumerate() {
-        check_finite(&format!("{field}.{c}"), v[k])?;
-    }
-    Ok(())
-}
-
-pub(crate) fn check_vec_pos(field: &str, v: &Vector3<f64>) -> Result<(), PlantError> {
-    for (k, c) in ["x", "y", "z"].iter().enumerate() {
-        check_pos(&format!("{field}.{c}"), v[k])?;
-    }
-    Ok(())
 }
 
 fn check_count(
@@ -327,10 +266,45 @@ impl PlantParams {
         }
         self.solver.validate()?;
         self.sensor.validate()?;
-        for (i, o) in self.obstacles.iter().enumerate() {
-            o.validate(i)?;
-        }
+        Obstacle::validate_all(&self.obstacles)?;
         Ok(())
+    }
+}
+
+impl InitialState {
+    /// Payload at rest at `payload_position` with rotation `payload_orientation`; each cable i
+    /// taut at its full length along the direction of elevation `elevation` (rad, above the
+    /// payload's xy plane) and azimuth equal to the azimuth of its attachment point in F_P plus
+    /// `(-1)^i * twist` (rad), rotated with the payload; UAVs at rest and level (identity
+    /// orientation), their centre of mass placed so that the anchor A_i is at B_i + rho_i n_i
+    /// (Eq. 1). With `twist = 0` and attachments on a ring every cable is radial and no cable
+    /// can exert a yaw moment (the wrench matrix has rank 5); an alternating twist restores
+    /// rank 6. A geometric start, not a trimmed hover (the UAVs are level and carry no thrust).
+    pub fn symmetric(
+        params: &PlantParams,
+        payload_position: Vector3<f64>,
+        payload_orientation: UnitQuaternion<f64>,
+        elevation: f64,
+        twist: f64,
+    ) -> Self {
+        let mut s = Self {
+            payload_position,
+            payload_orientation,
+            ..Self::default()
+        };
+        for (i, c) in params.cables.iter().enumerate().take(MAX_UAVS) {
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            let az = c.attachment.y.atan2(c.attachment.x) + sign * twist;
+            let n_p = Vector3::new(
+                elevation.cos() * az.cos(),
+                elevation.cos() * az.sin(),
+                elevation.sin(),
+            );
+            let b = payload_position + payload_orientation * c.attachment;
+            let a = b + payload_orientation * n_p * c.length;
+            s.uav[i].position = a - params.uav.anchor_offset;
+        }
+        s
     }
 }
 

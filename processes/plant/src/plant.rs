@@ -44,15 +44,16 @@ use rapier3d_f64::math::Vector;
 use rapier3d_f64::parry::mass_properties::MassProperties;
 use rapier3d_f64::pipeline::PhysicsWorld;
 
+use crate::check::{check_finite, check_vec_finite};
 use crate::conv::{pose_to_r, quat_from_r, vec_from_r, vec_to_r};
 use crate::error::{InputChannel, PlantError, StepError};
 use crate::inputs::{Actuation, ExternalForces};
-use crate::obstacles::{Clearance, Obstacle, ObstacleSet};
-use crate::params::{
-    INITIAL_STRETCH_TOLERANCE, MAX_UAVS, PlantParams, check_finite, check_vec_finite,
-};
+use crate::obstacles::{Clearance, ObstacleSet, cuboid_pose, mesh_vertices};
+use crate::params::{INITIAL_STRETCH_TOLERANCE, PlantParams};
 use crate::sensor::Sensor;
 use crate::state::{InitialState, MeasuredState, PlantState};
+use acts_model::Obstacle;
+use acts_shm_types::MAX_UAVS;
 
 /// Counters of input handling.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -244,21 +245,23 @@ impl Plant {
         if physical {
             for o in &params.obstacles {
                 let col = match o {
-                    Obstacle::Cuboid { half_extents, pose } => {
-                        ColliderBuilder::cuboid(half_extents.x, half_extents.y, half_extents.z)
-                            .position(crate::conv::iso_to_r(pose))
-                    }
+                    Obstacle::Cuboid {
+                        center,
+                        half_extents,
+                        yaw,
+                    } => ColliderBuilder::cuboid(half_extents.x, half_extents.y, half_extents.z)
+                        .position(crate::conv::iso_to_r(&cuboid_pose(center, *yaw))),
                     Obstacle::Sphere { center, radius } => {
                         ColliderBuilder::ball(*radius).translation(vec_to_r(center))
                     }
                     Obstacle::Capsule { a, b, radius } => {
                         ColliderBuilder::capsule_from_endpoints(vec_to_r(a), vec_to_r(b), *radius)
                     }
-                    Obstacle::TriMesh { vertices, indices } => ColliderBuilder::trimesh(
-                        vertices.iter().map(vec_to_r).collect(),
-                        indices.clone(),
-                    )
-                    .map_err(|_| PlantError::param("obstacles.trimesh", 0usize, "a valid mesh"))?,
+                    Obstacle::TriMesh { vertices, indices } => {
+                        ColliderBuilder::trimesh(mesh_vertices(vertices), indices.clone()).map_err(
+                            |_| PlantError::param("obstacles.trimesh", 0usize, "a valid mesh"),
+                        )?
+                    }
                 };
                 world.insert_collider(col.collision_groups(obstacle_groups()), None);
             }

@@ -15,8 +15,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
+use crate::cable::CableParams;
+use crate::check::check_nonneg;
 use crate::error::PlantError;
-use crate::params::{CableParams, check_nonneg};
 use crate::state::{MeasuredState, PlantState};
 
 /// Standard deviations of the sensor noise (SI units; 0 disables a channel).

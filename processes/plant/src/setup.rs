@@ -3,50 +3,47 @@
 //! closed-loop tests; the dynamics in [`crate::Plant`] never use the controller's equations.
 
 use crate::{
-    Actuation as PlantActuation, CableParams, InitialState, Obstacle, PayloadParams, PlantParams,
+    Actuation as PlantActuation, CableParams, InitialState, PayloadParams, PlantError, PlantParams,
     PlantState as Truth, SensorParams, SolverParams, UavParams,
 };
 use acts_config::Config;
-use acts_controller::tension::{TensionDistributor, TensionParams};
-use acts_generator::formation::Formation;
-use acts_generator::hover::HoverReference;
-use acts_model::{rotation_from_rpy, wrench_matrix};
+use acts_model::tension::{TensionDistributor, TensionParamError, TensionParams};
+use acts_model::{Formation, FormationCable, ModelError, Obstacle, wrench_matrix};
 use acts_shm_types::SystemState;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{UnitQuaternion, Vector3, Vector6};
+
+/// Why the session's initial state or disturbance schedule could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SetupError {
+    /// The formation's wrench matrix (a cable of zero length or too many cables).
+    #[error("formation: {0}")]
+    Formation(#[from] ModelError),
+    /// The tension limits or `controller.alpha`.
+    #[error("tension distribution: {0}")]
+    Tension(#[from] TensionParamError),
+    /// No tensions within the limits hold the payload in the initial formation.
+    #[error("the initial formation cannot hold the payload within the tension limits")]
+    Untrimmable,
+    /// The disturbance schedule.
+    #[error("disturbances: {0}")]
+    Disturbances(#[source] PlantError),
+}
+
+/// The config's desired formation N_des.
+fn formation(cfg: &Config) -> Formation {
+    let f = &cfg.system.formation;
+    Formation::from_cables((0..f.count()).map(|i| FormationCable {
+        attachment: Vector3::from(f.attachments[i]),
+        length: f.cable_length_of(i),
+        elevation: f.elevation_of(i),
+        azimuth: f.azimuth_of(i),
+    }))
+}
 
 pub fn params(cfg: &Config) -> PlantParams {
     let s = &cfg.system;
     let f = &s.formation;
-    let obstacles = cfg
-        .obstacles
-        .iter()
-        .map(|o| match o {
-            acts_config::Obstacle::Cuboid {
-                center,
-                half_extents,
-                yaw_deg,
-            } => Obstacle::Cuboid {
-                half_extents: Vector3::from(*half_extents),
-                pose: Isometry3::from_parts(
-                    Translation3::from(Vector3::from(*center)),
-                    UnitQuaternion::from_euler_angles(0.0, 0.0, yaw_deg.to_radians()),
-                ),
-            },
-            acts_config::Obstacle::Sphere { center, radius } => Obstacle::Sphere {
-                center: Vector3::from(*center),
-                radius: *radius,
-            },
-            acts_config::Obstacle::Capsule { a, b, radius } => Obstacle::Capsule {
-                a: Vector3::from(*a),
-                b: Vector3::from(*b),
-                radius: *radius,
-            },
-            acts_config::Obstacle::TriMesh { vertices, indices } => Obstacle::TriMesh {
-                vertices: vertices.iter().map(|v| Vector3::from(*v)).collect(),
-                indices: indices.clone(),
-            },
-        })
-        .collect();
+    let obstacles = cfg.obstacles.iter().map(Obstacle::from).collect();
     let n = &cfg.plant.noise;
     PlantParams {
         payload: PayloadParams {
@@ -91,15 +88,12 @@ pub fn params(cfg: &Config) -> PlantParams {
 /// initial pose, cables along N_des, each UAV tilted so that its thrust carries its weight and
 /// the hover tension of its cable (the tension distribution's answer for gravity compensation).
 /// This is an initial condition only; the dynamics never use the controller's equations.
-pub fn initial_state(cfg: &Config, p: &PlantParams) -> Result<InitialState, String> {
+pub fn initial_state(cfg: &Config, p: &PlantParams) -> Result<InitialState, SetupError> {
     let rpy = Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians);
     let pos = Vector3::from(cfg.initial.position);
-    let hover = HoverReference::new(Formation::from_config(cfg), pos, rpy);
+    let hover = formation(cfg).hover(&pos, &rpy);
     let m = cfg.uavs();
-    let r = rotation_from_rpy(&rpy);
-    let f = hover.formation();
-    let b: Vec<Vector3<f64>> = (0..m).map(|i| r * f.pb[i]).collect();
-    let a = wrench_matrix(hover.directions(), &b).map_err(|e| format!("formation: {e:?}"))?;
+    let a = wrench_matrix(hover.directions(), hover.attachments())?;
     let w = Vector6::new(
         0.0,
         0.0,
@@ -111,13 +105,10 @@ pub fn initial_state(cfg: &Config, p: &PlantParams) -> Result<InitialState, Stri
     let mut td = TensionDistributor::new(
         TensionParams::uniform(m, cfg.limits.tension_min, cfg.limits.tension_max)
             .with_alpha(cfg.controller.alpha),
-    )
-    .map_err(|e| format!("tension distribution: {e}"))?;
+    )?;
     let t = td.solve(&a, &w);
     if !t.feasible {
-        return Err(
-            "the initial formation cannot hold the payload within the tension limits".into(),
-        );
+        return Err(SetupError::Untrimmable);
     }
     let mut init = InitialState {
         payload_position: pos,
@@ -167,7 +158,7 @@ pub fn hover_actuation(cfg: &Config) -> PlantActuation {
 }
 
 /// The config's disturbance schedule (section 5.2 D1-D4 for `preset = "paper"`).
-pub fn schedule(cfg: &Config) -> Result<crate::DisturbanceSchedule, String> {
+pub fn schedule(cfg: &Config) -> Result<crate::DisturbanceSchedule, SetupError> {
     let m = cfg.uavs();
     if cfg.disturbances.preset == "paper" {
         crate::DisturbanceSchedule::paper_d1_d4(
@@ -183,5 +174,5 @@ pub fn schedule(cfg: &Config) -> Result<crate::DisturbanceSchedule, String> {
     } else {
         crate::DisturbanceSchedule::empty(m)
     }
-    .map_err(|e| format!("disturbances: {e}"))
+    .map_err(SetupError::Disturbances)
 }

@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use crate::params::MAX_UAVS;
+use acts_shm_types::MAX_UAVS;
 
 /// Payload state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -170,42 +170,5 @@ impl Default for InitialState {
             payload_angular_velocity: Vector3::zeros(),
             uav: [UavInitial::default(); MAX_UAVS],
         }
-    }
-}
-
-impl InitialState {
-    /// Payload at rest at `payload_position` with rotation `payload_orientation`; each cable i
-    /// taut at its full length along the direction of elevation `elevation` (rad, above the
-    /// payload's xy plane) and azimuth equal to the azimuth of its attachment point in F_P plus
-    /// `(-1)^i * twist` (rad), rotated with the payload; UAVs at rest and level (identity
-    /// orientation), their centre of mass placed so that the anchor A_i is at B_i + rho_i n_i
-    /// (Eq. 1). With `twist = 0` and attachments on a ring every cable is radial and no cable
-    /// can exert a yaw moment (the wrench matrix has rank 5); an alternating twist restores
-    /// rank 6. A geometric start, not a trimmed hover (the UAVs are level and carry no thrust).
-    pub fn symmetric(
-        params: &crate::params::PlantParams,
-        payload_position: Vector3<f64>,
-        payload_orientation: UnitQuaternion<f64>,
-        elevation: f64,
-        twist: f64,
-    ) -> Self {
-        let mut s = Self {
-            payload_position,
-            payload_orientation,
-            ..Self::default()
-        };
-        for (i, c) in params.cables.iter().enumerate().take(MAX_UAVS) {
-            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-            let az = c.attachment.y.atan2(c.attachment.x) + sign * twist;
-            let n_p = Vector3::new(
-                elevation.cos() * az.cos(),
-                elevation.cos() * az.sin(),
-                elevation.sin(),
-            );
-            let b = payload_position + payload_orientation * c.attachment;
-            let a = b + payload_orientation * n_p * c.length;
-            s.uav[i].position = a - params.uav.anchor_offset;
-        }
-        s
     }
 }

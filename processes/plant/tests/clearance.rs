@@ -7,13 +7,14 @@ use acts_plant::{
     Actuation, CableParams, ExternalForces, InitialState, Obstacle, ObstacleSet, Plant,
     PlantParams, UavInitial,
 };
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// Wall: 0.2 m thick, face at x = `face`, 4 m x 4 m.
 fn wall(face: f64) -> Obstacle {
     Obstacle::Cuboid {
+        center: Vector3::new(face + 0.1, 0.0, 0.0),
         half_extents: Vector3::new(0.1, 2.0, 2.0),
-        pose: Isometry3::translation(face + 0.1, 0.0, 0.0),
+        yaw: 0.0,
     }
 }
 
@@ -112,8 +113,9 @@ fn payload_is_stopped_by_a_wall() {
     }];
     // Wall face 0.2 m beside the box.
     p.obstacles = vec![Obstacle::Cuboid {
+        center: Vector3::new(0.6, 0.0, 1.0),
         half_extents: Vector3::new(0.1, 2.0, 2.0),
-        pose: Isometry3::translation(0.6, 0.0, 1.0),
+        yaw: 0.0,
     }];
     let mut init = InitialState {
         payload_position: Vector3::new(0.0, 0.0, 1.0),
@@ -162,10 +164,10 @@ fn payload_is_stopped_by_a_wall() {
 fn triangle_mesh_floor_distance() {
     let floor = Obstacle::TriMesh {
         vertices: vec![
-            Vector3::new(-50.0, -50.0, 0.0),
-            Vector3::new(50.0, -50.0, 0.0),
-            Vector3::new(50.0, 50.0, 0.0),
-            Vector3::new(-50.0, 50.0, 0.0),
+            [-50.0, -50.0, 0.0],
+            [50.0, -50.0, 0.0],
+            [50.0, 50.0, 0.0],
+            [-50.0, 50.0, 0.0],
         ],
         indices: vec![[0, 1, 2], [0, 2, 3]],
     };
@@ -173,7 +175,7 @@ fn triangle_mesh_floor_distance() {
     let d = set.sphere_distance(&Vector3::new(1.0, 2.0, 1.0), 0.25);
     assert!((d - 0.75).abs() < 1e-9, "{d}");
     let bad = Obstacle::TriMesh {
-        vertices: vec![Vector3::zeros(); 3],
+        vertices: vec![[0.0; 3]; 3],
         indices: vec![[0, 1, 3]],
     };
     let e = ObstacleSet::new(&[bad]).unwrap_err().to_string();

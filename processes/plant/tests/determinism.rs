@@ -5,7 +5,7 @@ mod common;
 use acts_plant::{
     Actuation, DisturbanceSchedule, Obstacle, PaperScheduleParams, Plant, PlantParams, SensorParams,
 };
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Vector3;
 
 fn run(p: &PlantParams, steps: usize) -> Vec<(acts_plant::PlantState, acts_plant::MeasuredState)> {
     let init = common::symmetric_init(p);
@@ -46,8 +46,9 @@ fn identical_runs_are_bit_identical() {
     };
     // A wall the formation drifts toward: contacts are in the loop too.
     p.obstacles.push(Obstacle::Cuboid {
+        center: Vector3::new(1.6, 0.0, 2.5),
         half_extents: Vector3::new(0.1, 3.0, 3.0),
-        pose: Isometry3::translation(1.6, 0.0, 2.5),
+        yaw: 0.0,
     });
     let a = run(&p, 2500);
     let b = run(&p, 2500);
