@@ -14,9 +14,11 @@
 
 use crate::quadrotor::{AnchorReference, QuadrotorController, QuadrotorParams, QuadrotorState};
 use crate::task_space::{PayloadState, TaskSpaceController, TaskSpaceGains};
-use crate::tension::{TensionDistributor, TensionParams};
+use crate::tension::{TensionDistributor, TensionParamError, TensionParams};
 use acts_config::Config;
-use acts_model::{MAX_CABLES, PayloadInertia, PayloadMotion, rotation_from_rpy, wrench_matrix};
+use acts_model::{
+    MAX_CABLES, ParamError, PayloadInertia, PayloadMotion, rotation_from_rpy, wrench_matrix,
+};
 use acts_shm_types::{Actuation, Reference, SystemState};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3, Vector6};
 
@@ -41,44 +43,56 @@ fn rot(q: &[f64; 4]) -> Matrix3<f64> {
 }
 
 /// Why a cycle could not produce a fresh actuation.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum StepError {
     /// The measured state or the reference holds a NaN or infinity.
+    #[error("non-finite input `{0}`")]
     NonFinite(&'static str),
     /// A cable has (numerically) zero length: UAV on top of its attachment point.
+    #[error("cable {0} has zero length")]
     DegenerateCable(usize),
     /// The reference's UAV count differs from ours.
+    #[error("reference UAV count differs from the config")]
     CountMismatch,
 }
 
-impl std::fmt::Display for StepError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            StepError::NonFinite(w) => write!(f, "non-finite input `{w}`"),
-            StepError::DegenerateCable(i) => write!(f, "cable {i} has zero length"),
-            StepError::CountMismatch => write!(f, "reference UAV count differs from the config"),
-        }
-    }
+/// Why a controller could not be built from a config; names the config section.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    /// A parameter of one part (`system.payload`, `controller.payload gains`, `controller.uav`).
+    #[error("{section}: {source}")]
+    Param {
+        /// The config section.
+        section: &'static str,
+        /// The parameter.
+        source: ParamError,
+    },
+    /// The tension limits or `controller.alpha`.
+    #[error("tension distribution: {0}")]
+    Tension(#[from] TensionParamError),
+}
+
+fn param(section: &'static str) -> impl Fn(ParamError) -> ControllerError {
+    move |source| ControllerError::Param { section, source }
 }
 
 impl ClosedLoop {
-    pub fn from_config(cfg: &Config) -> Result<Self, String> {
+    pub fn from_config(cfg: &Config) -> Result<Self, ControllerError> {
         let m = cfg.uavs();
         let s = &cfg.system;
         let payload = PayloadInertia::solid_box(s.payload.mass, Vector3::from(s.payload.size))
-            .map_err(|e| format!("system.payload: {e}"))?;
+            .map_err(param("system.payload"))?;
         let c = &cfg.controller;
         let gains = TaskSpaceGains {
             k1: Vector6::from(c.payload_kd),
             k2: Vector6::from(c.payload_kp),
         };
-        let task = TaskSpaceController::new(payload, gains)
-            .map_err(|e| format!("controller.payload gains: {e}"))?;
+        let task =
+            TaskSpaceController::new(payload, gains).map_err(param("controller.payload gains"))?;
         let mut tp = TensionParams::uniform(m, cfg.limits.tension_min, cfg.limits.tension_max)
             .with_alpha(c.alpha);
         tp.m = m;
-        let tension =
-            TensionDistributor::new(tp).map_err(|e| format!("tension distribution: {e}"))?;
+        let tension = TensionDistributor::new(tp)?;
         let mut qp = QuadrotorParams {
             mass: s.uav.mass,
             inertia: Matrix3::from_diagonal(&Vector3::from(s.uav.controller_inertia)),
@@ -90,7 +104,7 @@ impl ClosedLoop {
         qp.gains.k2 = Vector3::repeat(c.uav_kp);
         qp.gains.kp = Vector3::from(c.attitude_kp);
         qp.gains.kd = Vector3::from(c.attitude_kd);
-        let quad = QuadrotorController::new(qp).map_err(|e| format!("controller.uav: {e}"))?;
+        let quad = QuadrotorController::new(qp).map_err(param("controller.uav"))?;
         let mut pb = [Vector3::zeros(); MAX_CABLES];
         for (i, a) in s.formation.attachments.iter().enumerate().take(MAX_CABLES) {
             pb[i] = v3(a);

@@ -14,7 +14,7 @@ fn main() -> ExitCode {
 fn run(args: Args) -> Result<(), String> {
     let p = Process::start("controller", args, false)?;
     let cfg = &p.config;
-    let mut ctrl = ClosedLoop::from_config(cfg)?;
+    let mut ctrl = ClosedLoop::from_config(cfg).map_err(|e| e.to_string())?;
     let reference: Input<Reference> = p.session.subscribe(service::REFERENCE, CONTROL_BUFFER)?;
     let state: Input<PlantState> = p.session.subscribe(service::PLANT_STATE, CONTROL_BUFFER)?;
     let mut out = p
