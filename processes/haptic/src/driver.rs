@@ -10,7 +10,9 @@
 //! Per-cycle methods (`read`, `write_force`, `status`) do not allocate: errors are fixed codes
 //! ([`DriverError`]); strings appear only in `open` and `info`.
 
-use crate::operator::SeenPayload;
+pub use crate::param::ParamError;
+use crate::param::positive;
+use crate::seen::SeenPayload;
 use nalgebra::Vector3;
 use std::fmt;
 
@@ -148,50 +150,6 @@ impl DeviceInfo {
         }
         positive("info.max_force", self.max_force)?;
         positive("info.max_stiffness", self.max_stiffness)
-    }
-}
-
-/// A parameter or reported value out of range; names the field and the value.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ParamError {
-    pub field: &'static str,
-    pub value: f64,
-    pub reason: &'static str,
-}
-
-impl ParamError {
-    pub fn new(field: &'static str, value: f64, reason: &'static str) -> Self {
-        Self {
-            field,
-            value,
-            reason,
-        }
-    }
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} = {}: {}", self.field, self.value, self.reason)
-    }
-}
-
-impl std::error::Error for ParamError {}
-
-/// Finite and > 0.
-pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, v, "must be finite and > 0"))
-    }
-}
-
-/// Finite and >= 0.
-pub(crate) fn non_negative(field: &'static str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, v, "must be finite and >= 0"))
     }
 }
 

@@ -31,10 +31,12 @@
 //! reduced so the cycle uses exactly the rest (the dissipative and orthogonal parts stay); the
 //! force never grows. Forces are saturated at the device's max force before the tank.
 
-use crate::driver::{ParamError, non_negative, positive, saturate};
-use crate::mapping::{
-    Mode, check_axes, rpy_from_quaternion, rpy_rates_from_world_rates, world_rates_from_rpy_rates,
+use crate::attitude::{
+    rpy_from_quaternion, rpy_rates_from_world_rates, world_rates_from_rpy_rates,
 };
+use crate::driver::saturate;
+use crate::mapping::{Mode, check_axes};
+use crate::param::{ParamError, non_negative, positive};
 use acts_shm_types::{HapticCommand, SystemState};
 use nalgebra::{Matrix3, Vector3};
 

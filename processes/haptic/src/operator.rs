@@ -23,39 +23,12 @@
 //!
 //! Pure and deterministic; the delay line is allocated at construction, `step` does not allocate.
 
-use crate::driver::{ParamError, non_negative, positive};
-use crate::mapping::{
-    BUTTON_OPEN, BUTTON_SHRINK, MappingParams, Mode, rpy_from_quaternion, wrap_angle,
-};
-use acts_shm_types::SystemState;
+use crate::attitude::wrap_angle;
+use crate::mapping::{BUTTON_OPEN, BUTTON_SHRINK, MappingParams, Mode};
+use crate::param::{ParamError, non_negative, positive};
+pub use crate::seen::SeenPayload;
 use nalgebra::Vector3;
 use std::f64::consts::TAU;
-
-/// The payload pose the person sees (world).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SeenPayload {
-    /// Position p (m).
-    pub position: Vector3<f64>,
-    /// Roll-pitch-yaw v (rad), R = Rz Ry Rx.
-    pub rpy: Vector3<f64>,
-}
-
-impl SeenPayload {
-    /// The measured (noisy) pose of a plant state.
-    pub fn from_system(s: &SystemState) -> Self {
-        Self {
-            position: Vector3::from(s.payload_position),
-            rpy: rpy_from_quaternion(&s.payload_orientation),
-        }
-    }
-
-    fn is_finite(&self) -> bool {
-        self.position
-            .iter()
-            .chain(self.rpy.iter())
-            .all(|x| x.is_finite())
-    }
-}
 
 /// What the operator is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -12,13 +12,11 @@
 //! [`HapticLoop`] runs one cycle: read -> check -> map (Eq. 46) -> feedback (Eq. 47, tank) ->
 //! write. No allocation per cycle. Times in s, forces in N (device frame).
 
-use crate::driver::{
-    DeviceInfo, DeviceState, DeviceStatus, DriverError, HapticDriver, ParamError, non_negative,
-    positive,
-};
+use crate::driver::{DeviceInfo, DeviceState, DeviceStatus, DriverError, HapticDriver};
 use crate::feedback::{FeedbackParams, ForceFeedback, MeasuredPayload, Rendered};
 use crate::mapping::{CommandMapper, MappingParams};
-use crate::operator::SeenPayload;
+use crate::param::{ParamError, non_negative, positive};
+use crate::seen::SeenPayload;
 use acts_shm_types::{HapticCommand, SystemState};
 use nalgebra::Vector3;
 

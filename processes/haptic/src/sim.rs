@@ -7,10 +7,11 @@
 //! `read` integrates one period, as a hardware device is sampled once per servo tick.
 
 use crate::driver::{
-    DeviceInfo, DeviceState, DeviceStatus, DriverError, HapticDriver, OpenError, ParamError,
-    non_negative, positive, saturate,
+    DeviceInfo, DeviceState, DeviceStatus, DriverError, HapticDriver, OpenError, saturate,
 };
-use crate::operator::{SeenPayload, VirtualOperator};
+use crate::operator::VirtualOperator;
+use crate::param::{ParamError, non_negative, positive};
+use crate::seen::SeenPayload;
 use nalgebra::Vector3;
 
 /// Parameters of the simulated device.
