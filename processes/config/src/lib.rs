@@ -11,6 +11,7 @@
 
 mod choice;
 mod controller;
+mod convert;
 mod disturbances;
 mod error;
 mod generator;

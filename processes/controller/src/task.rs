@@ -12,8 +12,8 @@ use acts_shm_types::{Actuation, PlantState, Reference};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
-    #[error("{0}")]
-    Setup(String),
+    #[error(transparent)]
+    Setup(#[from] crate::closed_loop::ControllerError),
     #[error("controller step: {0}")]
     Step(#[from] StepError),
     #[error("a fresh input without a sample")]
@@ -36,7 +36,7 @@ impl Task for ControllerTask {
 
     fn new(ctx: &Context) -> Result<Self, Self::Error> {
         let cfg = ctx.config;
-        let ctrl = ClosedLoop::from_config(cfg).map_err(ControllerError::Setup)?;
+        let ctrl = ClosedLoop::from_config(cfg)?;
         let mut safe = Actuation::default();
         ctrl.safe_state(cfg, &mut safe);
         Ok(Self {

@@ -12,10 +12,10 @@ use acts_shm_types::{HapticCommand, PlantState, Reference};
 
 #[derive(Debug, thiserror::Error)]
 pub enum GeneratorError {
-    #[error("{0}")]
-    Setup(String),
+    #[error(transparent)]
+    Setup(#[from] crate::generator::GeneratorError),
     #[error("generator step: {0}")]
-    Step(String),
+    Step(#[from] crate::generator::StepError),
 }
 
 pub struct GeneratorTask {
@@ -48,7 +48,7 @@ impl Task for GeneratorTask {
     fn new(ctx: &Context) -> Result<Self, Self::Error> {
         let cfg = ctx.config;
         Ok(Self {
-            generator: Generator::from_config(cfg).map_err(GeneratorError::Setup)?,
+            generator: Generator::from_config(cfg)?,
             // A command older than this is not the operator's any more.
             stale_ns: (cfg.haptic.stale_ms * 1e6) as u64,
         })

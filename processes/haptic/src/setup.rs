@@ -3,15 +3,43 @@
 //! the replay driver.
 
 use crate::driver::HapticDriver;
+use crate::driver::OpenError;
 use crate::feedback::FeedbackParams;
 use crate::mapping::{MappingParams, Mode as DeviceMode};
 use crate::operator::{OperatorParams, VirtualOperator};
+use crate::param::ParamError;
+use crate::plugin::LoadError;
 use crate::plugin::PluginDriver;
-use crate::replay::Replay;
+use crate::replay::{Replay, ReplayError};
 use crate::safety::SafetyParams;
 use crate::sim::{SimDevice, SimParams};
 use acts_config::{Config, HapticDriver as Driver, OperatorMode};
 use nalgebra::Vector3;
+
+/// Why the configured device or recording could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    #[error("{0}: {1}")]
+    Param(&'static str, #[source] ParamError),
+    #[error(transparent)]
+    Plugin(#[from] LoadError),
+    #[error("haptic.driver {0:?} has no device")]
+    NoDevice(&'static str),
+    #[error("haptic driver open: {0}")]
+    Open(#[from] OpenError),
+    #[error("haptic.replay_path {path:?}: {source}")]
+    ReplayRead {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("haptic.replay_path {path:?}: {source}")]
+    Replay {
+        path: String,
+        #[source]
+        source: ReplayError,
+    },
+}
 
 pub fn mapping(cfg: &Config) -> MappingParams {
     let h = &cfg.haptic;
@@ -50,7 +78,7 @@ pub fn safety(cfg: &Config) -> SafetyParams {
 }
 
 /// The configured device driver, opened.
-pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
+pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, SetupError> {
     let h = &cfg.haptic;
     let mut d: Box<dyn HapticDriver> = match h.driver {
         Driver::Sim => {
@@ -82,30 +110,39 @@ pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, String> {
             if let Some(d) = o.moved_on {
                 op.moved_on = if rotation { d.to_radians() } else { d };
             }
-            let op = VirtualOperator::new(op).map_err(|e| format!("haptic.operator: {e}"))?;
+            let op =
+                VirtualOperator::new(op).map_err(|e| SetupError::Param("haptic.operator", e))?;
             let sim = SimParams {
                 dt: cfg.processes.haptic.period_us * 1e-6,
                 ..Default::default()
             };
-            Box::new(SimDevice::with_operator(sim, op).map_err(|e| format!("haptic sim: {e}"))?)
+            Box::new(
+                SimDevice::with_operator(sim, op)
+                    .map_err(|e| SetupError::Param("haptic sim", e))?,
+            )
         }
         Driver::Plugin => {
             let args = (!h.plugin_args.is_empty()).then_some(h.plugin_args.as_str());
-            Box::new(PluginDriver::load_with_args(&h.plugin_path, args).map_err(|e| e.to_string())?)
+            Box::new(PluginDriver::load_with_args(&h.plugin_path, args)?)
         }
         other @ (Driver::Script | Driver::Replay) => {
-            return Err(format!("haptic.driver {:?} has no device", other.as_str()));
+            return Err(SetupError::NoDevice(other.as_str()));
         }
     };
-    d.open().map_err(|e| format!("haptic driver open: {e}"))?;
+    d.open()?;
     Ok(d)
 }
 
 /// The operator commands of a recording for a session of `session_ticks` ticks.
-pub fn recorded_commands(path: &str, session_ticks: u64) -> Result<Replay, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
-    let r = Replay::from_recording(&bytes, session_ticks)
-        .map_err(|e| format!("haptic.replay_path {path:?}: {e}"))?;
+pub fn recorded_commands(path: &str, session_ticks: u64) -> Result<Replay, SetupError> {
+    let bytes = std::fs::read(path).map_err(|source| SetupError::ReplayRead {
+        path: path.into(),
+        source,
+    })?;
+    let r = Replay::from_recording(&bytes, session_ticks).map_err(|source| SetupError::Replay {
+        path: path.into(),
+        source,
+    })?;
     if let Some(e) = &r.error {
         tracing::warn!("replay: {e}; replaying what was read");
     }

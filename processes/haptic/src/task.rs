@@ -25,8 +25,8 @@ use nalgebra::{Matrix3, Vector3};
 
 #[derive(Debug, thiserror::Error)]
 pub enum HapticError {
-    #[error("{0}")]
-    Setup(String),
+    #[error(transparent)]
+    Setup(#[from] crate::setup::SetupError),
     #[error("haptic parameters: {0}")]
     Params(#[from] crate::driver::ParamError),
     #[error("driver fault: {fault:?}; zero command and force")]
@@ -134,12 +134,11 @@ impl Task for HapticTask {
                 script: ScriptDriver::new(cfg.haptic.script.clone()),
                 feedback: ForceFeedback::new(feedback(cfg))?,
             },
-            Driver::Replay => Source::Replay(
-                recorded_commands(&cfg.haptic.replay_path, ctx.ticks)
-                    .map_err(HapticError::Setup)?,
-            ),
+            Driver::Replay => {
+                Source::Replay(recorded_commands(&cfg.haptic.replay_path, ctx.ticks)?)
+            }
             Driver::Sim | Driver::Plugin => Source::Device(Box::new(HapticLoop::new(
-                open_device(cfg).map_err(HapticError::Setup)?,
+                open_device(cfg)?,
                 mapping(cfg),
                 feedback(cfg),
                 safety(cfg),

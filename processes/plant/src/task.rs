@@ -15,8 +15,8 @@ use nalgebra::Vector3;
 
 #[derive(Debug, thiserror::Error)]
 pub enum PlantTaskError {
-    #[error("{0}")]
-    Setup(String),
+    #[error(transparent)]
+    Setup(#[from] crate::setup::SetupError),
     #[error("plant: {0}")]
     Build(#[from] crate::PlantError),
     #[error("plant step rejected: {0}")]
@@ -100,9 +100,9 @@ impl Task for PlantTask {
     fn new(ctx: &Context) -> Result<Self, Self::Error> {
         let cfg = ctx.config;
         let pp = params(cfg);
-        let init = initial_state(cfg, &pp).map_err(PlantTaskError::Setup)?;
+        let init = initial_state(cfg, &pp)?;
         let plant = Plant::new(pp, &init)?;
-        let schedule = schedule(cfg).map_err(PlantTaskError::Setup)?;
+        let schedule = schedule(cfg)?;
         let forces = schedule.forces_at(0.0);
         let fallback = hover_actuation(cfg);
         let dt = cfg.plant.dt;
