@@ -29,11 +29,8 @@ pub enum HapticError {
     Setup(#[from] crate::setup::SetupError),
     #[error("haptic parameters: {0}")]
     Params(#[from] crate::driver::ParamError),
-    #[error("driver fault: {fault:?}; zero command and force")]
-    Driver {
-        fault: crate::safety::Fault,
-        command: HapticCommand,
-    },
+    #[error("driver fault: {0:?}; zero command and force")]
+    Driver(crate::safety::Fault),
 }
 
 enum Source {
@@ -57,13 +54,15 @@ pub struct HapticTask {
 }
 
 impl HapticTask {
-    fn command(
+    /// This cycle's command into `out`; a driver fault leaves the zeroed command there.
+    fn cycle(
         &mut self,
         c: &Cycle,
         state: &Latest<'_, PlantState>,
-        tick: u64,
-    ) -> Result<HapticCommand, HapticError> {
-        Ok(match &mut self.source {
+        out: &mut Out<HapticCommand>,
+    ) -> Result<(), Fault<HapticError>> {
+        let tick = out.tick;
+        out.sample = match &mut self.source {
             // The recorded command of this tick, as it was; none recorded: no input.
             Source::Replay(r) => r.command(tick),
             Source::Script { script, feedback } => {
@@ -90,34 +89,13 @@ impl HapticTask {
                 let mut cmd = o.command;
                 cmd.feedback_force_world = (self.axes * o.force).into();
                 if let Some(fault) = o.fault {
-                    return Err(HapticError::Driver {
-                        fault,
-                        command: cmd,
-                    });
+                    out.sample = cmd; // zeroed by the safety layer
+                    return Err(Fault::Recoverable(HapticError::Driver(fault)));
                 }
                 cmd
             }
-        })
-    }
-
-    fn cycle(
-        &mut self,
-        c: &Cycle,
-        state: &Latest<'_, PlantState>,
-        out: &mut Out<HapticCommand>,
-    ) -> Result<(), Fault<HapticError>> {
-        match self.command(c, state, out.tick) {
-            Ok(cmd) => {
-                out.sample = cmd;
-                Ok(())
-            }
-            Err(e) => {
-                if let HapticError::Driver { command, .. } = &e {
-                    out.sample = *command; // zeroed by the safety layer
-                }
-                Err(Fault::Recoverable(e))
-            }
-        }
+        };
+        Ok(())
     }
 }
 
