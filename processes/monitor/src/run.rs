@@ -3,11 +3,11 @@
 
 use crate::MonitorError;
 use crate::recorder::{self, Recorder};
-use crate::report::{self, ReportInput};
-use crate::session::SessionTally;
 use acts_kit::clock::{PeriodicTimer, now_ns};
 use acts_kit::stats::Hist;
 use acts_kit::{Args, Input, InputPort, Process};
+use acts_outcome::report::{self, ReportInput};
+use acts_outcome::session::SessionTally;
 use acts_recording as recording;
 use acts_recording::codec::FloorSample;
 use acts_shm_types::{Actuation, CycleStats, HapticCommand, PlantState, Reference, topology};

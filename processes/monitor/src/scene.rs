@@ -5,8 +5,8 @@
 //! brown, goal region magenta; UAVs dark grey with their clearance sphere, the reference pose as
 //! a green ghost box, disturbance forces as cyan arrows (0.1 m per N, as in Fig. 18).
 
-use crate::geometry::Geometry;
 use acts_config::{Config, Obstacle};
+use acts_outcome::geometry::Geometry;
 use acts_shm_types::{PlantState, Reference};
 use foxglove::messages::{
     ArrowPrimitive, Color, CubePrimitive, CylinderPrimitive, LinePrimitive, Point3, Pose,

@@ -771,7 +771,7 @@ fn circle(c: (f64, f64), r: f64) -> Vec<(f64, f64)> {
 
 fn scene_top(c: &Ctx, path: &Path) -> R<()> {
     let l = c.l;
-    let geo = acts_monitor::geometry::Geometry::from_config(&l.cfg);
+    let geo = acts_outcome::geometry::Geometry::from_config(&l.cfg);
     let ts = instants(c);
     let rows: Vec<&StateRow> = ts
         .iter()
@@ -845,7 +845,7 @@ fn scene_top(c: &Ctx, path: &Path) -> R<()> {
 fn top_view(
     area: &Area,
     c: &Ctx,
-    geo: &acts_monitor::geometry::Geometry,
+    geo: &acts_outcome::geometry::Geometry,
     r: &StateRow,
     (cx, cy, half): (f64, f64, f64),
 ) -> R<()> {
@@ -944,7 +944,7 @@ fn top_view(
             .map_err(err)?;
     }
     // Payload (yellow) at its true pose.
-    let q = acts_monitor::geometry::quat(&r.q);
+    let q = acts_outcome::geometry::quat(&r.q);
     let fp = geo.payload_footprint(&nalgebra::Vector3::from(r.p), &q);
     chart
         .draw_series([Polygon::new(fp.to_vec(), RGBColor(255, 215, 0).filled())])

@@ -36,7 +36,7 @@ pub fn run(recording: &Path, out: &Path) -> Result<Written, String> {
     let report_txt = out.join("report.txt");
     let text = serde_json::to_string_pretty(&l.report).map_err(|e| e.to_string())?;
     std::fs::write(&report_json, text).map_err(|e| format!("{}: {e}", report_json.display()))?;
-    std::fs::write(&report_txt, acts_monitor::report::to_text(&l.report))
+    std::fs::write(&report_txt, acts_outcome::report::to_text(&l.report))
         .map_err(|e| format!("{}: {e}", report_txt.display()))?;
     let figures = figures::all(&l, &out.join("figures"))?;
     Ok(Written {
