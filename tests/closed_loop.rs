@@ -175,3 +175,53 @@ fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
         assert!(left.is_empty(), "left behind: {left:?}");
     }
 }
+
+/// Realtime hover with the generator stopped (`kill -STOP`) for half a second: the controller,
+/// paced by the plant state while references are silent, holds the payload closed loop; on
+/// `kill -CONT` the generator's interrupted wait is retried and the session completes.
+#[test]
+fn a_stalled_generator_holds_the_payload_and_the_session_goes_on() {
+    let _g = serial();
+    let session = format!("stall{}", std::process::id());
+    let out = out_dir("stall_generator");
+    let child = std::process::Command::new(repo().join("scripts/launch.sh"))
+        .args(["--config", hover().to_str().unwrap(), "--mode", "realtime"])
+        .args(["--duration", "6", "--quiet", "--session", &session])
+        .arg("--out")
+        .arg(&out)
+        .current_dir(repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let pid = loop {
+        if let Some(pid) = find_pid("generator", &session)
+            && t0.elapsed() > Duration::from_millis(2500)
+        {
+            break pid;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "session did not start"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    // SAFETY: signals to a pid we just looked up.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_millis(500));
+    // SAFETY: as above.
+    unsafe { libc::kill(pid, libc::SIGCONT) };
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.success(),
+        "session failed after the stall: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = report(&out);
+    assert_eq!(r["ended"], "completed");
+    // Without the hold the payload drifts metres in half a second of open-loop thrust.
+    let dev = num(&r, "outcome.max_position_error_m");
+    assert!(dev < 0.05, "payload moved {dev} m from its reference");
+    assert_tensions_in_bounds(&r);
+}

@@ -64,6 +64,9 @@ pub struct ProcessSpec {
     pub output: Option<&'static ServiceSpec>,
     pub realtime: Pacing,
     pub lockstep: Pacing,
+    /// Realtime: the input that paces the cycles while the trigger is silent (an index into
+    /// `inputs`), so that the process keeps running on what it still gets.
+    pub fallback: Option<usize>,
     /// Lockstep: run the first cycle without waiting (the plant publishes its initial state
     /// before any actuation exists).
     pub kick_first: bool,
@@ -98,6 +101,7 @@ pub static HAPTIC: ProcessSpec = ProcessSpec {
     realtime: Pacing::Timer,
     lockstep: Pacing::OnInput(0),
     kick_first: false,
+    fallback: None,
     origin: Origin::Starts,
     chain_on: Some(0),
 };
@@ -111,11 +115,13 @@ pub static GENERATOR: ProcessSpec = ProcessSpec {
     realtime: Pacing::OnInput(1),
     lockstep: Pacing::OnInput(0),
     kick_first: false,
+    fallback: None,
     origin: Origin::From(0),
     chain_on: None,
 };
 
-/// The controller (4.3): reference and measured state in, UAV thrust and torque out.
+/// The controller (4.3): reference and measured state in, UAV thrust and torque out. Realtime:
+/// while references stop, the plant state paces it (it holds the payload closed loop).
 pub static CONTROLLER: ProcessSpec = ProcessSpec {
     name: "controller",
     inputs: &[&REFERENCE, &PLANT_STATE],
@@ -123,6 +129,7 @@ pub static CONTROLLER: ProcessSpec = ProcessSpec {
     realtime: Pacing::OnInput(0),
     lockstep: Pacing::OnInput(0),
     kick_first: false,
+    fallback: Some(1),
     origin: Origin::From(0),
     chain_on: None,
 };
@@ -135,6 +142,7 @@ pub static PLANT: ProcessSpec = ProcessSpec {
     realtime: Pacing::Timer,
     lockstep: Pacing::OnInput(0),
     kick_first: true,
+    fallback: None,
     origin: Origin::From(0),
     chain_on: None,
 };
@@ -199,6 +207,7 @@ mod tests {
                 assert!(i < p.inputs.len(), "{}", p.name);
             }
             assert!(p.chain_on.is_none_or(|i| i < p.inputs.len()));
+            assert!(p.fallback.is_none_or(|i| i < p.inputs.len()));
         }
     }
 }

@@ -1,8 +1,13 @@
 //! The controller process as a task: reference and measured state in, actuation out.
 //!
-//! Safe state: while the plant state is stale (realtime) or a step fails, the last good
-//! actuation is held for `controller.hold_ms`, then every UAV hovers level
-//! ([`ClosedLoop::safe_state`]).
+//! Safe states:
+//! - references stale or invalid, plant state fresh: the controller keeps controlling, closed
+//!   loop, toward the last valid reference's pose and anchors at rest (zero velocity and
+//!   acceleration). In realtime the plant state paces it while references are silent (the
+//!   topology's fallback). When references return they are used as they come: a stalled
+//!   generator resumes from where its reference stood, so there is no jump.
+//! - plant state stale (realtime), or a step failed: the last good actuation is held for
+//!   `controller.hold_ms`, then every UAV hovers level ([`ClosedLoop::safe_state`]).
 
 use crate::closed_loop::{ClosedLoop, StepError};
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task};
@@ -26,6 +31,38 @@ pub struct ControllerTask {
     hold_ns: u64,
     /// Wake time of the last cycle whose step succeeded.
     last_ok_ns: Option<u64>,
+    /// The last valid reference brought to rest: what a hold tracks.
+    held: Option<Reference>,
+}
+
+/// `r` at rest: the same pose and anchors, every velocity and acceleration zero.
+fn at_rest(r: &Reference) -> Reference {
+    let mut h = *r;
+    h.velocity = [0.0; 3];
+    h.angular_velocity = [0.0; 3];
+    h.acceleration = [0.0; 3];
+    h.angular_acceleration = [0.0; 3];
+    h.anchor_velocity = [[0.0; 3]; acts_shm_types::MAX_UAVS];
+    h.anchor_acceleration = [[0.0; 3]; acts_shm_types::MAX_UAVS];
+    h
+}
+
+impl ControllerTask {
+    fn control(
+        &mut self,
+        c: &Cycle,
+        r: &Reference,
+        x: &PlantState,
+        out: &mut Out<Actuation>,
+    ) -> Result<(), Fault<ControllerError>> {
+        let mut a = Actuation::default();
+        self.ctrl
+            .step(r, &x.measured, &mut a)
+            .map_err(|e| Fault::Recoverable(e.into()))?;
+        out.sample = a;
+        self.last_ok_ns = Some(c.wake_ns);
+        Ok(())
+    }
 }
 
 impl Task for ControllerTask {
@@ -44,12 +81,12 @@ impl Task for ControllerTask {
             safe,
             hold_ns: (cfg.controller.hold_ms * 1e6) as u64,
             last_ok_ns: None,
+            held: None,
         })
     }
 
-    fn stale_after_ns(&self, input: usize) -> u64 {
-        // The state must be recent; the reference paces the controller.
-        if input == 1 { self.hold_ns } else { u64::MAX }
+    fn stale_after_ns(&self, _: usize) -> u64 {
+        self.hold_ns
     }
 
     fn step(
@@ -61,22 +98,25 @@ impl Task for ControllerTask {
         let (Some(r), Some(x)) = (reference.get(), state.get()) else {
             return Err(Fault::Recoverable(ControllerError::MissingInput));
         };
-        let mut a = Actuation::default();
-        self.ctrl
-            .step(r, &x.measured, &mut a)
-            .map_err(|e| Fault::Recoverable(e.into()))?;
-        out.sample = a;
-        self.last_ok_ns = Some(c.wake_ns);
-        Ok(())
+        self.held = None;
+        self.control(c, r, x, out)
     }
 
     fn hold(
         &mut self,
         c: &Cycle,
-        _: &Inputs<'_, Self>,
+        (reference, state): &Inputs<'_, Self>,
         out: &mut Out<Actuation>,
-        _: HoldCause,
+        cause: HoldCause,
     ) -> Result<(), Fault<Self::Error>> {
+        // A usable state and a reference seen before: hold its pose, closed loop.
+        if cause == HoldCause::Inputs
+            && let Some(x) = state.fresh()
+            && let Some(r) = reference.get()
+        {
+            let held = *self.held.get_or_insert_with(|| at_rest(r));
+            return self.control(c, &held, x, out);
+        }
         // The last good actuation, then the safe state.
         if self
             .last_ok_ns

@@ -3,7 +3,8 @@
 //! One of three sources makes the command each cycle:
 //! - a device (simulated operator or plugin) through [`HapticLoop`]: Eq. 46 mapping, Eq. 47
 //!   feedback through the energy tank, and the safety monitor;
-//! - the script driver: commands from the config's script, with the force Eq. 47 would render;
+//! - the script driver: commands from the config's script, with the force a device would
+//!   render (Eq. 47 through the same force limit and energy tank);
 //! - the replay driver: the operator commands of a recording, tick by tick.
 //!
 //! Safe state: a stale plant state fades the rendered force (the safety monitor's stale limit);
@@ -74,7 +75,12 @@ impl HapticTask {
                 let measured = state
                     .get()
                     .map(|x| MeasuredPayload::from_system(&x.measured));
-                let f = feedback.eq47(&cmd, measured.as_ref(), &Vector3::zeros());
+                // What a device would render: Eq. 47 saturated and through the tank, faded
+                // to zero while the plant state is stale (a scripted device does not move).
+                let gain = if state.is_fresh() { 1.0 } else { 0.0 };
+                let f = feedback
+                    .render(&cmd, measured.as_ref(), &Vector3::zeros(), gain)
+                    .force;
                 cmd.feedback_force = f.into();
                 cmd.feedback_force_world = (self.axes * f).into();
                 cmd

@@ -4,7 +4,9 @@
 //!   of a cycle is its deadline on the period grid.
 //! - [`Pacing::OnInput`]: the cycle starts when a new sample arrives on the trigger input
 //!   (generator, controller; in lockstep also haptic and plant). Its release time is that
-//!   sample's publish time, so lateness is the wake-up latency of the hop.
+//!   sample's publish time, so lateness is the wake-up latency of the hop. With a fallback,
+//!   a trigger silent for longer than its timeout hands the pacing to the fallback input until
+//!   it speaks again (the controller keeps controlling on the plant state when references stop).
 //!
 //! Every cycle records wake-up lateness, compute time (wake to `finish`), the age of the oldest
 //! input at wake-up and deadline misses (release to `finish` beyond the deadline); a snapshot
@@ -28,7 +30,15 @@ pub enum Pacing<'a> {
     OnInput {
         trigger: &'a dyn InputPort,
         kick_first: bool,
+        fallback: Option<Fallback<'a>>,
     },
+}
+
+/// The input that paces the cycles while the trigger is silent for more than `after_ns`.
+#[derive(Clone, Copy)]
+pub struct Fallback<'a> {
+    pub input: &'a dyn InputPort,
+    pub after_ns: u64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -55,6 +65,9 @@ pub struct CycleLoop<'a> {
     stats_interval_ns: u64,
     last_stats_ns: u64,
     last_trigger_seq: Option<u64>,
+    /// When the trigger last delivered a new sample (CLOCK_MONOTONIC ns).
+    last_trigger_ns: u64,
+    last_fallback_seq: Option<u64>,
     kicked: bool,
     index: u64,
 }
@@ -98,6 +111,8 @@ impl<'a> CycleLoop<'a> {
             stats_interval_ns: stats_interval.as_nanos() as u64,
             last_stats_ns: now_ns(),
             last_trigger_seq: None,
+            last_trigger_ns: now_ns(),
+            last_fallback_seq: None,
             kicked: false,
             index: 0,
         }
@@ -125,6 +140,7 @@ impl<'a> CycleLoop<'a> {
             Pacing::OnInput {
                 trigger,
                 kick_first,
+                fallback,
             } => {
                 if *kick_first && !self.kicked {
                     self.kicked = true;
@@ -137,23 +153,45 @@ impl<'a> CycleLoop<'a> {
                             && Some(h.seq) != self.last_trigger_seq
                         {
                             self.last_trigger_seq = Some(h.seq);
+                            self.last_trigger_ns = now_ns();
                             break h.publish_ns;
                         }
                         if self.shutdown.requested() {
                             return Ok(Wake::Shutdown);
                         }
-                        trigger.wait_notified(Duration::from_millis(50))?;
+                        let silent_ns = now_ns().saturating_sub(self.last_trigger_ns);
+                        match fallback {
+                            Some(f) if silent_ns > f.after_ns => {
+                                f.input.refresh()?;
+                                if let Some(h) = f.input.arrival()
+                                    && Some(h.seq) != self.last_fallback_seq
+                                {
+                                    self.last_fallback_seq = Some(h.seq);
+                                    break h.publish_ns;
+                                }
+                                // Either input may speak next.
+                                f.input.wait_notified(Duration::from_millis(1))?;
+                            }
+                            Some(f) => {
+                                // Keep the fallback's latest in view, so that taking over
+                                // starts from a new sample, not from a backlog.
+                                f.input.refresh()?;
+                                self.last_fallback_seq = f.input.arrival().map(|h| h.seq);
+                                let left = f.after_ns - silent_ns + 1;
+                                trigger
+                                    .wait_notified(Duration::from_nanos(left.min(50_000_000)))?;
+                            }
+                            None => trigger.wait_notified(Duration::from_millis(50))?,
+                        }
                     }
                 }
             }
         };
         let wake_ns = now_ns();
-        if let Pacing::OnInput { trigger, .. } = &self.pacing {
+        if let Pacing::OnInput { .. } = &self.pacing {
+            // The trigger is drained already; refreshing it again takes nothing new.
             for i in &self.inputs {
-                if !std::ptr::addr_eq(*i as *const dyn InputPort, *trigger as *const dyn InputPort)
-                {
-                    i.refresh()?;
-                }
+                i.refresh()?;
             }
         }
         let c = Cycle {

@@ -14,8 +14,9 @@
 //! Staleness is judged on the wall clock in realtime only: in lockstep every input belongs to
 //! the current tick by construction, so an input there is fresh unless missing or invalid.
 
-use crate::cycle::{Cycle, CycleLoop, Outcome, Pacing, Wake};
+use crate::cycle::{Cycle, CycleLoop, Fallback, Outcome, Pacing, Wake};
 use crate::ipc::{CONTROL_BUFFER, Input, InputPort, Session};
+use crate::stats::CycleRecorder;
 use crate::{Args, KitError, Mode, Process};
 use acts_config::Config;
 use acts_shm_types::topology::{self, Origin, ProcessSpec, ServiceSpec};
@@ -215,6 +216,12 @@ pub trait Task: Sized {
         u64::MAX
     }
 
+    /// Realtime: how long the trigger may be silent before the topology's fallback input paces
+    /// the cycles (default: 2 ms).
+    fn trigger_timeout_ns(&self) -> u64 {
+        2_000_000
+    }
+
     /// Every input fresh and valid: compute the output.
     fn step(
         &mut self,
@@ -238,7 +245,7 @@ pub trait Task: Sized {
 
 /// A process's `main`: parses the common arguments, runs task `T`, maps errors to an exit code.
 pub fn run_task<T: Task>() -> ExitCode {
-    crate::main_with(T::SPEC.name, run_task_with::<T>)
+    crate::main_with(T::SPEC.name, |args| run_task_with::<T>(args).map(drop))
 }
 
 /// Rate limit for repeated warnings: the first five, then every power of two.
@@ -246,8 +253,9 @@ fn worth_logging(n: u64) -> bool {
     n <= 5 || n.is_power_of_two()
 }
 
-/// Runs task `T` with `args` until the session ends or shutdown is requested.
-pub fn run_task_with<T: Task>(args: Args) -> Result<(), KitError> {
+/// Runs task `T` with `args` until the session ends or shutdown is requested; returns its
+/// final statistics (also published to the monitor).
+pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     let spec = T::SPEC;
     let timed = spec.realtime == topology::Pacing::Timer;
     let p = Process::start(spec.name, args, timed)?;
@@ -280,10 +288,19 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<(), KitError> {
     let stale_ns: Vec<u64> = (0..ports.len()).map(|i| task.stale_after_ns(i)).collect();
     let pacing = match (mode, spec.realtime, spec.lockstep) {
         (Mode::Realtime, topology::Pacing::Timer, _) => p.timer_pacing(),
-        (Mode::Realtime, topology::Pacing::OnInput(i), _)
-        | (Mode::Lockstep, _, topology::Pacing::OnInput(i)) => Pacing::OnInput {
+        (Mode::Realtime, topology::Pacing::OnInput(i), _) => Pacing::OnInput {
             trigger: ports[i],
             kick_first: spec.kick_first,
+            fallback: spec.fallback.map(|f| Fallback {
+                input: ports[f],
+                after_ns: task.trigger_timeout_ns(),
+            }),
+        },
+        // Lockstep: the chain answers every tick; a fallback would break the order.
+        (Mode::Lockstep, _, topology::Pacing::OnInput(i)) => Pacing::OnInput {
+            trigger: ports[i],
+            kick_first: spec.kick_first,
+            fallback: None,
         },
         (Mode::Lockstep, _, topology::Pacing::Timer) => {
             return Err(KitError::Topology(format!(
@@ -377,6 +394,6 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<(), KitError> {
         }
     };
     task.stop();
-    lp.close();
-    result
+    let stats = lp.close();
+    result.map(|()| stats)
 }

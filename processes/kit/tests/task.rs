@@ -39,6 +39,7 @@ static SUM: ProcessSpec = ProcessSpec {
     realtime: Pacing::OnInput(0),
     lockstep: Pacing::OnInput(0),
     kick_first: false,
+    fallback: None,
     origin: Origin::From(0),
     chain_on: None,
 };
@@ -109,7 +110,7 @@ struct Harness {
     a: Output<Num>,
     b: Output<Num>,
     sum: Input<Num>,
-    stats: Input<CycleStats>,
+    _stats: Input<CycleStats>,
     seen: Option<u64>,
 }
 
@@ -135,7 +136,7 @@ impl Harness {
             a,
             b,
             sum,
-            stats,
+            _stats: stats,
             seen: None,
         }
     }
@@ -170,23 +171,6 @@ impl Harness {
             self.sum.wait_notified(Duration::from_millis(50)).unwrap();
         }
     }
-
-    fn final_stats(&self) -> CycleStats {
-        let t0 = Instant::now();
-        loop {
-            self.stats.refresh().unwrap();
-            if let Some(s) = self.stats.with(|s, _| *s)
-                && s.final_ == 1
-            {
-                return s;
-            }
-            assert!(
-                t0.elapsed() < Duration::from_secs(20),
-                "no final statistics"
-            );
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    }
 }
 
 fn session_id(name: &str) -> String {
@@ -219,8 +203,7 @@ fn lockstep_steps_on_fresh_inputs_and_holds_on_missing_or_invalid_ones() {
     assert_eq!(v, 2.5);
     assert_ne!(flags & FLAG_END, 0);
 
-    runner.join().unwrap().unwrap();
-    let s = h.final_stats();
+    let s = runner.join().unwrap().unwrap();
     assert_eq!(s.cycles, 5);
     assert_eq!(s.stale_cycles, 2);
     assert_eq!(s.step_errors, 0);
