@@ -192,7 +192,7 @@ pub fn to_text(j: &Value) -> String {
         ));
     }
     s.push('\n');
-    s.push_str("timing (us)       cycles  misses  lateness p50/p99/p99.9/max     compute p50/p99/max    input age p50/p99\n");
+    s.push_str("timing (us)       cycles  misses    held  lateness p50/p99/p99.9/max     compute p50/p99/max    input age p50/p99\n");
     let row = |name: &str, p: &Value| -> String {
         if p.is_null() {
             return format!("{name:<16} (no statistics received)\n");
@@ -201,9 +201,10 @@ pub fn to_text(j: &Value) -> String {
         let c = &p["compute_us"];
         let a = &p["input_age_us"];
         format!(
-            "{name:<16} {:>7} {:>7}  {:>7} {:>7} {:>7} {:>8}   {:>6} {:>6} {:>7}   {:>7} {:>7}\n",
+            "{name:<16} {:>7} {:>7} {:>7}  {:>7} {:>7} {:>7} {:>8}   {:>6} {:>6} {:>7}   {:>7} {:>7}\n",
             f(&p["cycles"]),
             f(&p["deadline_misses"]),
+            f(&p["stale_cycles"]),
             f(&l["p50"]),
             f(&l["p99"]),
             f(&l["p999"]),
@@ -220,8 +221,9 @@ pub fn to_text(j: &Value) -> String {
     }
     let mf = &j["machine_floor_us"];
     s.push_str(&format!(
-        "{:<16} {:>7} {:>7}  {:>7} {:>7} {:>7} {:>8}   (bare 1 kHz timer, same session)\n",
+        "{:<16} {:>7} {:>7} {:>7}  {:>7} {:>7} {:>7} {:>8}   (bare 1 kHz timer, same session)\n",
         "machine floor",
+        "",
         "",
         "",
         f(&mf["p50"]),
