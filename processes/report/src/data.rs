@@ -5,6 +5,7 @@
 //! the world direction n_i, as the generator's desired and reference diagnostics), m/s and
 //! rad/s for rates.
 
+use crate::ReportError;
 use acts_config::Config;
 use acts_kit::stats::Hist;
 use acts_model::polar::angles_from_direction;
@@ -175,24 +176,21 @@ fn clearance(x: f64) -> Option<f64> {
     (x < f64::MAX / 2.0).then_some(x)
 }
 
-pub fn load(path: &Path) -> Result<Loaded, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn load(path: &Path) -> Result<Loaded, ReportError> {
+    let bytes = std::fs::read(path).map_err(|e| ReportError::io(path, e))?;
     let head = recording::head(&bytes);
-    let text = head.config_text().ok_or_else(|| {
-        format!(
-            "{}: no {} attachment (not an acts recording, or cut before it was written)",
-            path.display(),
-            recording::CONFIG_ATTACHMENT
-        )
-    })?;
-    let cfg = Config::parse(&text).map_err(|e| format!("recorded config: {e}"))?;
-    let session = head.metadata.get(recording::META_SESSION).ok_or_else(|| {
-        format!(
-            "{}: no {} metadata",
-            path.display(),
-            recording::META_SESSION
-        )
-    })?;
+    let missing = |what: String| ReportError::NotAnActsRecording {
+        path: path.into(),
+        what,
+    };
+    let text = head
+        .config_text()
+        .ok_or_else(|| missing(format!("no {} attachment", recording::CONFIG_ATTACHMENT)))?;
+    let cfg = Config::parse(&text)?;
+    let session = head
+        .metadata
+        .get(recording::META_SESSION)
+        .ok_or_else(|| missing(format!("no {} metadata", recording::META_SESSION)))?;
     let meta: Value = session
         .get("meta_json")
         .and_then(|s| serde_json::from_str(s).ok())

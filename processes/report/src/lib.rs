@@ -6,9 +6,12 @@
 //! table of `scripts/evaluate.sh`.
 
 pub mod data;
+mod error;
 pub mod evaluate;
-pub mod figures;
-pub mod plot;
+mod figures;
+mod plot;
+
+pub use error::ReportError;
 
 use std::path::{Path, PathBuf};
 
@@ -23,22 +26,25 @@ pub struct Written {
 }
 
 /// Regenerates `out/report.json`, `out/report.txt` and `out/figures/*.png` from `recording`.
-pub fn run(recording: &Path, out: &Path) -> Result<Written, String> {
-    let l = data::load(recording)?;
+pub fn run(recording: &Path, out: &Path) -> Result<Written, ReportError> {
+    let mut l = data::load(recording)?;
     // Nothing decoded (another sample layout, a damaged head): no report to make.
     if l.states.is_empty()
-        && let Some(e) = &l.contents.error
+        && let Some(e) = l.contents.error.take()
     {
-        return Err(format!("{}: {e}", recording.display()));
+        return Err(ReportError::Unreadable {
+            path: recording.into(),
+            source: e,
+        });
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| ReportError::io(out, e))?;
     let report_json = out.join("report.json");
     let report_txt = out.join("report.txt");
-    let text = serde_json::to_string_pretty(&l.report).map_err(|e| e.to_string())?;
-    std::fs::write(&report_json, text).map_err(|e| format!("{}: {e}", report_json.display()))?;
+    let text = serde_json::to_string_pretty(&l.report)?;
+    std::fs::write(&report_json, text).map_err(|e| ReportError::io(&report_json, e))?;
     std::fs::write(&report_txt, acts_outcome::report::to_text(&l.report))
-        .map_err(|e| format!("{}: {e}", report_txt.display()))?;
-    let figures = figures::all(&l, &out.join("figures"))?;
+        .map_err(|e| ReportError::io(&report_txt, e))?;
+    let figures = figures::all(&l, &out.join("figures")).map_err(ReportError::Figure)?;
     Ok(Written {
         report_json,
         report_txt,
