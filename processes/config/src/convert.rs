@@ -1,5 +1,6 @@
-//! Conversion of the scenario's obstacles to the runtime geometry of `acts-model`: coordinates
-//! as given (m, world), the cuboid's yaw from degrees to radians.
+//! Conversions of the scenario to the runtime types of `acts-model`, each in one place:
+//! obstacles (coordinates as given, m, world; the cuboid's yaw from degrees to radians) and the
+//! desired formation (its first `MAX_CABLES` cables; angles in radians, payload frame).
 
 use crate::Obstacle;
 
@@ -29,5 +30,16 @@ impl From<&Obstacle> for acts_model::Obstacle {
                 indices: indices.clone(),
             },
         }
+    }
+}
+
+impl From<&crate::Formation> for acts_model::Formation {
+    fn from(f: &crate::Formation) -> Self {
+        Self::from_cables((0..f.count()).map(|i| acts_model::FormationCable {
+            attachment: f.attachments[i].into(),
+            length: f.cable_length_of(i),
+            elevation: f.elevation_of(i),
+            azimuth: f.azimuth_of(i),
+        }))
     }
 }

@@ -6,23 +6,17 @@
 
 use acts_config::Config;
 pub use acts_model::formation::{Formation, FormationCable};
-use nalgebra::Vector3;
 
 /// The config's formation (its first [`acts_model::MAX_CABLES`] cables).
 pub fn from_config(cfg: &Config) -> Formation {
-    let f = &cfg.system.formation;
-    Formation::from_cables((0..f.count()).map(|i| FormationCable {
-        attachment: Vector3::from(f.attachments[i]),
-        length: f.cable_length_of(i),
-        elevation: f.elevation_of(i),
-        azimuth: f.azimuth_of(i),
-    }))
+    Formation::from(&cfg.system.formation)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use acts_model::{rotation_from_rpy, wrench_matrix};
+    use nalgebra::Vector3;
 
     #[test]
     fn default_formation_keeps_uavs_apart_and_is_well_conditioned() {

@@ -8,7 +8,7 @@ use crate::{
 };
 use acts_config::Config;
 use acts_model::tension::{TensionDistributor, TensionParamError, TensionParams};
-use acts_model::{Formation, FormationCable, ModelError, Obstacle, wrench_matrix};
+use acts_model::{Formation, ModelError, Obstacle, wrench_matrix};
 use acts_shm_types::SystemState;
 use nalgebra::{UnitQuaternion, Vector3, Vector6};
 
@@ -31,13 +31,7 @@ pub enum SetupError {
 
 /// The config's desired formation N_des.
 fn formation(cfg: &Config) -> Formation {
-    let f = &cfg.system.formation;
-    Formation::from_cables((0..f.count()).map(|i| FormationCable {
-        attachment: Vector3::from(f.attachments[i]),
-        length: f.cable_length_of(i),
-        elevation: f.elevation_of(i),
-        azimuth: f.azimuth_of(i),
-    }))
+    Formation::from(&cfg.system.formation)
 }
 
 pub fn params(cfg: &Config) -> PlantParams {
