@@ -226,10 +226,12 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
         }
         let all_final = tally.finals.len() == acts_shm_types::topology::PROCESSES.len();
         if all_final {
-            ended = if shutdown_at.is_some() {
-                "interrupted"
-            } else {
+            // Completed: the plant's last state (end flag) was seen; finals without it come
+            // from processes that stopped on a shutdown (which may reach them before us).
+            ended = if end_seen.is_some() {
                 "completed"
+            } else {
+                "interrupted"
             };
             break;
         }
