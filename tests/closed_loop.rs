@@ -176,17 +176,20 @@ fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
     }
 }
 
-/// Realtime hover with the generator stopped (`kill -STOP`) for half a second: the controller,
-/// paced by the plant state while references are silent, holds the payload closed loop; on
-/// `kill -CONT` the generator's interrupted wait is retried and the session completes.
-#[test]
-fn a_stalled_generator_holds_the_payload_and_the_session_goes_on() {
-    let _g = serial();
-    let session = format!("stall{}", std::process::id());
-    let out = out_dir("stall_generator");
+/// Starts a realtime hover session of `seconds`, stops `victim` (`kill -STOP`) for `stall`
+/// 2.5 s in, resumes it (`kill -CONT`) and returns the report.
+fn stalled_session(victim: &str, stall: Duration, seconds: u32) -> serde_json::Value {
+    let session = format!("stall{victim}{}", std::process::id());
+    let out = out_dir(&format!("stall_{victim}"));
     let child = std::process::Command::new(repo().join("scripts/launch.sh"))
         .args(["--config", hover().to_str().unwrap(), "--mode", "realtime"])
-        .args(["--duration", "6", "--quiet", "--session", &session])
+        .args([
+            "--duration",
+            &seconds.to_string(),
+            "--quiet",
+            "--session",
+            &session,
+        ])
         .arg("--out")
         .arg(&out)
         .current_dir(repo())
@@ -196,7 +199,7 @@ fn a_stalled_generator_holds_the_payload_and_the_session_goes_on() {
         .unwrap();
     let t0 = Instant::now();
     let pid = loop {
-        if let Some(pid) = find_pid("generator", &session)
+        if let Some(pid) = find_pid(victim, &session)
             && t0.elapsed() > Duration::from_millis(2500)
         {
             break pid;
@@ -209,19 +212,34 @@ fn a_stalled_generator_holds_the_payload_and_the_session_goes_on() {
     };
     // SAFETY: signals to a pid we just looked up.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
-    std::thread::sleep(Duration::from_millis(500));
+    std::thread::sleep(stall);
     // SAFETY: as above.
     unsafe { libc::kill(pid, libc::SIGCONT) };
     let o = child.wait_with_output().unwrap();
     assert!(
         o.status.success(),
-        "session failed after the stall: {}",
+        "session failed after {victim} stalled: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let r = report(&out);
-    assert_eq!(r["ended"], "completed");
-    // Without the hold the payload drifts metres in half a second of open-loop thrust.
-    let dev = num(&r, "outcome.max_position_error_m");
-    assert!(dev < 0.05, "payload moved {dev} m from its reference");
-    assert_tensions_in_bounds(&r);
+    report(&out)
+}
+
+/// Realtime hover with the generator, then the controller, stopped for half a second: while
+/// references stop, the controller (paced by the plant state) holds the payload closed loop;
+/// while actuation stops, the UAVs' on-board hold does. On `kill -CONT` the interrupted wait
+/// is retried and the session completes.
+#[test]
+fn a_stalled_generator_or_controller_holds_the_payload_and_the_session_goes_on() {
+    let _g = serial();
+    for victim in ["generator", "controller"] {
+        let r = stalled_session(victim, Duration::from_millis(500), 6);
+        assert_eq!(r["ended"], "completed", "{victim}");
+        // Open loop, the payload drifts metres in half a second (plant failsafe test).
+        let dev = num(&r, "outcome.max_position_error_m");
+        assert!(
+            dev < 0.05,
+            "{victim}: payload moved {dev} m from its reference"
+        );
+        assert_tensions_in_bounds(&r);
+    }
 }

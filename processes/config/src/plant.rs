@@ -3,6 +3,7 @@
 //! Step in s, hold time in ms; noise as standard deviations in m, m/s, deg, rad/s and N.
 
 use crate::MAX_HOLD_MS;
+use crate::choice::choice;
 use crate::error::{Check, invalid, non_negative, positive, positive_at_most};
 use serde::{Deserialize, Serialize};
 
@@ -12,6 +13,17 @@ pub const MAX_DT: f64 = 0.01;
 pub const MAX_SUBSTEPS: u32 = 100;
 /// Most solver iterations per substep, for the same reason.
 pub const MAX_SOLVER_ITERATIONS: u32 = 100;
+
+choice! {
+    /// What the simulated UAVs do once actuation has been stale for `hold_ms` (realtime) or
+    /// invalid for as long.
+    pub enum Failsafe in "plant.failsafe" {
+        /// Each autopilot holds its position (PX4-style offboard-loss hold): the payload stays.
+        PositionHold = "position_hold",
+        /// Level hover thrust, open loop: the payload drifts. For comparison only.
+        HoverThrust = "hover_thrust",
+    }
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -23,9 +35,10 @@ pub struct Plant {
     /// 1..=[`MAX_SOLVER_ITERATIONS`].
     pub solver_iterations: u32,
     pub noise: Noise,
-    /// Without fresh actuation for this long the simulated UAVs fall back to hover thrust (ms,
-    /// at most [`MAX_HOLD_MS`]).
+    /// Without fresh actuation for this long the simulated UAVs switch to their `failsafe` (ms,
+    /// at most [`MAX_HOLD_MS`]); until then they keep the last valid actuation.
     pub hold_ms: f64,
+    pub failsafe: Failsafe,
 }
 
 impl Default for Plant {
@@ -36,6 +49,7 @@ impl Default for Plant {
             solver_iterations: 4,
             noise: Noise::default(),
             hold_ms: 50.0,
+            failsafe: Failsafe::PositionHold,
         }
     }
 }

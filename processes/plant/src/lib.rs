@@ -16,6 +16,7 @@ mod check;
 mod conv;
 pub mod disturbance;
 pub mod error;
+pub mod failsafe;
 pub mod inputs;
 pub mod obstacles;
 pub mod params;

@@ -3,10 +3,13 @@
 //! Each cycle advances the world by one `plant.dt` with the latest valid actuation. The first
 //! cycle publishes the initial (trimmed) state without stepping. Safe state: while actuation is
 //! missing, stale or invalid, the last valid one is held for `plant.hold_ms` of simulated time,
-//! then every UAV falls back to level hover thrust.
+//! then the UAVs' own failsafe takes over (`plant.failsafe`: by default each autopilot holds
+//! its position, [`OnboardHold`]). Fresh actuation ends the failsafe at once.
 
+use crate::failsafe::OnboardHold;
 use crate::setup::{export, hover_actuation, initial_state, params, schedule};
 use crate::{Actuation as PlantActuation, DisturbanceSchedule, ExternalForces, Plant, StepError};
+use acts_config::Failsafe;
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Status, Task};
 use acts_kit::{Cycle, Input};
 use acts_shm_types::topology::{self, ProcessSpec};
@@ -40,6 +43,9 @@ pub struct PlantTask {
     hold_ticks: u64,
     hold_ns: u64,
     dt: f64,
+    failsafe: Failsafe,
+    /// The autopilots' set-points while their hold is engaged.
+    onboard: Option<OnboardHold>,
 }
 
 impl PlantTask {
@@ -118,6 +124,8 @@ impl Task for PlantTask {
             hold_ticks: (cfg.plant.hold_ms * 1e-3 / dt).round() as u64,
             hold_ns: (cfg.plant.hold_ms * 1e6) as u64,
             dt,
+            failsafe: cfg.plant.failsafe,
+            onboard: None,
         })
     }
 
@@ -137,6 +145,7 @@ impl Task for PlantTask {
                 self.cmd.uav[i].torque = Vector3::from(a.torque[i]);
             }
             self.last_cmd_tick = Some(self.tick);
+            self.onboard = None;
         }
         self.advance(c, out)
     }
@@ -152,8 +161,15 @@ impl Task for PlantTask {
         let expired = self
             .last_cmd_tick
             .is_none_or(|t| self.tick.saturating_sub(t) > self.hold_ticks);
-        if actuation.status == Status::Stale || expired {
-            self.cmd = self.fallback;
+        if c.index > 0 && (actuation.status == Status::Stale || expired) {
+            match self.failsafe {
+                Failsafe::PositionHold => {
+                    let s = *self.plant.state();
+                    let hold = self.onboard.get_or_insert_with(|| OnboardHold::engage(&s));
+                    hold.command(self.plant.params(), &s, &mut self.cmd);
+                }
+                Failsafe::HoverThrust => self.cmd = self.fallback,
+            }
         }
         self.advance(c, out)
     }
