@@ -241,5 +241,18 @@ fn a_stalled_generator_or_controller_holds_the_payload_and_the_session_goes_on()
             "{victim}: payload moved {dev} m from its reference"
         );
         assert_tensions_in_bounds(&r);
+        // The report names the fault: the victim's output fell silent for about the stall, a
+        // reader noticed within 20 ms, and it recovered.
+        let eps = r["faults"]["episodes"].as_array().expect("faults.episodes");
+        let e = eps
+            .iter()
+            .find(|e| e["kind"] == "silent" && e["process"] == victim)
+            .unwrap_or_else(|| panic!("no silent {victim} in {eps:?}"));
+        let d = num(e, "duration_ms");
+        assert!((300.0..3000.0).contains(&d), "{victim} silent for {d} ms");
+        let detect = num(e, "detection_latency_ms");
+        assert!(detect <= 20.0, "{victim}: detected after {detect} ms");
+        assert_eq!(e["recovered"], true);
+        assert!(num(e, "max_payload_deviation_m") < 0.05);
     }
 }

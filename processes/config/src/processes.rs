@@ -1,9 +1,11 @@
-//! `[processes.*]`: period and deadline of each timed process (us).
+//! `[processes.*]`: period and deadline of each process (us), and how old an input may be
+//! before the process holds (ms, realtime).
 //!
 //! The deadline counts from the cycle's release (its timer instant, or the publish time of the
 //! input that woke it) and is at most the period. The plant's period is its physics step.
 
-use crate::error::{Check, invalid, positive};
+use crate::MAX_HOLD_MS;
+use crate::error::{Check, invalid, positive, positive_at_most};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
@@ -15,12 +17,16 @@ pub struct Processes {
     pub plant: Timing,
 }
 
-/// Period and deadline of one process (us).
+/// Period and deadline of one process (us), and its input stale limit (ms).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct Timing {
     pub period_us: f64,
     pub deadline_us: f64,
+    /// Realtime: an input older than this is stale and the process holds (ms, at most
+    /// [`MAX_HOLD_MS`]). Used by the controller and the plant; the generator and the haptic
+    /// loop judge the operator command and the plant state by `haptic.stale_ms`.
+    pub stale_ms: f64,
 }
 
 impl Default for Timing {
@@ -28,6 +34,8 @@ impl Default for Timing {
         Self {
             period_us: 1000.0,
             deadline_us: 1000.0,
+            // Ten periods of the 1 kHz chain.
+            stale_ms: 10.0,
         }
     }
 }
@@ -37,6 +45,12 @@ impl Timing {
     pub fn validate(&self, name: &str) -> Check {
         positive(&format!("processes.{name}.period_us"), self.period_us)?;
         positive(&format!("processes.{name}.deadline_us"), self.deadline_us)?;
+        positive_at_most(
+            &format!("processes.{name}.stale_ms"),
+            self.stale_ms,
+            MAX_HOLD_MS,
+            " ms",
+        )?;
         if self.deadline_us > self.period_us {
             return Err(invalid(
                 format!("processes.{name}.deadline_us"),

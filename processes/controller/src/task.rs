@@ -29,6 +29,8 @@ pub struct ControllerTask {
     ctrl: ClosedLoop,
     safe: Actuation,
     hold_ns: u64,
+    /// An input older than this is stale (realtime): the controller holds.
+    stale_ns: u64,
     /// Wake time of the last cycle whose step succeeded.
     last_ok_ns: Option<u64>,
     /// The last valid reference brought to rest: what a hold tracks.
@@ -80,13 +82,14 @@ impl Task for ControllerTask {
             ctrl,
             safe,
             hold_ns: (cfg.controller.hold_ms * 1e6) as u64,
+            stale_ns: (cfg.processes.controller.stale_ms * 1e6) as u64,
             last_ok_ns: None,
             held: None,
         })
     }
 
     fn stale_after_ns(&self, _: usize) -> u64 {
-        self.hold_ns
+        self.stale_ns
     }
 
     fn step(

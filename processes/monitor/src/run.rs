@@ -168,7 +168,7 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
             .map_err(|e| MonitorError::io("machine floor thread", e))?
     };
 
-    let mut tally = SessionTally::new(cfg);
+    let mut tally = SessionTally::new(cfg, p.args.mode == acts_kit::Mode::Realtime);
     let mut end_seen: Option<Instant> = None;
     let mut shutdown_at: Option<Instant> = None;
     let mut last_progress = Instant::now();
@@ -283,6 +283,7 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
         meta,
         ended,
         recording,
+        faults: tally.faults.json(),
     };
     let json = report::to_json(&input);
     let text = report::to_text(&json);

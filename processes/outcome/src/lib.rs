@@ -4,10 +4,12 @@
 //!
 //! - [`session`]: the tally of every sample by tick, and what the report is computed from.
 //! - [`outcome`]: tracking errors, clearance, tensions, DIB time, disturbances, the goal.
+//! - [`faults`]: silent services and held processes, with the payload and cables meanwhile.
 //! - [`marks`]: the scenario's marks judged against the outcome (`outcome.verdict`).
 //! - [`report`]: `report.json` and `report.txt`.
 //! - [`geometry`]: the system's bodies in world coordinates from a state (scene and figures).
 
+pub mod faults;
 pub mod geometry;
 pub mod marks;
 pub mod outcome;

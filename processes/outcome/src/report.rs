@@ -22,6 +22,8 @@ pub struct ReportInput<'a> {
     pub ended: &'a str,
     /// The `recording` object (see `recording::summary_json`), or `{"enabled": false}`.
     pub recording: Value,
+    /// The `faults` object ([`crate::faults::FaultTally::json`]).
+    pub faults: Value,
 }
 
 fn pct(p: &Percentiles) -> Value {
@@ -126,6 +128,7 @@ pub fn to_json(r: &ReportInput) -> Value {
         "samples_seen": r.samples_seen,
         "meta": r.meta,
         "recording": r.recording,
+        "faults": r.faults,
     });
     let marks = crate::marks::judge(r.cfg, &report["outcome"], o.last_time_s);
     report["outcome"]["marks"] = marks.iter().map(|m| m.to_json()).collect();
@@ -239,6 +242,36 @@ pub fn to_text(j: &Value) -> String {
         f(&cl["p999"]),
         f(&cl["max"])
     ));
+    if let Some(eps) = j["faults"]["episodes"].as_array()
+        && !eps.is_empty()
+    {
+        s.push_str("faults           kind     from (s)  duration (ms)  detected after (ms)  payload moved (m)  tensions (N)\n");
+        for e in eps {
+            let num = |k: &str| e[k].as_f64().map_or("-".to_string(), |v| format!("{v:.3}"));
+            s.push_str(&format!(
+                "{:<16} {:<8} {:>8}  {:>13}  {:>19}  {:>17}  {}-{}{}\n",
+                e["process"].as_str().unwrap_or("?"),
+                e["kind"].as_str().unwrap_or("?"),
+                num("from_s"),
+                num("duration_ms"),
+                num("detection_latency_ms"),
+                num("max_payload_deviation_m"),
+                num("tension_min_n"),
+                num("tension_max_n"),
+                if e["recovered"] == true {
+                    ""
+                } else {
+                    "  (not recovered)"
+                }
+            ));
+        }
+        if let Some(n) = j["faults"]["not_listed"].as_u64()
+            && n > 0
+        {
+            s.push_str(&format!("  ... and {n} more episodes\n"));
+        }
+        s.push('\n');
+    }
     let o = &j["outcome"];
     s.push_str("outcome\n");
     for (k, label) in [

@@ -1,9 +1,11 @@
 //! What the monitor tallies from the sample streams of a session: sequence gaps, the processes'
-//! statistics snapshots, the largest infeasible-tension count and the [`Outcome`].
+//! statistics snapshots, the largest infeasible-tension count, the [`Outcome`] and the faults
+//! ([`FaultTally`]).
 //!
 //! Pure and order-preserving: the monitor feeds it live, `acts-report` feeds it the same
 //! samples from the recording in the order they were recorded, and both get the same report.
 
+use crate::faults::FaultTally;
 use crate::outcome::Outcome;
 use acts_config::Config;
 use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, Reference};
@@ -39,10 +41,12 @@ pub struct SessionTally {
     pub infeasible: u64,
     /// Simulated time of the latest plant state (s).
     pub sim_time: f64,
+    pub faults: FaultTally,
 }
 
 impl SessionTally {
-    pub fn new(cfg: &Config) -> Self {
+    /// `realtime`: the session ran on the wall clock (silences are faults only then).
+    pub fn new(cfg: &Config, realtime: bool) -> Self {
         Self {
             outcome: Outcome::new(cfg),
             finals: BTreeMap::new(),
@@ -50,6 +54,7 @@ impl SessionTally {
             tracks: BTreeMap::new(),
             infeasible: 0,
             sim_time: 0.0,
+            faults: FaultTally::new(realtime),
         }
     }
 
@@ -57,20 +62,25 @@ impl SessionTally {
         self.tracks.entry("plant_state").or_default().see(h);
         self.outcome.on_state(h.tick, st);
         self.sim_time = st.time_s;
+        self.faults.on_sample("plant_state", h);
+        self.faults.on_state(h, st);
     }
 
     pub fn on_reference(&mut self, h: &Header, r: &Reference) {
         self.tracks.entry("reference").or_default().see(h);
+        self.faults.on_sample("reference", h);
         self.outcome.on_reference(h.tick, r);
     }
 
     pub fn on_command(&mut self, h: &Header, c: &HapticCommand) {
         self.tracks.entry("haptic_command").or_default().see(h);
+        self.faults.on_sample("haptic_command", h);
         self.outcome.on_command(h.tick, c);
     }
 
     pub fn on_actuation(&mut self, h: &Header, a: &Actuation) {
         self.tracks.entry("actuation").or_default().see(h);
+        self.faults.on_sample("actuation", h);
         self.infeasible = self.infeasible.max(a.infeasible_count);
     }
 
@@ -118,7 +128,7 @@ mod tests {
 
     #[test]
     fn out_of_range_samples_do_not_panic() {
-        let mut s = SessionTally::new(&Config::default());
+        let mut s = SessionTally::new(&Config::default(), false);
         let h = |seq| Header {
             seq,
             tick: u64::MAX,
@@ -137,7 +147,7 @@ mod tests {
 
     #[test]
     fn final_snapshot_wins_and_periodic_ones_fill_in() {
-        let mut s = SessionTally::new(&Config::default());
+        let mut s = SessionTally::new(&Config::default(), false);
         let snap = |cycles, fin| CycleStats {
             cycles,
             final_: fin,

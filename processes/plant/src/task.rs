@@ -10,7 +10,7 @@ use crate::failsafe::OnboardHold;
 use crate::setup::{export, hover_actuation, initial_state, params, schedule};
 use crate::{Actuation as PlantActuation, DisturbanceSchedule, ExternalForces, Plant, StepError};
 use acts_config::Failsafe;
-use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Status, Task};
+use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task};
 use acts_kit::{Cycle, Input};
 use acts_shm_types::topology::{self, ProcessSpec};
 use acts_shm_types::{Actuation, PlantState};
@@ -41,7 +41,8 @@ pub struct PlantTask {
     /// Tick of the last valid actuation.
     last_cmd_tick: Option<u64>,
     hold_ticks: u64,
-    hold_ns: u64,
+    /// Actuation older than this is stale (realtime): the plant holds, then its failsafe.
+    stale_ns: u64,
     dt: f64,
     failsafe: Failsafe,
     /// The autopilots' set-points while their hold is engaged.
@@ -122,7 +123,7 @@ impl Task for PlantTask {
             ticks: ctx.ticks,
             last_cmd_tick: None,
             hold_ticks: (cfg.plant.hold_ms * 1e-3 / dt).round() as u64,
-            hold_ns: (cfg.plant.hold_ms * 1e6) as u64,
+            stale_ns: (cfg.processes.plant.stale_ms * 1e6) as u64,
             dt,
             failsafe: cfg.plant.failsafe,
             onboard: None,
@@ -130,7 +131,7 @@ impl Task for PlantTask {
     }
 
     fn stale_after_ns(&self, _: usize) -> u64 {
-        self.hold_ns
+        self.stale_ns
     }
 
     fn step(
@@ -153,7 +154,7 @@ impl Task for PlantTask {
     fn hold(
         &mut self,
         c: &Cycle,
-        (actuation,): &Inputs<'_, Self>,
+        _: &Inputs<'_, Self>,
         out: &mut Out<PlantState>,
         _: HoldCause,
     ) -> Result<(), Fault<Self::Error>> {
@@ -161,7 +162,7 @@ impl Task for PlantTask {
         let expired = self
             .last_cmd_tick
             .is_none_or(|t| self.tick.saturating_sub(t) > self.hold_ticks);
-        if c.index > 0 && (actuation.status == Status::Stale || expired) {
+        if c.index > 0 && expired {
             match self.failsafe {
                 Failsafe::PositionHold => {
                     let s = *self.plant.state();

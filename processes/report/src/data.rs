@@ -200,7 +200,7 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
     let m = geo.count;
     let dt = cfg.plant.dt;
 
-    let mut tally = SessionTally::new(&cfg);
+    let mut tally = SessionTally::new(&cfg, mode == "realtime");
     let mut floor = Hist::new();
     let mut timing = Timing {
         mode: mode.clone(),
@@ -354,6 +354,7 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
         meta,
         ended: &ended,
         recording: contents.summary_json(&file),
+        faults: tally.faults.json(),
     });
     Ok(Loaded {
         count: m,

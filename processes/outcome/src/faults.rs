@@ -1,0 +1,305 @@
+//! Faults of a session as the sample streams show them, with what the payload and the cables
+//! did meanwhile:
+//! - **silent**: a service delivered no sample for more than [`SILENCE_NS`] of wall time
+//!   (realtime only: in lockstep a stalled process stalls the whole chain). Its publisher is
+//!   the faulty process; the detection latency is the time from its last sample to the first
+//!   held output of one of its readers.
+//! - **held**: a process's outputs carried `FLAG_STALE_INPUT` (it held on stale, missing or
+//!   invalid inputs) for consecutive samples, once every stream has delivered (start-up, when
+//!   the first samples are still on their way, is not a fault).
+//!
+//! Times: `from_s` is the simulated time of the plant state when the episode was noticed;
+//! durations and latencies are wall time (publish stamps). Deviation: the payload's largest
+//! distance (ground truth) from where it was when the episode began. At most [`MAX_FAULTS`]
+//! episodes are kept; the rest are counted.
+
+use acts_shm_types::{FLAG_STALE_INPUT, Header, MAX_UAVS, PlantState};
+use nalgebra::Vector3;
+use serde_json::{Value, json};
+
+/// A service silent for longer than this is a fault (10 periods of the 1 kHz loops).
+pub const SILENCE_NS: u64 = 10_000_000;
+/// Episodes kept in the report.
+pub const MAX_FAULTS: usize = 256;
+
+/// The sample streams, with their publishers and readers (topology order).
+const STREAMS: [(&str, &str, &[&str]); 4] = [
+    ("haptic_command", "haptic", &["generator"]),
+    ("reference", "generator", &["controller"]),
+    ("actuation", "controller", &["plant"]),
+    (
+        "plant_state",
+        "plant",
+        &["haptic", "generator", "controller"],
+    ),
+];
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Silent,
+    Held,
+}
+
+#[derive(Debug, Clone)]
+struct Episode {
+    kind: Kind,
+    process: &'static str,
+    from_s: f64,
+    start_ns: u64,
+    end_ns: Option<u64>,
+    detected_ns: Option<u64>,
+    origin: Vector3<f64>,
+    max_deviation: f64,
+    tension_min: f64,
+    tension_max: f64,
+}
+
+impl Episode {
+    fn json(&self, closed_at: u64) -> Value {
+        let end = self.end_ns.unwrap_or(closed_at);
+        json!({
+            "process": self.process,
+            "kind": match self.kind { Kind::Silent => "silent", Kind::Held => "held" },
+            "from_s": self.from_s,
+            "duration_ms": end.saturating_sub(self.start_ns) as f64 * 1e-6,
+            "detection_latency_ms": self.detected_ns.map(|d| d.saturating_sub(self.start_ns) as f64 * 1e-6),
+            "recovered": self.end_ns.is_some(),
+            "max_payload_deviation_m": self.max_deviation,
+            "tension_min_n": (self.tension_min <= self.tension_max).then_some(self.tension_min),
+            "tension_max_n": (self.tension_min <= self.tension_max).then_some(self.tension_max),
+        })
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct FaultTally {
+    realtime: bool,
+    last_ns: [Option<u64>; 4],
+    silent: [Option<usize>; 4],
+    held: [Option<usize>; 4],
+    episodes: Vec<Episode>,
+    dropped: u64,
+    payload: Vector3<f64>,
+    sim_time: f64,
+    last_ns_seen: u64,
+}
+
+fn stream_of(name: &str) -> Option<usize> {
+    STREAMS.iter().position(|s| s.0 == name)
+}
+
+impl FaultTally {
+    pub fn new(realtime: bool) -> Self {
+        Self {
+            realtime,
+            last_ns: [None; 4],
+            silent: [None; 4],
+            held: [None; 4],
+            episodes: Vec::new(),
+            dropped: 0,
+            payload: Vector3::zeros(),
+            sim_time: 0.0,
+            last_ns_seen: 0,
+        }
+    }
+
+    fn open(&mut self, kind: Kind, process: &'static str, start_ns: u64) -> Option<usize> {
+        if self.episodes.len() >= MAX_FAULTS {
+            self.dropped += 1;
+            return None;
+        }
+        self.episodes.push(Episode {
+            kind,
+            process,
+            from_s: self.sim_time,
+            start_ns,
+            end_ns: None,
+            detected_ns: None,
+            origin: self.payload,
+            max_deviation: 0.0,
+            tension_min: f64::INFINITY,
+            tension_max: f64::NEG_INFINITY,
+        });
+        Some(self.episodes.len() - 1)
+    }
+
+    /// A sample of stream `name` (its header as published).
+    pub fn on_sample(&mut self, name: &str, h: &Header) {
+        let Some(k) = stream_of(name) else { return };
+        let (_, publisher, _) = STREAMS[k];
+        self.last_ns_seen = self.last_ns_seen.max(h.publish_ns);
+        // A silence ends with the next sample.
+        if let Some(e) = self.silent[k].take() {
+            self.episodes[e].end_ns = Some(h.publish_ns);
+        }
+        self.last_ns[k] = Some(h.publish_ns);
+        // Start-up (some stream has not spoken yet) is not a fault.
+        let started = self.last_ns.iter().all(Option::is_some);
+        let held = started && h.flags & FLAG_STALE_INPUT != 0;
+        match (held, self.held[k]) {
+            (true, None) => {
+                self.held[k] = self.open(Kind::Held, publisher, h.publish_ns);
+                // The first held output of a reader detects its silent inputs.
+                for (j, s) in STREAMS.iter().enumerate() {
+                    if s.2.contains(&publisher)
+                        && let Some(e) = self.silent[j]
+                        && self.episodes[e].detected_ns.is_none()
+                    {
+                        self.episodes[e].detected_ns = Some(h.publish_ns);
+                    }
+                }
+            }
+            (false, Some(e)) => {
+                self.episodes[e].end_ns = Some(h.publish_ns);
+                self.held[k] = None;
+            }
+            _ => {}
+        }
+    }
+
+    /// A plant state: looks for silent streams and follows the payload and the cables.
+    pub fn on_state(&mut self, h: &Header, st: &PlantState) {
+        let m = (st.count as usize).min(MAX_UAVS);
+        self.payload = Vector3::from(st.truth.payload_position);
+        self.sim_time = st.time_s;
+        if self.realtime {
+            for k in 0..STREAMS.len() {
+                if let Some(last) = self.last_ns[k]
+                    && self.silent[k].is_none()
+                    && h.publish_ns.saturating_sub(last) > SILENCE_NS
+                {
+                    self.silent[k] = self.open(Kind::Silent, STREAMS[k].1, last);
+                    // A reader may have held before the silence counted as one.
+                    let readers = STREAMS[k].2;
+                    let first_hold = STREAMS
+                        .iter()
+                        .zip(&self.held)
+                        .filter(|(s, _)| readers.contains(&s.1))
+                        .filter_map(|(_, e)| e.map(|e| self.episodes[e].start_ns))
+                        .filter(|&t| t >= last)
+                        .min();
+                    if let Some(e) = self.silent[k] {
+                        self.episodes[e].detected_ns = first_hold;
+                    }
+                }
+            }
+        }
+        let tensions = &st.truth.tension[..m];
+        for e in self.episodes.iter_mut().filter(|e| e.end_ns.is_none()) {
+            e.max_deviation = e.max_deviation.max((self.payload - e.origin).norm());
+            for &t in tensions {
+                e.tension_min = e.tension_min.min(t);
+                e.tension_max = e.tension_max.max(t);
+            }
+        }
+    }
+
+    /// The report's `faults` section.
+    pub fn json(&self) -> Value {
+        json!({
+            "episodes": self.episodes.iter().map(|e| e.json(self.last_ns_seen)).collect::<Vec<_>>(),
+            "not_listed": self.dropped,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn header(publish_ms: u64, stale: bool) -> Header {
+        Header {
+            publish_ns: publish_ms * 1_000_000,
+            flags: if stale { FLAG_STALE_INPUT } else { 0 },
+            ..Default::default()
+        }
+    }
+
+    fn state(x: f64, t: f64) -> PlantState {
+        let mut s = PlantState {
+            count: 2,
+            ..Default::default()
+        };
+        s.truth.payload_position = [x, 0.0, 0.0];
+        s.truth.tension[..2].copy_from_slice(&[t, t + 1.0]);
+        s
+    }
+
+    /// The generator falls silent at 10 ms; the controller holds from 13 ms; both end at 60 ms.
+    #[test]
+    fn a_silent_generator_is_detected_by_the_controller_holding() {
+        let mut f = FaultTally::new(true);
+        f.on_sample("haptic_command", &header(9, false));
+        f.on_sample("plant_state", &header(9, false));
+        f.on_sample("reference", &header(10, false));
+        f.on_sample("actuation", &header(11, false));
+        for ms in 12..60 {
+            f.on_sample("haptic_command", &header(ms, false));
+            f.on_sample("plant_state", &header(ms, false));
+            f.on_sample("actuation", &header(ms, ms >= 13));
+            let x = if ms < 30 { 0.0 } else { 0.02 };
+            f.on_state(&header(ms, false), &state(x, 2.0));
+        }
+        f.on_sample("reference", &header(60, false));
+        f.on_sample("actuation", &header(61, false));
+        let j = f.json();
+        let e = &j["episodes"];
+        let silent = e
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["kind"] == "silent")
+            .unwrap();
+        assert_eq!(silent["process"], "generator");
+        assert_eq!(silent["duration_ms"], 50.0);
+        assert_eq!(silent["detection_latency_ms"], 3.0);
+        assert_eq!(silent["recovered"], true);
+        assert_eq!(silent["max_payload_deviation_m"], 0.02);
+        assert_eq!(silent["tension_min_n"], 2.0);
+        assert_eq!(silent["tension_max_n"], 3.0);
+        let held = e
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["kind"] == "held")
+            .unwrap();
+        assert_eq!(held["process"], "controller");
+        assert_eq!(held["duration_ms"], 48.0);
+    }
+
+    #[test]
+    fn lockstep_reports_holds_but_no_silences() {
+        let mut f = FaultTally::new(false);
+        for s in ["haptic_command", "actuation", "plant_state"] {
+            f.on_sample(s, &header(0, false));
+        }
+        f.on_sample("reference", &header(0, false));
+        f.on_state(&header(1000, false), &state(0.0, 2.0));
+        assert!(f.json()["episodes"].as_array().unwrap().is_empty());
+        f.on_sample("reference", &header(1001, true));
+        assert_eq!(f.json()["episodes"][0]["kind"], "held");
+    }
+
+    #[test]
+    fn holds_before_every_stream_spoke_are_start_up() {
+        let mut f = FaultTally::new(true);
+        f.on_sample("actuation", &header(0, true));
+        f.on_sample("actuation", &header(1, false));
+        assert!(f.json()["episodes"].as_array().unwrap().is_empty());
+    }
+
+    #[test]
+    fn episodes_are_bounded() {
+        let mut f = FaultTally::new(false);
+        for s in ["haptic_command", "actuation", "plant_state"] {
+            f.on_sample(s, &header(0, false));
+        }
+        for i in 0..(MAX_FAULTS as u64 + 10) {
+            f.on_sample("reference", &header(2 * i, true));
+            f.on_sample("reference", &header(2 * i + 1, false));
+        }
+        let j = f.json();
+        assert_eq!(j["episodes"].as_array().unwrap().len(), MAX_FAULTS);
+        assert_eq!(j["not_listed"], 10);
+    }
+}
