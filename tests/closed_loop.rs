@@ -177,7 +177,7 @@ fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
 }
 
 /// Starts a realtime hover session of `seconds`, stops `victim` (`kill -STOP`) for `stall`
-/// 2.5 s in, resumes it (`kill -CONT`) and returns the report.
+/// 2.5 s after it started, resumes it (`kill -CONT`) and returns the report.
 fn stalled_session(victim: &str, stall: Duration, seconds: u32) -> serde_json::Value {
     let session = format!("stall{victim}{}", std::process::id());
     let out = out_dir(&format!("stall_{victim}"));
@@ -199,17 +199,17 @@ fn stalled_session(victim: &str, stall: Duration, seconds: u32) -> serde_json::V
         .unwrap();
     let t0 = Instant::now();
     let pid = loop {
-        if let Some(pid) = find_pid(victim, &session)
-            && t0.elapsed() > Duration::from_millis(2500)
-        {
+        if let Some(pid) = find_pid(victim, &session) {
             break pid;
         }
         assert!(
-            t0.elapsed() < Duration::from_secs(120),
+            t0.elapsed() < Duration::from_secs(300),
             "session did not start"
         );
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(20));
     };
+    // 2.5 s into the session (launch.sh may have built the binaries first).
+    std::thread::sleep(Duration::from_millis(2500));
     // SAFETY: signals to a pid we just looked up.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
     std::thread::sleep(stall);

@@ -8,6 +8,7 @@
 pub mod data;
 mod error;
 pub mod evaluate;
+pub mod faults;
 mod figures;
 mod plot;
 

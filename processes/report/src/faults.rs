@@ -1,0 +1,181 @@
+//! The fault campaign's table (`scripts/faults.sh`): one row per injected fault, judged by the
+//! campaign's marks.
+//!
+//! Marks: the session completes; cable tensions stay within [`TENSION_MIN_N`, `TENSION_MAX_N`];
+//! no collision; while the victim is silent the payload stays within [`HOLD_M`] of where it
+//! was; in realtime a reader notices the silence within [`DETECT_MS`].
+
+use serde_json::Value;
+use std::fmt::Write;
+use std::path::Path;
+
+pub const TENSION_MIN_N: f64 = 0.1;
+pub const TENSION_MAX_N: f64 = 10.0;
+pub const HOLD_M: f64 = 0.05;
+pub const DETECT_MS: f64 = 20.0;
+
+/// One injected fault and what its session reported.
+#[derive(Debug, Clone, Default)]
+pub struct Row {
+    /// `victim kind amount`, e.g. `generator stop 0.5` (as the script wrote it).
+    pub case: String,
+    pub exit_ok: bool,
+    pub report: Option<Value>,
+    pub realtime: bool,
+}
+
+fn f(v: &Value) -> Option<f64> {
+    v.as_f64()
+}
+
+impl Row {
+    /// Reads `dir/case.txt`, `dir/exit` and `dir/report.json`.
+    pub fn from_dir(dir: &Path) -> Self {
+        let read = |n: &str| std::fs::read_to_string(dir.join(n)).unwrap_or_default();
+        let report: Option<Value> = serde_json::from_str(&read("report.json")).ok();
+        let realtime = report.as_ref().is_some_and(|r| r["mode"] == "realtime");
+        Self {
+            case: read("case.txt").trim().to_string(),
+            exit_ok: read("exit").trim() == "0",
+            report,
+            realtime,
+        }
+    }
+
+    fn victim(&self) -> &str {
+        self.case.split_whitespace().next().unwrap_or("")
+    }
+
+    /// The silence of the victim's output, if the report lists one.
+    fn silence(&self) -> Option<&Value> {
+        self.report.as_ref()?["faults"]["episodes"]
+            .as_array()?
+            .iter()
+            .find(|e| e["kind"] == "silent" && e["process"] == self.victim())
+    }
+
+    /// The marks this row missed (empty: pass).
+    pub fn missed(&self) -> Vec<String> {
+        let mut m = Vec::new();
+        let Some(r) = &self.report else {
+            return vec!["no report".into()];
+        };
+        if !self.exit_ok || r["ended"] != "completed" {
+            m.push(format!(
+                "session {} (exit {})",
+                r["ended"],
+                if self.exit_ok { "0" } else { "non-zero" }
+            ));
+        }
+        let o = &r["outcome"];
+        match (f(&o["tension_min_n"]), f(&o["tension_max_n"])) {
+            (Some(lo), Some(hi)) if lo >= TENSION_MIN_N && hi <= TENSION_MAX_N => {}
+            (lo, hi) => m.push(format!("tensions {lo:?}..{hi:?} N")),
+        }
+        if o["collisions"].as_u64().unwrap_or(0) > 0 {
+            m.push("collision".into());
+        }
+        if let Some(e) = self.silence() {
+            if f(&e["max_payload_deviation_m"]).is_none_or(|d| d >= HOLD_M) {
+                m.push(format!(
+                    "payload moved {} m while degraded",
+                    e["max_payload_deviation_m"]
+                ));
+            }
+            if self.realtime && f(&e["detection_latency_ms"]).is_none_or(|d| d > DETECT_MS) {
+                m.push(format!("detected after {} ms", e["detection_latency_ms"]));
+            }
+        }
+        m
+    }
+}
+
+/// The campaign's table and, below it, every missed mark.
+pub fn table(rows: &[Row]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{:<26} {:<10} {:>11} {:>12} {:>10} {:>13}  verdict",
+        "fault", "ended", "silent (ms)", "detect (ms)", "moved (m)", "tensions (N)"
+    );
+    let num = |v: Option<&Value>, k: &str, p: usize| {
+        v.and_then(|e| f(&e[k]))
+            .map_or("-".to_string(), |x| format!("{x:.p$}"))
+    };
+    for r in rows {
+        let e = r.silence();
+        let o = r.report.as_ref().map(|r| &r["outcome"]);
+        let ended = r.report.as_ref().map_or("-".to_string(), |r| {
+            r["ended"].as_str().unwrap_or("?").to_string()
+        });
+        let tensions = match o.map(|o| (f(&o["tension_min_n"]), f(&o["tension_max_n"]))) {
+            Some((Some(a), Some(b))) => format!("{a:.2}-{b:.2}"),
+            _ => "-".into(),
+        };
+        let verdict = if r.missed().is_empty() {
+            "pass"
+        } else {
+            "MISSED"
+        };
+        let _ = writeln!(
+            s,
+            "{:<26} {:<10} {:>11} {:>12} {:>10} {:>13}  {verdict}",
+            r.case,
+            ended,
+            num(e, "duration_ms", 0),
+            num(e, "detection_latency_ms", 1),
+            num(e, "max_payload_deviation_m", 3),
+            tensions
+        );
+    }
+    for r in rows {
+        for m in r.missed() {
+            let _ = writeln!(s, "  {}: {m}", r.case);
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    fn row(ended: &str, moved: f64, detect: f64, t: (f64, f64)) -> Row {
+        Row {
+            case: "controller stop 0.5".into(),
+            exit_ok: true,
+            realtime: true,
+            report: Some(json!({
+                "mode": "realtime",
+                "ended": ended,
+                "outcome": {"tension_min_n": t.0, "tension_max_n": t.1, "collisions": 0},
+                "faults": {"episodes": [
+                    {"kind": "held", "process": "plant", "max_payload_deviation_m": 1.0},
+                    {"kind": "silent", "process": "controller", "duration_ms": 500.0,
+                     "detection_latency_ms": detect, "max_payload_deviation_m": moved}
+                ]}
+            })),
+        }
+    }
+
+    #[test]
+    fn a_held_payload_passes() {
+        let r = row("completed", 0.014, 11.0, (2.6, 3.5));
+        assert!(r.missed().is_empty(), "{:?}", r.missed());
+        assert!(table(&[r]).contains("pass"));
+    }
+
+    #[test]
+    fn each_mark_is_judged() {
+        assert_eq!(row("completed", 0.2, 11.0, (2.6, 3.5)).missed().len(), 1);
+        assert_eq!(row("completed", 0.01, 25.0, (2.6, 3.5)).missed().len(), 1);
+        assert_eq!(row("completed", 0.01, 11.0, (0.0, 28.0)).missed().len(), 1);
+        assert_eq!(row("interrupted", 0.01, 11.0, (2.6, 3.5)).missed().len(), 1);
+        let none = Row {
+            case: "x".into(),
+            ..Default::default()
+        };
+        assert_eq!(none.missed(), ["no report"]);
+    }
+}

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# A fault campaign: stall each control process (kill -STOP, then -CONT) for 0.05 / 0.5 / 2 s,
+# one session per fault, and judge every session by the campaign's marks:
+#   scripts/faults.sh [--mode realtime|lockstep] [--config FILE] [--out DIR] [--seconds S]
+# Marks: the session completes, tensions within [0.1, 10] N, no collision, the payload within
+# 5 cm of where it was while the victim is silent, and (realtime) a reader notices within 20 ms.
+# Prints one table (acts-faults) and exits non-zero if any fault misses a mark. Each session
+# goes to DIR/<victim>-stop-<s>/ (report, logs, recording). DIR defaults to runs/faults-<time>.
+# Default: realtime hover, 8 s sessions, the stall 3 s in (~2 min for the nine faults).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
+mode=realtime config=config/hover.toml out="" seconds=8
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --mode) mode="${2:?--mode needs realtime or lockstep}"; shift 2
+      [[ $mode == lockstep || $mode == realtime ]] || { echo "faults.sh: --mode $mode: realtime or lockstep" >&2; exit 2; } ;;
+    --config) config="${2:?--config needs a file}"; shift 2 ;;
+    --out) out="${2:?--out needs a directory}"; shift 2 ;;
+    --seconds) seconds="${2:?--seconds needs a number}"; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "faults.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
+  esac
+done
+[[ -f $config ]] || { echo "faults.sh: no config file $config" >&2; exit 2; }
+out="${out:-runs/faults-$(date +%Y%m%d-%H%M%S)}"
+mkdir -p "$out"
+if ! cargo build --release --quiet --workspace --bins; then
+  echo "faults.sh: build failed" >&2
+  exit 1
+fi
+export ACTS_GIT_REV="${ACTS_GIT_REV:-$(git rev-parse --short HEAD 2>/dev/null || echo unknown)}"
+
+# Pid of acts-<name> in session <session>.
+pid_of() { pgrep -f "acts-$1 .*--session $2( |\$)" | head -n 1; }
+
+dirs=()
+for victim in haptic generator controller; do
+  for stall in 0.05 0.5 2; do
+    dir="$out/$victim-stop-$stall"
+    session="faults_${victim}_${stall//./_}_$$"
+    mkdir -p "$dir"
+    echo "$victim stop $stall" > "$dir/case.txt"
+    echo "[$victim stop $stall s] $dir"
+    target/release/acts-launch --config "$config" --mode "$mode" --duration "$seconds" \
+      --session "$session" --out "$dir" --quiet > "$dir/launch.txt" 2>&1 </dev/null &
+    launcher=$!
+    # Wait for the victim, then 3 s of the session.
+    pid=""
+    for _ in $(seq 1 600); do
+      pid=$(pid_of "$victim" "$session" || true)
+      [[ -n $pid ]] && break
+      sleep 0.1
+    done
+    if [[ -n $pid ]]; then
+      sleep 3
+      kill -STOP "$pid" 2>/dev/null || true
+      sleep "$stall"
+      kill -CONT "$pid" 2>/dev/null || true
+    else
+      echo "      $victim did not start; see $dir/logs/"
+    fi
+    status=0
+    wait "$launcher" || status=$?
+    echo "$status" > "$dir/exit"
+    dirs+=("$dir")
+  done
+done
+echo
+status=0
+target/release/acts-faults "${dirs[@]}" | tee "$out/faults.txt" || status=$?
+echo "table: $out/faults.txt"
+exit $status
