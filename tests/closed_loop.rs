@@ -244,9 +244,11 @@ fn a_stalled_generator_or_controller_holds_the_payload_and_the_session_goes_on()
         // The report names the fault: the victim's output fell silent for about the stall, a
         // reader noticed within 20 ms, and it recovered.
         let eps = r["faults"]["episodes"].as_array().expect("faults.episodes");
+        // The longest silence is the injected one (scheduling may add short ones).
         let e = eps
             .iter()
-            .find(|e| e["kind"] == "silent" && e["process"] == victim)
+            .filter(|e| e["kind"] == "silent" && e["process"] == victim)
+            .max_by(|a, b| num(a, "duration_ms").total_cmp(&num(b, "duration_ms")))
             .unwrap_or_else(|| panic!("no silent {victim} in {eps:?}"));
         let d = num(e, "duration_ms");
         assert!((300.0..3000.0).contains(&d), "{victim} silent for {d} ms");

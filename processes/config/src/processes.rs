@@ -24,8 +24,8 @@ pub struct Timing {
     pub period_us: f64,
     pub deadline_us: f64,
     /// Realtime: an input older than this is stale and the process holds (ms, at most
-    /// [`MAX_HOLD_MS`]). Used by the controller and the plant; the generator and the haptic
-    /// loop judge the operator command and the plant state by `haptic.stale_ms`.
+    /// [`MAX_HOLD_MS`]). Used by the generator, the controller and the plant; the haptic loop
+    /// fades its force on a plant state older than `haptic.stale_ms`.
     pub stale_ms: f64,
 }
 

@@ -50,7 +50,7 @@ impl Task for GeneratorTask {
         Ok(Self {
             generator: Generator::from_config(cfg)?,
             // A command older than this is not the operator's any more.
-            stale_ns: (cfg.haptic.stale_ms * 1e6) as u64,
+            stale_ns: (cfg.processes.generator.stale_ms * 1e6) as u64,
         })
     }
 

@@ -46,12 +46,17 @@ impl Row {
         self.case.split_whitespace().next().unwrap_or("")
     }
 
-    /// The silence of the victim's output, if the report lists one.
+    /// The longest silence of the victim's output (the injected one; scheduling can add
+    /// short ones), if the report lists any.
     fn silence(&self) -> Option<&Value> {
         self.report.as_ref()?["faults"]["episodes"]
             .as_array()?
             .iter()
-            .find(|e| e["kind"] == "silent" && e["process"] == self.victim())
+            .filter(|e| e["kind"] == "silent" && e["process"] == self.victim())
+            .max_by(|a, b| {
+                let d = |e: &Value| f(&e["duration_ms"]).unwrap_or(0.0);
+                d(a).total_cmp(&d(b))
+            })
     }
 
     /// The marks this row missed (empty: pass).
