@@ -258,3 +258,48 @@ fn a_stalled_generator_or_controller_holds_the_payload_and_the_session_goes_on()
         assert!(num(e, "max_payload_deviation_m") < 0.05);
     }
 }
+
+/// A launcher killed with SIGKILL cannot stop its children itself: the parent-death signal
+/// does, and every process of the session exits.
+#[test]
+fn a_killed_launcher_takes_its_children_with_it() {
+    let _g = serial();
+    let session = format!("orphans{}", std::process::id());
+    let out = out_dir("killed_launcher");
+    let mut child = std::process::Command::new(repo().join("scripts/launch.sh"))
+        .args(["--config", hover().to_str().unwrap(), "--mode", "lockstep"])
+        .args(["--duration", "600", "--quiet", "--session", &session])
+        .arg("--out")
+        .arg(&out)
+        .current_dir(repo())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while find_pid("haptic", &session).is_none() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "session did not start"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(1000));
+    // launch.sh execs acts-launch: the child's pid is the launcher's.
+    // SAFETY: a signal to our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
+    child.wait().unwrap();
+    let killed = Instant::now();
+    let names = ["monitor", "plant", "controller", "generator", "haptic"];
+    while names.iter().any(|n| find_pid(n, &session).is_some()) {
+        assert!(
+            killed.elapsed() < Duration::from_secs(10),
+            "still running 10 s after the launcher died: {:?}",
+            names
+                .iter()
+                .filter(|n| find_pid(n, &session).is_some())
+                .collect::<Vec<_>>()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

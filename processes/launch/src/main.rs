@@ -243,12 +243,21 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         // (recording, compression, reports) runs niced so that on a loaded machine it yields
         // the CPU to the real-time processes rather than competing with them.
         let niceness = if name == "monitor" { MONITOR_NICE } else { 0 };
-        // SAFETY: setpgid and setpriority in the child before exec only change its own
-        // process group and scheduling priority; no memory is shared or allocated.
+        // A launcher that dies (even by SIGKILL) takes its children with it: the kernel sends
+        // each SIGTERM, which their one shutdown path handles.
+        let launcher_pid = std::process::id() as libc::pid_t;
+        // SAFETY: setpgid, prctl(PR_SET_PDEATHSIG), getppid and setpriority in the child before
+        // exec only change its own process group, parent-death signal and priority; no memory
+        // is shared or allocated.
         unsafe {
             use std::os::unix::process::CommandExt;
             cmd.pre_exec(move || {
                 libc::setpgid(0, 0);
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                // The launcher died between fork and prctl: nothing would signal us.
+                if libc::getppid() != launcher_pid {
+                    libc::_exit(1);
+                }
                 if niceness != 0 {
                     libc::setpriority(libc::PRIO_PROCESS, 0, niceness);
                 }
