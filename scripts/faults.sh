@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # A fault campaign: stall each control process (kill -STOP, then -CONT) for 0.05 / 0.5 / 2 s,
-# one session per fault, and judge every session by the campaign's marks:
+# and kill it (SIGKILL: realtime restarts it, it rejoins), one session per fault, and judge
+# every session by the campaign's marks:
 #   scripts/faults.sh [--mode realtime|lockstep] [--config FILE] [--out DIR] [--seconds S]
 # Marks: the session completes, tensions within [0.1, 10] N, no collision, the payload within
 # 5 cm of where it was while the victim is silent, and (realtime) a reader notices within 20 ms.
 # Prints one table (acts-faults) and exits non-zero if any fault misses a mark. Each session
-# goes to DIR/<victim>-stop-<s>/ (report, logs, recording). DIR defaults to runs/faults-<time>.
-# Default: realtime hover, 8 s sessions, the stall 3 s in (~2 min for the nine faults).
+# goes to DIR/<victim>-stop-<s>/ or DIR/<victim>-kill/. DIR defaults to runs/faults-<time>.
+# Default: realtime hover, 8 s sessions, the fault 3 s in (~2 min for the twelve faults).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
 mode=realtime config=config/hover.toml out="" seconds=8
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -37,12 +38,14 @@ pid_of() { pgrep -f "acts-$1 .*--session $2( |\$)" | head -n 1; }
 
 dirs=()
 for victim in haptic generator controller; do
-  for stall in 0.05 0.5 2; do
-    dir="$out/$victim-stop-$stall"
-    session="faults_${victim}_${stall//./_}_$$"
+  for fault in 0.05 0.5 2 kill; do
+    if [[ $fault == kill ]]; then name="$victim-kill" case="$victim kill"
+    else name="$victim-stop-$fault" case="$victim stop $fault"; fi
+    dir="$out/$name"
+    session="faults_${name//[.-]/_}_$$"
     mkdir -p "$dir"
-    echo "$victim stop $stall" > "$dir/case.txt"
-    echo "[$victim stop $stall s] $dir"
+    echo "$case" > "$dir/case.txt"
+    echo "[$case] $dir"
     target/release/acts-launch --config "$config" --mode "$mode" --duration "$seconds" \
       --session "$session" --out "$dir" --quiet > "$dir/launch.txt" 2>&1 </dev/null &
     launcher=$!
@@ -55,9 +58,13 @@ for victim in haptic generator controller; do
     done
     if [[ -n $pid ]]; then
       sleep 3
-      kill -STOP "$pid" 2>/dev/null || true
-      sleep "$stall"
-      kill -CONT "$pid" 2>/dev/null || true
+      if [[ $fault == kill ]]; then
+        kill -KILL "$pid" 2>/dev/null || true
+      else
+        kill -STOP "$pid" 2>/dev/null || true
+        sleep "$fault"
+        kill -CONT "$pid" 2>/dev/null || true
+      fi
     else
       echo "      $victim did not start; see $dir/logs/"
     fi

@@ -179,8 +179,25 @@ fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
 /// Starts a realtime hover session of `seconds`, stops `victim` (`kill -STOP`) for `stall`
 /// 2.5 s after it started, resumes it (`kill -CONT`) and returns the report.
 fn stalled_session(victim: &str, stall: Duration, seconds: u32) -> serde_json::Value {
-    let session = format!("stall{victim}{}", std::process::id());
-    let out = out_dir(&format!("stall_{victim}"));
+    faulted_session("stop", victim, seconds, |pid| {
+        // SAFETY: signals to a pid we just looked up.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        std::thread::sleep(stall);
+        // SAFETY: as above.
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+    })
+}
+
+/// Starts a realtime hover session of `seconds`, runs `fault` on `victim`'s pid 2.5 s after it
+/// started, and returns the report once the session ended successfully.
+fn faulted_session(
+    label: &str,
+    victim: &str,
+    seconds: u32,
+    fault: impl FnOnce(i32),
+) -> serde_json::Value {
+    let session = format!("fault{label}{victim}{}", std::process::id());
+    let out = out_dir(&format!("fault_{label}_{victim}"));
     let child = std::process::Command::new(repo().join("scripts/launch.sh"))
         .args(["--config", hover().to_str().unwrap(), "--mode", "realtime"])
         .args([
@@ -210,15 +227,11 @@ fn stalled_session(victim: &str, stall: Duration, seconds: u32) -> serde_json::V
     };
     // 2.5 s into the session (launch.sh may have built the binaries first).
     std::thread::sleep(Duration::from_millis(2500));
-    // SAFETY: signals to a pid we just looked up.
-    unsafe { libc::kill(pid, libc::SIGSTOP) };
-    std::thread::sleep(stall);
-    // SAFETY: as above.
-    unsafe { libc::kill(pid, libc::SIGCONT) };
+    fault(pid);
     let o = child.wait_with_output().unwrap();
     assert!(
         o.status.success(),
-        "session failed after {victim} stalled: {}",
+        "session failed after the fault of {victim}: {}",
         String::from_utf8_lossy(&o.stderr)
     );
     report(&out)
@@ -302,4 +315,27 @@ fn a_killed_launcher_takes_its_children_with_it() {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// Realtime hover with the generator killed (SIGKILL): the launcher restarts it, it rejoins
+/// from the measured pose (no jump in the reference), and the session completes.
+#[test]
+fn a_killed_generator_is_restarted_and_rejoins_without_a_jump() {
+    let _g = serial();
+    let r = faulted_session("kill", "generator", 6, |pid| {
+        // SAFETY: a signal to a pid we just looked up.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+    });
+    assert_eq!(r["ended"], "completed");
+    let dev = num(&r, "outcome.max_position_error_m");
+    assert!(dev < 0.05, "payload {dev} m from its reference");
+    assert_tensions_in_bounds(&r);
+    let eps = r["faults"]["episodes"].as_array().expect("faults.episodes");
+    let e = eps
+        .iter()
+        .filter(|e| e["kind"] == "silent" && e["process"] == "generator")
+        .max_by(|a, b| num(a, "duration_ms").total_cmp(&num(b, "duration_ms")))
+        .unwrap_or_else(|| panic!("no silent generator in {eps:?}"));
+    assert_eq!(e["recovered"], true, "{e}");
+    assert!(num(e, "max_payload_deviation_m") < 0.05, "{e}");
 }

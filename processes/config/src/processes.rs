@@ -27,6 +27,11 @@ pub struct Timing {
     /// [`MAX_HOLD_MS`]). Used by the generator, the controller and the plant; the haptic loop
     /// fades its force on a plant state older than `haptic.stale_ms`.
     pub stale_ms: f64,
+    /// Realtime: the launcher restarts the process when it dies, and it rejoins the running
+    /// session. Unset: yes for haptic, generator and controller; the plant cannot (it is the
+    /// world: its death ends the session). See [`Processes::restarts`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restart: Option<bool>,
 }
 
 impl Default for Timing {
@@ -36,6 +41,7 @@ impl Default for Timing {
             deadline_us: 1000.0,
             // Ten periods of the 1 kHz chain.
             stale_ms: 10.0,
+            restart: None,
         }
     }
 }
@@ -63,6 +69,17 @@ impl Timing {
 }
 
 impl Processes {
+    /// Whether the launcher restarts process `name` when it dies (realtime).
+    pub fn restarts(&self, name: &str) -> bool {
+        let (t, default) = match name {
+            "haptic" => (&self.haptic, true),
+            "generator" => (&self.generator, true),
+            "controller" => (&self.controller, true),
+            _ => return false,
+        };
+        t.restart.unwrap_or(default)
+    }
+
     /// `plant_dt` (s): the plant publishes one state per step, so its period is the step.
     pub fn validate(&self, plant_dt: f64) -> Check {
         for (name, t) in [
@@ -72,6 +89,13 @@ impl Processes {
             ("plant", &self.plant),
         ] {
             t.validate(name)?;
+        }
+        if self.plant.restart == Some(true) {
+            return Err(invalid(
+                "processes.plant.restart",
+                true,
+                "the plant is the world: its death ends the session",
+            ));
         }
         let period = self.plant.period_us;
         if (period - plant_dt * 1e6).abs() > 1e-6 {
@@ -85,5 +109,25 @@ impl Processes {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn control_processes_restart_by_default_and_the_plant_cannot() {
+        let mut p = Processes::default();
+        for n in ["haptic", "generator", "controller"] {
+            assert!(p.restarts(n), "{n}");
+        }
+        assert!(!p.restarts("plant"));
+        p.generator.restart = Some(false);
+        assert!(!p.restarts("generator"));
+        assert!(p.validate(0.001).is_ok());
+        p.plant.restart = Some(true);
+        let e = p.validate(0.001).unwrap_err();
+        assert_eq!(e.field(), Some("processes.plant.restart"));
     }
 }

@@ -23,8 +23,9 @@ use acts_model::{
     MAX_CABLES, ModelError, ParamError, PayloadMotion, direction_from_angles, rotation_from_rpy,
     world_acceleration_from_rpy, world_rates_from_rpy_rates, wrench_matrix,
 };
-use acts_shm_types::{HapticCommand, Reference};
-use nalgebra::{Vector3, Vector6};
+use acts_model::{angles_from_direction, rpy_from_rotation};
+use acts_shm_types::{HapticCommand, Reference, SystemState};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector6};
 
 pub struct Generator {
     m: usize,
@@ -36,6 +37,8 @@ pub struct Generator {
     elevation: [ElevationShaper; MAX_CABLES],
     internal: InternalMotions,
     anchors: AnchorReferences,
+    /// Cable anchor in the UAV body frame (m): where a measured cable starts.
+    anchor_offset: Vector3<f64>,
     /// The last cycle's clearance of the reference configuration (diagnostics).
     pub clearance: Clearance,
 }
@@ -83,6 +86,9 @@ pub enum StepError {
     /// The anchor references (Eq. 2).
     #[error("anchor references: {0}")]
     Anchors(#[from] AnchorError),
+    /// A measured elevation the shaper refuses while joining a running session.
+    #[error("rejoin: {0}")]
+    Rejoin(ParamError),
 }
 
 fn param(stage: &'static str) -> impl Fn(ParamError) -> GeneratorError {
@@ -187,8 +193,36 @@ impl Generator {
             elevation,
             internal,
             anchors: AnchorReferences::default(),
+            anchor_offset: Vector3::from(cfg.system.uav.anchor_offset),
             clearance: Clearance::default(),
         })
+    }
+
+    /// Joins a running session (a restart): the reference starts where the measured system
+    /// is, at rest, instead of at the config's initial state, so the controller sees no jump.
+    /// Payload pose from `x`; each cable's direction N_ref from its measured attachment point
+    /// B_i = p + R P_b_i to its UAV's anchor; the shaped elevations of N_des from those
+    /// directions in the payload frame (within the elevation limits).
+    pub fn rejoin(&mut self, x: &SystemState) -> Result<(), StepError> {
+        let p = Vector3::from(x.payload_position);
+        let [w, i, j, k] = x.payload_orientation;
+        let r = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
+        let rm = r.to_rotation_matrix().into_inner();
+        self.position.reset(p);
+        self.attitude.reset(rpy_from_rotation(&rm));
+        let mut n = [Vector3::zeros(); MAX_CABLES];
+        for c in 0..self.m {
+            let [w, i, j, k] = x.uav_orientation[c];
+            let q = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
+            let anchor = Vector3::from(x.uav_position[c]) + q * self.anchor_offset;
+            n[c] = anchor - (p + rm * self.formation.pb[c]);
+            let (eta, _) = angles_from_direction(&(rm.transpose() * n[c]));
+            let e = &mut self.elevation[c];
+            let eta = eta.clamp(e.params().eta_min, e.params().eta_max);
+            e.reset(eta, 0.0).map_err(StepError::Rejoin)?;
+        }
+        self.internal.reset(&n[..self.m])?;
+        Ok(())
     }
 
     /// One cycle: the operator command in, the reference (with diagnostics) out.

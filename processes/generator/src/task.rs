@@ -21,6 +21,8 @@ pub enum GeneratorError {
 pub struct GeneratorTask {
     generator: Generator,
     stale_ns: u64,
+    /// Restarted into a running session: join from the first plant state.
+    rejoin: bool,
 }
 
 impl GeneratorTask {
@@ -28,8 +30,18 @@ impl GeneratorTask {
     fn advance(
         &mut self,
         cmd: &HapticCommand,
+        state: Option<&PlantState>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<GeneratorError>> {
+        if self.rejoin
+            && let Some(x) = state
+        {
+            self.generator
+                .rejoin(&x.measured)
+                .map_err(|e| Fault::Recoverable(GeneratorError::Step(e)))?;
+            self.rejoin = false;
+            tracing::info!(tick = out.tick, "rejoined the session at the measured pose");
+        }
         let mut next = out.sample;
         self.generator
             .step(cmd, &mut next)
@@ -51,6 +63,7 @@ impl Task for GeneratorTask {
             generator: Generator::from_config(cfg)?,
             // A command older than this is not the operator's any more.
             stale_ns: (cfg.processes.generator.stale_ms * 1e6) as u64,
+            rejoin: ctx.rejoin,
         })
     }
 
@@ -68,26 +81,26 @@ impl Task for GeneratorTask {
     fn step(
         &mut self,
         _: &Cycle,
-        (command, _): &Inputs<'_, Self>,
+        (command, state): &Inputs<'_, Self>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<Self::Error>> {
         let cmd = match command.get() {
             Some(c) if c.device_ok != 0 => *c,
             _ => HapticCommand::default(),
         };
-        self.advance(&cmd, out)
+        self.advance(&cmd, state.get(), out)
     }
 
     fn hold(
         &mut self,
         _: &Cycle,
-        _: &Inputs<'_, Self>,
+        (_, state): &Inputs<'_, Self>,
         out: &mut Out<Reference>,
         cause: HoldCause,
     ) -> Result<(), Fault<Self::Error>> {
         match cause {
             // No operator input: the payload is held where it is.
-            HoldCause::Inputs => self.advance(&HapticCommand::default(), out),
+            HoldCause::Inputs => self.advance(&HapticCommand::default(), state.get(), out),
             HoldCause::StepFailed => Ok(()),
         }
     }

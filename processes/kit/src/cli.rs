@@ -41,6 +41,10 @@ pub struct Args {
     /// Output directory (monitor only).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Started again by the launcher after a crash: join the running session from its latest
+    /// samples instead of the config's initial state.
+    #[arg(long)]
+    pub rejoin: bool,
 }
 
 impl Args {

@@ -75,6 +75,15 @@ impl Session {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| KitError::ipc("cannot create the iceoryx2 node", e))?;
+        // A crashed process of this session (one being restarted) left its node behind: remove
+        // it, so that its ports free their slots (one publisher per service).
+        let cleaned = node.try_cleanup_dead_nodes();
+        if cleaned.cleanups > 0 {
+            tracing::info!(
+                nodes = cleaned.cleanups,
+                "removed the resources of dead nodes"
+            );
+        }
         Ok(Self {
             node,
             mode,

@@ -192,6 +192,9 @@ pub struct Context<'a> {
     pub mode: Mode,
     /// Plant ticks in the session (duration / dt).
     pub ticks: u64,
+    /// The process was restarted into a running session (`--rejoin`): start from the latest
+    /// samples, not from the config's initial state.
+    pub rejoin: bool,
 }
 
 /// One process of the session, in the spirit of copper-rs's `CuTask`.
@@ -264,6 +267,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         config: &p.config,
         mode,
         ticks: p.session_ticks().max(1),
+        rejoin: p.args.rejoin,
     };
     let mut task = T::new(&ctx).map_err(|e| KitError::task(spec.name, e))?;
     let out_spec = spec.output.ok_or_else(|| {

@@ -102,6 +102,7 @@ fn args(session: &str, mode: Mode) -> Args {
         mode,
         duration: None,
         out: None,
+        rejoin: false,
     }
 }
 

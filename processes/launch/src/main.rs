@@ -10,6 +10,7 @@
 use acts_shm_types::topology;
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
@@ -17,6 +18,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+/// Restarts of one process in one session before its death ends the session (a crash loop).
+const MAX_RESTARTS: u32 = 10;
 /// Nice value of the monitor (not real-time).
 const MONITOR_NICE: i32 = 10;
 
@@ -145,6 +148,79 @@ fn main() -> ExitCode {
     }
 }
 
+/// What every process of the session is started with.
+struct Spawn<'a> {
+    bin_dir: &'a Path,
+    config: &'a Path,
+    session: &'a str,
+    mode: &'a str,
+    duration: f64,
+    start_unix: u64,
+    out: &'a Path,
+    logs: &'a Path,
+}
+
+impl Spawn<'_> {
+    /// Starts `acts-<name>`; `rejoin` after a crash (its log continues).
+    fn start(&self, name: &str, rejoin: bool) -> Result<Child, String> {
+        let log_path = self.logs.join(format!("{name}.log"));
+        let log = std::fs::File::options()
+            .create(true)
+            .append(rejoin)
+            .write(true)
+            .truncate(!rejoin)
+            .open(&log_path)
+            .map_err(|e| format!("log file for {name}: {e}"))?;
+        let mut cmd = Command::new(self.bin_dir.join(format!("acts-{name}")));
+        cmd.arg("--config")
+            .arg(self.config)
+            .arg("--session")
+            .arg(self.session)
+            .arg("--mode")
+            .arg(self.mode)
+            .arg("--duration")
+            .arg(self.duration.to_string())
+            .env("ACTS_START_UNIX_S", self.start_unix.to_string())
+            .stdin(Stdio::null())
+            .stderr(log);
+        if name == "monitor" {
+            cmd.arg("--out").arg(self.out).stdout(Stdio::piped());
+        } else {
+            cmd.stdout(Stdio::null());
+        }
+        // Children ignore the terminal's Ctrl-C: the launcher stops them in order. The monitor
+        // (recording, compression, reports) runs niced so that on a loaded machine it yields
+        // the CPU to the real-time processes rather than competing with them.
+        let niceness = if name == "monitor" { MONITOR_NICE } else { 0 };
+        // A launcher that dies (even by SIGKILL) takes its children with it: the kernel sends
+        // each SIGTERM, which their one shutdown path handles.
+        let launcher_pid = std::process::id() as libc::pid_t;
+        // SAFETY: setpgid, prctl(PR_SET_PDEATHSIG), getppid and setpriority in the child before
+        // exec only change its own process group, parent-death signal and priority; no memory
+        // is shared or allocated.
+        unsafe {
+            use std::os::unix::process::CommandExt;
+            cmd.pre_exec(move || {
+                libc::setpgid(0, 0);
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                // The launcher died between fork and prctl: nothing would signal us.
+                if libc::getppid() != launcher_pid {
+                    libc::_exit(1);
+                }
+                if niceness != 0 {
+                    libc::setpriority(libc::PRIO_PROCESS, 0, niceness);
+                }
+                Ok(())
+            });
+        }
+        if rejoin {
+            cmd.arg("--rejoin");
+        }
+        cmd.spawn()
+            .map_err(|e| format!("cannot start acts-{name}: {e}"))
+    }
+}
+
 fn run(mut args: Args) -> Result<ExitCode, String> {
     if let Some(rec) = args.replay.clone() {
         let out = args
@@ -219,54 +295,18 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     let mut procs: Vec<Proc> = Vec::new();
     let progress = Arc::new(AtomicU64::new(0));
     let mut reader = None;
+    let spawn = Spawn {
+        bin_dir: &bin_dir,
+        config: &args.config,
+        session: &session,
+        mode: &args.mode,
+        duration,
+        start_unix,
+        out: &out,
+        logs: &logs,
+    };
     for name in topology::launch_order() {
-        let log = std::fs::File::create(logs.join(format!("{name}.log")))
-            .map_err(|e| format!("log file for {name}: {e}"))?;
-        let mut cmd = Command::new(bin_dir.join(format!("acts-{name}")));
-        cmd.arg("--config")
-            .arg(&args.config)
-            .arg("--session")
-            .arg(&session)
-            .arg("--mode")
-            .arg(&args.mode)
-            .arg("--duration")
-            .arg(duration.to_string())
-            .env("ACTS_START_UNIX_S", start_unix.to_string())
-            .stdin(Stdio::null())
-            .stderr(log);
-        if name == "monitor" {
-            cmd.arg("--out").arg(&out).stdout(Stdio::piped());
-        } else {
-            cmd.stdout(Stdio::null());
-        }
-        // Children ignore the terminal's Ctrl-C: the launcher stops them in order. The monitor
-        // (recording, compression, reports) runs niced so that on a loaded machine it yields
-        // the CPU to the real-time processes rather than competing with them.
-        let niceness = if name == "monitor" { MONITOR_NICE } else { 0 };
-        // A launcher that dies (even by SIGKILL) takes its children with it: the kernel sends
-        // each SIGTERM, which their one shutdown path handles.
-        let launcher_pid = std::process::id() as libc::pid_t;
-        // SAFETY: setpgid, prctl(PR_SET_PDEATHSIG), getppid and setpriority in the child before
-        // exec only change its own process group, parent-death signal and priority; no memory
-        // is shared or allocated.
-        unsafe {
-            use std::os::unix::process::CommandExt;
-            cmd.pre_exec(move || {
-                libc::setpgid(0, 0);
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                // The launcher died between fork and prctl: nothing would signal us.
-                if libc::getppid() != launcher_pid {
-                    libc::_exit(1);
-                }
-                if niceness != 0 {
-                    libc::setpriority(libc::PRIO_PROCESS, 0, niceness);
-                }
-                Ok(())
-            });
-        }
-        let mut child = cmd
-            .spawn()
-            .map_err(|e| format!("cannot start acts-{name}: {e}"))?;
+        let mut child = spawn.start(name, false)?;
         if name == "monitor"
             && let Some(stdout) = child.stdout.take()
         {
@@ -303,9 +343,35 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     let mut failure: Option<String> = None;
     let mut interrupted = false;
     let mut last_progress = (0u64, Instant::now());
+    let mut restarts: BTreeMap<&str, u32> = BTreeMap::new();
     loop {
         for p in procs.iter_mut().filter(|p| p.done.is_none()) {
             if let Ok(Some(st)) = p.child.try_wait() {
+                // Realtime: a process whose policy allows it is started again and rejoins.
+                let policy = cfg.processes.restarts(p.name);
+                let n = restarts.entry(p.name).or_default();
+                if !st.success()
+                    && policy
+                    && args.mode == "realtime"
+                    && !interrupted
+                    && failure.is_none()
+                    && *n < MAX_RESTARTS
+                {
+                    *n += 1;
+                    bar.println(format!(
+                        "acts: process `{}` died ({}); restarting it ({} of {MAX_RESTARTS})",
+                        p.name,
+                        describe(&st),
+                        *n
+                    ));
+                    match spawn.start(p.name, true) {
+                        Ok(c) => {
+                            p.child = c;
+                            continue;
+                        }
+                        Err(e) => failure = Some(e),
+                    }
+                }
                 p.done = Some(st);
                 if !st.success() && failure.is_none() && !interrupted {
                     failure = Some(format!(
