@@ -3,16 +3,18 @@
 # and kill it (SIGKILL: realtime restarts it, it rejoins), one session per fault, and judge
 # every session by the campaign's marks:
 #   scripts/faults.sh [--mode realtime|lockstep] [--config FILE] [--out DIR] [--seconds S]
+#                     [--seed N]
 # Marks: the session completes, tensions within [0.1, 10] N, no collision, the payload within
-# 5 cm of where it was while the victim is silent, and (realtime) a reader notices within 20 ms.
+# 5 cm of where it was while the victim is silent, (realtime) a reader notices within 20 ms, and
+# the scenario's own marks pass. Each fault strikes at a time drawn (seeded) from [2, S - 3] s.
 # Prints one table (acts-faults) and exits non-zero if any fault misses a mark. Each session
 # goes to DIR/<victim>-stop-<s>/ or DIR/<victim>-kill/. DIR defaults to runs/faults-<time>.
-# Default: realtime hover, 8 s sessions, the fault 3 s in (~2 min for the twelve faults).
+# Default: realtime hover, 8 s sessions, seed 1 (~2 min for the twelve faults).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
-mode=realtime config=config/hover.toml out="" seconds=8
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
+mode=realtime config=config/hover.toml out="" seconds=8 seed=1
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --mode) mode="${2:?--mode needs realtime or lockstep}"; shift 2
@@ -20,11 +22,14 @@ while [[ $# -gt 0 ]]; do
     --config) config="${2:?--config needs a file}"; shift 2 ;;
     --out) out="${2:?--out needs a directory}"; shift 2 ;;
     --seconds) seconds="${2:?--seconds needs a number}"; shift 2 ;;
+    --seed) seed="${2:?--seed needs a number}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "faults.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
 done
 [[ -f $config ]] || { echo "faults.sh: no config file $config" >&2; exit 2; }
+[[ $seconds =~ ^[0-9]+$ && $seconds -ge 6 ]] || { echo "faults.sh: --seconds $seconds: a whole number, at least 6" >&2; exit 2; }
+RANDOM=$seed
 out="${out:-runs/faults-$(date +%Y%m%d-%H%M%S)}"
 mkdir -p "$out"
 if ! cargo build --release --quiet --workspace --bins; then
@@ -44,8 +49,11 @@ for victim in haptic generator controller; do
     dir="$out/$name"
     session="faults_${name//[.-]/_}_$$"
     mkdir -p "$dir"
+    # When it strikes: seconds after the victim started, in [2, S - 3) with 0.1 s steps.
+    at=$(( 20 + RANDOM % ((seconds - 5) * 10) ))
+    at="$((at / 10)).$((at % 10))"
     echo "$case" > "$dir/case.txt"
-    echo "[$case] $dir"
+    echo "[$case at $at s] $dir"
     target/release/acts-launch --config "$config" --mode "$mode" --duration "$seconds" \
       --session "$session" --out "$dir" --quiet > "$dir/launch.txt" 2>&1 </dev/null &
     launcher=$!
@@ -57,7 +65,7 @@ for victim in haptic generator controller; do
       sleep 0.1
     done
     if [[ -n $pid ]]; then
-      sleep 3
+      sleep "$at"
       if [[ $fault == kill ]]; then
         kill -KILL "$pid" 2>/dev/null || true
       else

@@ -3,7 +3,8 @@
 //!
 //! Marks: the session completes; cable tensions stay within [`TENSION_MIN_N`, `TENSION_MAX_N`];
 //! no collision; while the victim is silent the payload stays within [`HOLD_M`] of where it
-//! was; in realtime a reader notices the silence within [`DETECT_MS`].
+//! was; in realtime a reader notices the silence within [`DETECT_MS`]; and the scenario's own
+//! marks still pass (a translation still reaches its goal).
 
 use serde_json::Value;
 use std::fmt::Write;
@@ -79,6 +80,9 @@ impl Row {
         }
         if o["collisions"].as_u64().unwrap_or(0) > 0 {
             m.push("collision".into());
+        }
+        if o["verdict"] == "fail" {
+            m.push("the scenario's own marks".into());
         }
         if let Some(e) = self.silence() {
             if f(&e["max_payload_deviation_m"]).is_none_or(|d| d >= HOLD_M) {
@@ -177,6 +181,9 @@ mod tests {
         assert_eq!(row("completed", 0.01, 25.0, (2.6, 3.5)).missed().len(), 1);
         assert_eq!(row("completed", 0.01, 11.0, (0.0, 28.0)).missed().len(), 1);
         assert_eq!(row("interrupted", 0.01, 11.0, (2.6, 3.5)).missed().len(), 1);
+        let mut failed = row("completed", 0.01, 11.0, (2.6, 3.5));
+        failed.report.as_mut().unwrap()["outcome"]["verdict"] = "fail".into();
+        assert_eq!(failed.missed(), ["the scenario's own marks"]);
         let none = Row {
             case: "x".into(),
             ..Default::default()
