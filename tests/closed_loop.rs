@@ -128,16 +128,21 @@ fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
     for victim in ["controller", "plant", "monitor"] {
         let session = format!("killtest{victim}{}", std::process::id());
         let out = out_dir(&format!("kill_{victim}"));
-        let child = std::process::Command::new(repo().join("scripts/launch.sh"))
-            .args(["--config", hover().to_str().unwrap(), "--mode", "lockstep"])
-            .args(["--duration", "600", "--quiet", "--session", &session])
-            .arg("--out")
-            .arg(&out)
-            .current_dir(repo())
-            .stdout(std::process::Stdio::piped())
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
+        let child = spawn_launch(
+            &[
+                "--config",
+                hover().to_str().unwrap(),
+                "--mode",
+                "lockstep",
+                "--duration",
+                "600",
+                "--quiet",
+                "--session",
+                &session,
+            ],
+            &out,
+            true,
+        );
         // Wait until the session runs, then kill one process.
         let t0 = Instant::now();
         let pid = loop {
@@ -198,22 +203,21 @@ fn faulted_session(
 ) -> serde_json::Value {
     let session = format!("fault{label}{victim}{}", std::process::id());
     let out = out_dir(&format!("fault_{label}_{victim}"));
-    let child = std::process::Command::new(repo().join("scripts/launch.sh"))
-        .args(["--config", hover().to_str().unwrap(), "--mode", "realtime"])
-        .args([
+    let child = spawn_launch(
+        &[
+            "--config",
+            hover().to_str().unwrap(),
+            "--mode",
+            "realtime",
             "--duration",
             &seconds.to_string(),
             "--quiet",
             "--session",
             &session,
-        ])
-        .arg("--out")
-        .arg(&out)
-        .current_dir(repo())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+        &out,
+        true,
+    );
     let t0 = Instant::now();
     let pid = loop {
         if let Some(pid) = find_pid(victim, &session) {
@@ -279,16 +283,21 @@ fn a_killed_launcher_takes_its_children_with_it() {
     let _g = serial();
     let session = format!("orphans{}", std::process::id());
     let out = out_dir("killed_launcher");
-    let mut child = std::process::Command::new(repo().join("scripts/launch.sh"))
-        .args(["--config", hover().to_str().unwrap(), "--mode", "lockstep"])
-        .args(["--duration", "600", "--quiet", "--session", &session])
-        .arg("--out")
-        .arg(&out)
-        .current_dir(repo())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_launch(
+        &[
+            "--config",
+            hover().to_str().unwrap(),
+            "--mode",
+            "lockstep",
+            "--duration",
+            "600",
+            "--quiet",
+            "--session",
+            &session,
+        ],
+        &out,
+        false,
+    );
     let t0 = Instant::now();
     while find_pid("haptic", &session).is_none() {
         assert!(

@@ -40,6 +40,27 @@ pub fn config_variant(
     p
 }
 
+/// Starts `scripts/launch.sh` with `args` and `--out out`, as a user would, without waiting.
+/// `piped`: capture stdout and stderr (for `wait_with_output`); otherwise discard them.
+pub fn spawn_launch(args: &[&str], out: &Path, piped: bool) -> std::process::Child {
+    let io = || {
+        if piped {
+            std::process::Stdio::piped()
+        } else {
+            std::process::Stdio::null()
+        }
+    };
+    Command::new(repo().join("scripts/launch.sh"))
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .current_dir(repo())
+        .stdout(io())
+        .stderr(io())
+        .spawn()
+        .expect("start scripts/launch.sh")
+}
+
 pub fn launch(args: &[&str]) -> Output {
     Command::new(repo().join("scripts/launch.sh"))
         .args(args)

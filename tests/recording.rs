@@ -216,16 +216,21 @@ fn sigkill_of_the_monitor_leaves_a_readable_recording() {
     let session = format!("reckill{}", std::process::id());
     let out = out_dir("recording_kill");
     let file = out.join(recording::FILE_NAME);
-    let mut child = Command::new(repo().join("scripts/launch.sh"))
-        .args(["--config", hover().to_str().unwrap(), "--mode", "lockstep"])
-        .args(["--duration", "600", "--quiet", "--session", &session])
-        .arg("--out")
-        .arg(&out)
-        .current_dir(repo())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_launch(
+        &[
+            "--config",
+            hover().to_str().unwrap(),
+            "--mode",
+            "lockstep",
+            "--duration",
+            "600",
+            "--quiet",
+            "--session",
+            &session,
+        ],
+        &out,
+        false,
+    );
     // Several chunks on disk (1 MiB of samples each), then SIGKILL mid-session.
     let t0 = Instant::now();
     let pid = loop {
@@ -282,16 +287,19 @@ fn ctrl_c_closes_the_recording() {
     let out = out_dir("recording_ctrl_c");
     let file = out.join(recording::FILE_NAME);
     // launch.sh execs acts-launch: the child's pid is the launcher's.
-    let mut child = Command::new(repo().join("scripts/launch.sh"))
-        .args(["--config", hover().to_str().unwrap(), "--mode", "lockstep"])
-        .args(["--duration", "600", "--quiet"])
-        .arg("--out")
-        .arg(&out)
-        .current_dir(repo())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_launch(
+        &[
+            "--config",
+            hover().to_str().unwrap(),
+            "--mode",
+            "lockstep",
+            "--duration",
+            "600",
+            "--quiet",
+        ],
+        &out,
+        false,
+    );
     let t0 = Instant::now();
     while std::fs::metadata(&file).map_or(0, |m| m.len()) < 2 << 20 {
         assert!(
@@ -336,16 +344,19 @@ fn live_view_serves_the_scene_and_recording_can_be_off() {
         c.monitor.live_port = Some(port);
     });
     let out = out_dir("live");
-    let mut child = Command::new(repo().join("scripts/launch.sh"))
-        .args(["--config", cfg.to_str().unwrap(), "--mode", "lockstep"])
-        .args(["--duration", "30", "--quiet"])
-        .arg("--out")
-        .arg(&out)
-        .current_dir(repo())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_launch(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--mode",
+            "lockstep",
+            "--duration",
+            "30",
+            "--quiet",
+        ],
+        &out,
+        false,
+    );
     let url = format!("ws://127.0.0.1:{port}");
     let t0 = Instant::now();
     let mut ws = loop {
