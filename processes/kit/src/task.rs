@@ -344,6 +344,10 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
             .unwrap_or(0);
         out.end = c.end;
         let fresh = T::Inputs::all_fresh(&latest);
+        // A first cycle run before any input can exist (the plant's initial state) holds by
+        // design: it is start-up, not a stale input.
+        let start_up = spec.kick_first && c.index == 0;
+        let held = !(fresh || start_up);
         let mut step_error = false;
         let r = if fresh {
             match task.step(&c, &latest, &mut out) {
@@ -381,7 +385,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
             Origin::Starts => None,
             Origin::From(i) => ports[i].header(),
         };
-        let mut h = lp.header(&c, out.tick, origin.as_ref(), !fresh || step_error);
+        let mut h = lp.header(&c, out.tick, origin.as_ref(), held || step_error);
         if spec.origin == Origin::Starts {
             h.origin_ns = u64::MAX; // stamped at publish: this sample starts a chain
         }
@@ -392,7 +396,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         if let Err(e) = output.publish(h, |s| *s = sample) {
             break Err(e);
         }
-        lp.finish(&c, Outcome::new(!fresh, step_error));
+        lp.finish(&c, Outcome::new(held, step_error));
         if out.end {
             break Ok(());
         }
