@@ -128,21 +128,7 @@ fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
     for victim in ["controller", "plant", "monitor"] {
         let session = format!("killtest{victim}{}", std::process::id());
         let out = out_dir(&format!("kill_{victim}"));
-        let child = spawn_launch(
-            &[
-                "--config",
-                hover().to_str().unwrap(),
-                "--mode",
-                "lockstep",
-                "--duration",
-                "600",
-                "--quiet",
-                "--session",
-                &session,
-            ],
-            &out,
-            true,
-        );
+        let child = spawn_long_hover(Some(&session), &out, true);
         // Wait until the session runs, then kill one process.
         let t0 = Instant::now();
         let pid = loop {
@@ -218,17 +204,7 @@ fn faulted_session(
         &out,
         true,
     );
-    let t0 = Instant::now();
-    let pid = loop {
-        if let Some(pid) = find_pid(victim, &session) {
-            break pid;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(300),
-            "session did not start"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let pid = wait_for_pid(victim, &session, Duration::from_secs(300));
     // 2.5 s into the session (launch.sh may have built the binaries first).
     std::thread::sleep(Duration::from_millis(2500));
     fault(pid);
@@ -283,29 +259,8 @@ fn a_killed_launcher_takes_its_children_with_it() {
     let _g = serial();
     let session = format!("orphans{}", std::process::id());
     let out = out_dir("killed_launcher");
-    let mut child = spawn_launch(
-        &[
-            "--config",
-            hover().to_str().unwrap(),
-            "--mode",
-            "lockstep",
-            "--duration",
-            "600",
-            "--quiet",
-            "--session",
-            &session,
-        ],
-        &out,
-        false,
-    );
-    let t0 = Instant::now();
-    while find_pid("haptic", &session).is_none() {
-        assert!(
-            t0.elapsed() < Duration::from_secs(300),
-            "session did not start"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut child = spawn_long_hover(Some(&session), &out, false);
+    wait_for_pid("haptic", &session, Duration::from_secs(300));
     std::thread::sleep(Duration::from_millis(1000));
     // launch.sh execs acts-launch: the child's pid is the launcher's.
     // SAFETY: a signal to our own child.

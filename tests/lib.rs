@@ -61,6 +61,39 @@ pub fn spawn_launch(args: &[&str], out: &Path, piped: bool) -> std::process::Chi
         .expect("start scripts/launch.sh")
 }
 
+/// A 600 s lockstep hover, for tests that interrupt it (`session`: its id, or the launcher's).
+pub fn spawn_long_hover(session: Option<&str>, out: &Path, piped: bool) -> std::process::Child {
+    let config = repo().join("config/hover.toml");
+    let mut args = vec![
+        "--config",
+        config.to_str().expect("repo path is UTF-8"),
+        "--mode",
+        "lockstep",
+        "--duration",
+        "600",
+        "--quiet",
+    ];
+    if let Some(s) = session {
+        args.extend(["--session", s]);
+    }
+    spawn_launch(&args, out, piped)
+}
+
+/// Waits (up to `timeout`) for `acts-<name>` of `session` to run; its pid.
+pub fn wait_for_pid(name: &str, session: &str, timeout: std::time::Duration) -> i32 {
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(pid) = find_pid(name, session) {
+            return pid;
+        }
+        assert!(
+            t0.elapsed() < timeout,
+            "acts-{name} of {session} did not start"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
 pub fn launch(args: &[&str]) -> Output {
     Command::new(repo().join("scripts/launch.sh"))
         .args(args)

@@ -216,21 +216,7 @@ fn sigkill_of_the_monitor_leaves_a_readable_recording() {
     let session = format!("reckill{}", std::process::id());
     let out = out_dir("recording_kill");
     let file = out.join(recording::FILE_NAME);
-    let mut child = spawn_launch(
-        &[
-            "--config",
-            hover().to_str().unwrap(),
-            "--mode",
-            "lockstep",
-            "--duration",
-            "600",
-            "--quiet",
-            "--session",
-            &session,
-        ],
-        &out,
-        false,
-    );
+    let mut child = spawn_long_hover(Some(&session), &out, false);
     // Several chunks on disk (1 MiB of samples each), then SIGKILL mid-session.
     let t0 = Instant::now();
     let pid = loop {
@@ -287,19 +273,7 @@ fn ctrl_c_closes_the_recording() {
     let out = out_dir("recording_ctrl_c");
     let file = out.join(recording::FILE_NAME);
     // launch.sh execs acts-launch: the child's pid is the launcher's.
-    let mut child = spawn_launch(
-        &[
-            "--config",
-            hover().to_str().unwrap(),
-            "--mode",
-            "lockstep",
-            "--duration",
-            "600",
-            "--quiet",
-        ],
-        &out,
-        false,
-    );
+    let mut child = spawn_long_hover(None, &out, false);
     let t0 = Instant::now();
     while std::fs::metadata(&file).map_or(0, |m| m.len()) < 2 << 20 {
         assert!(
