@@ -448,6 +448,12 @@ mod tests {
             assert_eq!(e.field(), Some(f));
             assert_eq!(e.value(), Some("1000.5"));
         }
+        for v in ["0.0", "-1.0", "10.5", "nan"] {
+            assert_eq!(
+                field_of(&format!("[plant]\nhold_deceleration = {v}\n")),
+                "plant.hold_deceleration"
+            );
+        }
 
         let steps = "[[haptic.script]]\nt = 1.0\n".repeat(MAX_SCRIPT_STEPS);
         Config::parse(&steps).unwrap();

@@ -39,7 +39,15 @@ pub struct Plant {
     /// at most [`MAX_HOLD_MS`]); until then they keep the last valid actuation.
     pub hold_ms: f64,
     pub failsafe: Failsafe,
+    /// How hard the on-board hold brakes the UAVs to a stop (m/s^2, at most
+    /// [`MAX_HOLD_DECELERATION`]): the default is the payload's shaping bound
+    /// (`limits.acceleration_max`), so the fleet never stops the payload harder than the
+    /// system is built for.
+    pub hold_deceleration: f64,
 }
+
+/// Hardest on-board braking (m/s^2): a multirotor's own limit is a few m/s^2.
+pub const MAX_HOLD_DECELERATION: f64 = 10.0;
 
 impl Default for Plant {
     fn default() -> Self {
@@ -50,6 +58,7 @@ impl Default for Plant {
             noise: Noise::default(),
             hold_ms: 50.0,
             failsafe: Failsafe::PositionHold,
+            hold_deceleration: 0.5,
         }
     }
 }
@@ -102,7 +111,13 @@ impl Plant {
             MAX_SOLVER_ITERATIONS,
         )?;
         self.noise.validate()?;
-        positive_at_most("plant.hold_ms", self.hold_ms, MAX_HOLD_MS, " ms")
+        positive_at_most("plant.hold_ms", self.hold_ms, MAX_HOLD_MS, " ms")?;
+        positive_at_most(
+            "plant.hold_deceleration",
+            self.hold_deceleration,
+            MAX_HOLD_DECELERATION,
+            " m/s^2",
+        )
     }
 }
 

@@ -2,13 +2,15 @@
 //!
 //! Safe states:
 //! - references stale or invalid, plant state fresh: the controller keeps controlling, closed
-//!   loop, toward the last valid reference's pose and anchors at rest (zero velocity and
-//!   acceleration). In realtime the plant state paces it while references are silent (the
-//!   topology's fallback). When references return they are used as they come: a stalled
-//!   generator resumes from where its reference stood, so there is no jump.
+//!   loop, toward the last valid reference brought to rest within the shaping's acceleration
+//!   bounds ([`BrakingReference`]), timed by the plant ticks since that reference. In realtime
+//!   the plant state paces it while references are silent (the topology's fallback). When
+//!   references return they are used as they come: the generator rejoins from the measured
+//!   system after a gap, so there is no jump.
 //! - plant state stale (realtime), or a step failed: the last good actuation is held for
 //!   `controller.hold_ms`, then every UAV hovers level ([`ClosedLoop::safe_state`]).
 
+use crate::brake::BrakingReference;
 use crate::closed_loop::{ClosedLoop, StepError};
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task};
 use acts_kit::{Cycle, Input};
@@ -33,20 +35,13 @@ pub struct ControllerTask {
     stale_ns: u64,
     /// Wake time of the last cycle whose step succeeded.
     last_ok_ns: Option<u64>,
-    /// The last valid reference brought to rest: what a hold tracks.
-    held: Option<Reference>,
-}
-
-/// `r` at rest: the same pose and anchors, every velocity and acceleration zero.
-fn at_rest(r: &Reference) -> Reference {
-    let mut h = *r;
-    h.velocity = [0.0; 3];
-    h.angular_velocity = [0.0; 3];
-    h.acceleration = [0.0; 3];
-    h.angular_acceleration = [0.0; 3];
-    h.anchor_velocity = [[0.0; 3]; acts_shm_types::MAX_UAVS];
-    h.anchor_acceleration = [[0.0; 3]; acts_shm_types::MAX_UAVS];
-    h
+    /// The last valid reference, braking: what a hold tracks, and the plant tick it was for.
+    held: Option<(BrakingReference, u64)>,
+    /// Acceleration bounds of the braking (the shaping's, `limits`).
+    a_max: f64,
+    alpha_max: f64,
+    /// Plant step (s): converts ticks to time.
+    dt: f64,
 }
 
 impl ControllerTask {
@@ -85,6 +80,9 @@ impl Task for ControllerTask {
             stale_ns: (cfg.processes.controller.stale_ms * 1e6) as u64,
             last_ok_ns: None,
             held: None,
+            a_max: cfg.limits.acceleration_max,
+            alpha_max: cfg.limits.angular_acceleration_max,
+            dt: cfg.plant.dt,
         })
     }
 
@@ -112,12 +110,18 @@ impl Task for ControllerTask {
         out: &mut Out<Actuation>,
         cause: HoldCause,
     ) -> Result<(), Fault<Self::Error>> {
-        // A usable state and a reference seen before: hold its pose, closed loop.
+        // A usable state and a reference seen before: brake it to rest, closed loop.
         if cause == HoldCause::Inputs
             && let Some(x) = state.fresh()
             && let Some(r) = reference.get()
         {
-            let held = *self.held.get_or_insert_with(|| at_rest(r));
+            let r_tick = reference.header.map_or(0, |h| h.tick);
+            let (a_max, alpha_max) = (self.a_max, self.alpha_max);
+            let (brake, from_tick) = *self
+                .held
+                .get_or_insert_with(|| (BrakingReference::engage(r, a_max, alpha_max), r_tick));
+            let x_tick = state.header.map_or(from_tick, |h| h.tick);
+            let held = brake.reference_at(x_tick.saturating_sub(from_tick) as f64 * self.dt);
             return self.control(c, &held, x, out);
         }
         // The last good actuation, then the safe state.

@@ -23,7 +23,7 @@ use acts_model::{
     MAX_CABLES, ModelError, ParamError, PayloadMotion, direction_from_angles, rotation_from_rpy,
     world_acceleration_from_rpy, world_rates_from_rpy_rates, wrench_matrix,
 };
-use acts_model::{angles_from_direction, rpy_from_rotation};
+use acts_model::{angles_from_direction, rpy_from_rotation, rpy_rates_from_world_rates};
 use acts_shm_types::{HapticCommand, Reference, SystemState};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector6};
 
@@ -198,18 +198,24 @@ impl Generator {
         })
     }
 
-    /// Joins a running session (a restart): the reference starts where the measured system
-    /// is, at rest, instead of at the config's initial state, so the controller sees no jump.
-    /// Payload pose from `x`; each cable's direction N_ref from its measured attachment point
-    /// B_i = p + R P_b_i to its UAV's anchor; the shaped elevations of N_des from those
-    /// directions in the payload frame (within the elevation limits).
+    /// Joins a running session (a restart, or after its references went unused): the
+    /// reference starts where the measured system is and moves as it moves, instead of at the
+    /// config's initial state or where the reference stood, so the controller sees no jump in
+    /// pose or velocity; the shaping then brakes or follows the operator within its limits.
+    /// Payload pose and rates from `x`; each cable's direction N_ref from its measured
+    /// attachment point B_i = p + R P_b_i to its UAV's anchor; the shaped elevations of N_des
+    /// from those directions in the payload frame (within the elevation limits), at rest.
     pub fn rejoin(&mut self, x: &SystemState) -> Result<(), StepError> {
         let p = Vector3::from(x.payload_position);
         let [w, i, j, k] = x.payload_orientation;
         let r = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
         let rm = r.to_rotation_matrix().into_inner();
-        self.position.reset(p);
-        self.attitude.reset(rpy_from_rotation(&rm));
+        let rpy = rpy_from_rotation(&rm);
+        self.position.reset(p, Vector3::from(x.payload_velocity));
+        let omega = Vector3::from(x.payload_angular_velocity);
+        // At the roll-pitch-yaw singularity (pitch +-90 deg) there are no rates: at rest.
+        let rpy_rate = rpy_rates_from_world_rates(&rpy, &omega).unwrap_or_else(Vector3::zeros);
+        self.attitude.reset(rpy, rpy_rate);
         let mut n = [Vector3::zeros(); MAX_CABLES];
         for c in 0..self.m {
             let [w, i, j, k] = x.uav_orientation[c];
@@ -374,6 +380,42 @@ mod tests {
         }
         assert_eq!(a.diag.dib_active_trn, 0);
         assert_eq!(a.diag.dib_ratio_trn, 1.0);
+    }
+
+    #[test]
+    fn a_rejoin_continues_the_measured_motion_then_brakes_within_the_bounds() {
+        // The vehicles cruise at 0.8 m/s along y, 2 m from where the reference stood: the
+        // rejoined reference starts there, at that velocity, and with no input brakes at the
+        // shaping bound to rest.
+        let cfg = Config::default();
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let mut r = Reference::default();
+        g.step(&cmd([0.0; 3]), &mut r).unwrap();
+        let mut x = SystemState {
+            payload_position: [r.position[0], r.position[1] + 2.0, r.position[2]],
+            payload_orientation: [1.0, 0.0, 0.0, 0.0],
+            payload_velocity: [0.0, 0.8, 0.0],
+            ..Default::default()
+        };
+        for i in 0..8 {
+            x.uav_position[i] = [r.anchor[i][0], r.anchor[i][1] + 2.0, r.anchor[i][2]];
+            x.uav_orientation[i] = [1.0, 0.0, 0.0, 0.0];
+        }
+        g.rejoin(&x).unwrap();
+        g.step(&cmd([0.0; 3]), &mut r).unwrap();
+        assert!((r.position[1] - x.payload_position[1]).abs() < 1e-9);
+        assert!((r.velocity[1] - 0.8).abs() < 1e-3, "{:?}", r.velocity);
+        let mut last = r.velocity[1];
+        for _ in 0..4000 {
+            g.step(&cmd([0.0; 3]), &mut r).unwrap();
+            let dv = last - r.velocity[1];
+            assert!(dv >= -1e-12 && dv <= cfg.limits.acceleration_max * 1e-3 + 1e-9);
+            last = r.velocity[1];
+        }
+        assert!(last.abs() < 1e-3, "still moving at {last} m/s");
+        // Braking from 0.8 m/s at 0.5 m/s^2 takes at least 0.64 m.
+        let travelled = r.position[1] - x.payload_position[1];
+        assert!(travelled > 0.64 && travelled < 1.5, "{travelled} m");
     }
 
     #[test]

@@ -242,13 +242,20 @@ impl ReferenceShaper {
         &self.params
     }
 
-    /// Restarts at rest at `x` (ignored if not finite).
-    pub fn reset(&mut self, x: Vector3<f64>) {
+    /// Restarts at `x` moving at `v` (the rate clamped to `V`; a non-finite `x` keeps the
+    /// current one, a non-finite `v` restarts at rest). The low-pass starts in steady state at
+    /// `v`, so the next steps continue the motion and then follow the input within `A`: a
+    /// rejoin at the measured velocity brakes as the shaping would, with no velocity jump.
+    pub fn reset(&mut self, x: Vector3<f64>, v: Vector3<f64>) {
         if x.iter().all(|c| c.is_finite()) {
             self.x = x;
         }
-        self.v = Vector3::zeros();
-        self.lp.reset(Vector3::zeros());
+        self.v = if v.iter().all(|c| c.is_finite()) {
+            clamp_norm(v, self.params.v_max)
+        } else {
+            Vector3::zeros()
+        };
+        self.lp.reset(self.v);
     }
 
     /// Current reference `x`.

@@ -3,12 +3,21 @@
 //! Safe state: a stale or invalid operator command (or one the device flagged as not valid)
 //! counts as no input, so the generator keeps shaping toward a held payload; a failed step
 //! republishes the last good reference.
+//!
+//! Rejoin: whenever the controller has not been using our references, the reference restarts
+//! from the measured system, pose and velocity ([`Generator::rejoin`]), so that the references
+//! it gets again continue what the vehicles do instead of jumping back to where ours stood:
+//! - after a restart (`--rejoin`);
+//! - realtime: after a gap between our cycles longer than the controller's stale limit (we
+//!   were stopped; the controller braked to a hold on its own);
+//! - while the plant reports its actuation stale (the controller stopped; the vehicles' own
+//!   on-board hold flies them), every cycle.
 
 use crate::generator::Generator;
-use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task};
-use acts_kit::{Cycle, Input};
+use acts_kit::task::{Context, Fault, HoldCause, Inputs, Latest, Out, Task};
+use acts_kit::{Cycle, Input, Mode};
 use acts_shm_types::topology::{self, ProcessSpec};
-use acts_shm_types::{HapticCommand, PlantState, Reference};
+use acts_shm_types::{FLAG_STALE_INPUT, HapticCommand, PlantState, Reference};
 
 #[derive(Debug, thiserror::Error)]
 pub enum GeneratorError {
@@ -23,25 +32,75 @@ pub struct GeneratorTask {
     stale_ns: u64,
     /// Restarted into a running session: join from the first plant state.
     rejoin: bool,
+    /// Realtime: a gap between cycles longer than this (the controller's stale limit) means
+    /// our references went unused. None in lockstep, where wall-time gaps mean nothing.
+    unused_after_ns: Option<u64>,
+    last_wake_ns: Option<u64>,
+    /// The last cycle rejoined because the plant held (logged once per episode).
+    following_hold: bool,
+}
+
+/// Why this cycle rejoins, if it does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rejoin {
+    Restart,
+    Gap,
+    PlantHold,
 }
 
 impl GeneratorTask {
+    fn rejoin_cause(&mut self, c: &Cycle, state: &Latest<'_, PlantState>) -> Option<Rejoin> {
+        let gap = match (self.unused_after_ns, self.last_wake_ns) {
+            (Some(limit), Some(t)) => c.wake_ns.saturating_sub(t) > limit,
+            _ => false,
+        };
+        self.last_wake_ns = Some(c.wake_ns);
+        let plant_held = state
+            .header
+            .is_some_and(|h| h.flags & FLAG_STALE_INPUT != 0);
+        if self.rejoin {
+            Some(Rejoin::Restart)
+        } else if plant_held {
+            Some(Rejoin::PlantHold)
+        } else if gap {
+            Some(Rejoin::Gap)
+        } else {
+            None
+        }
+    }
+
     /// Steps with `cmd`; on failure `out` keeps the last good reference.
     fn advance(
         &mut self,
+        c: &Cycle,
         cmd: &HapticCommand,
-        state: Option<&PlantState>,
+        state: &Latest<'_, PlantState>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<GeneratorError>> {
-        if self.rejoin
-            && let Some(x) = state
+        let cause = self.rejoin_cause(c, state);
+        if let Some(cause) = cause
+            && let Some(x) = state.get()
         {
             self.generator
                 .rejoin(&x.measured)
                 .map_err(|e| Fault::Recoverable(GeneratorError::Step(e)))?;
             self.rejoin = false;
-            tracing::info!(tick = out.tick, "rejoined the session at the measured pose");
+            match cause {
+                Rejoin::Restart => {
+                    tracing::info!(tick = out.tick, "rejoined the session at the measured pose")
+                }
+                Rejoin::Gap => tracing::warn!(
+                    tick = out.tick,
+                    "our references went unused (a gap in our cycles): rejoined at the measured pose"
+                ),
+                Rejoin::PlantHold if !self.following_hold => tracing::warn!(
+                    tick = out.tick,
+                    "the vehicles hold on their own (actuation stale): following the measured pose"
+                ),
+                Rejoin::PlantHold => {}
+            }
         }
+        self.following_hold = cause == Some(Rejoin::PlantHold);
         let mut next = out.sample;
         self.generator
             .step(cmd, &mut next)
@@ -64,6 +123,12 @@ impl Task for GeneratorTask {
             // A command older than this is not the operator's any more.
             stale_ns: (cfg.processes.generator.stale_ms * 1e6) as u64,
             rejoin: ctx.rejoin,
+            unused_after_ns: match ctx.mode {
+                Mode::Realtime => Some((cfg.processes.controller.stale_ms * 1e6) as u64),
+                Mode::Lockstep => None,
+            },
+            last_wake_ns: None,
+            following_hold: false,
         })
     }
 
@@ -80,7 +145,7 @@ impl Task for GeneratorTask {
 
     fn step(
         &mut self,
-        _: &Cycle,
+        c: &Cycle,
         (command, state): &Inputs<'_, Self>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<Self::Error>> {
@@ -88,19 +153,19 @@ impl Task for GeneratorTask {
             Some(c) if c.device_ok != 0 => *c,
             _ => HapticCommand::default(),
         };
-        self.advance(&cmd, state.get(), out)
+        self.advance(c, &cmd, state, out)
     }
 
     fn hold(
         &mut self,
-        _: &Cycle,
+        c: &Cycle,
         (_, state): &Inputs<'_, Self>,
         out: &mut Out<Reference>,
         cause: HoldCause,
     ) -> Result<(), Fault<Self::Error>> {
         match cause {
             // No operator input: the payload is held where it is.
-            HoldCause::Inputs => self.advance(&HapticCommand::default(), state.get(), out),
+            HoldCause::Inputs => self.advance(c, &HapticCommand::default(), state, out),
             HoldCause::StepFailed => Ok(()),
         }
     }

@@ -2,12 +2,17 @@
 //! PX4-style offboard-loss failsafe would (hold position). The plant applies it once actuation
 //! has been stale for `plant.hold_ms`; it is the vehicles' behaviour, not the controller's.
 //!
-//! Each UAV holds the position it had when the hold began, with its own yaw, on its own state:
-//! - outer loop (world frame): F = m_i (kp e + ki int(e) - kd v) + m_i g e3 + t_i n_i, with
-//!   e = p_hold - p and the
-//!   cable's pull `t_i n_i` frozen at the moment the hold begins: what an autopilot's
-//!   integrator had converged to. (Feeding back the live tension would close an algebraic loop
-//!   through the rope constraint, and the fleet would climb.)
+//! Each UAV brakes to a stop and holds there, with its own yaw, on its own state, as a PX4
+//! position hold brakes from the speed it had (stopping dead would jerk the payload the
+//! fleet drags, slacken cables and snap them):
+//! - set-point: from the position p0 and velocity v0 it had when the hold began, it decelerates
+//!   along v0 at `plant.hold_deceleration` (a): p_ref = p0 + (|v0| t - a t^2 / 2) v0/|v0| until
+//!   it stops after |v0| / a s at p0 + |v0|^2 / (2 a) v0/|v0|, then holds that point;
+//! - outer loop (world frame): F = m_i (kp e + ki int(e) + kd (v_ref - v) + a_ref) +
+//!   m_i g e3 + t_i n_i, with e = p_ref - p and the cable's pull `t_i n_i` frozen at the
+//!   moment the hold begins: what an autopilot's integrator had converged to. (Feeding back
+//!   the live tension would close an algebraic loop through the rope constraint, and the
+//!   fleet would climb.)
 //! - thrust tau_i = |F| (clamped by the plant), along the body z axis the inner loop turns to F;
 //! - inner loop (body frame): geometric attitude PD toward the R_des whose z axis is F / |F|,
 //!   zeta = -k_R e_R - k_w omega + omega x J omega, e_R = vee(R_des^T R - R^T R_des) / 2.
@@ -33,6 +38,11 @@ const ATTITUDE_DAMPING: f64 = 0.7;
 #[derive(Debug, Clone, Copy)]
 pub struct OnboardHold {
     position: [Vector3<f64>; MAX_UAVS],
+    velocity: [Vector3<f64>; MAX_UAVS],
+    /// Braking deceleration (m/s^2, > 0).
+    deceleration: f64,
+    /// Time since the hold began (s).
+    t: f64,
     yaw: [f64; MAX_UAVS],
     /// The cable's pull on each UAV when the hold began (N, world).
     pull: [Vector3<f64>; MAX_UAVS],
@@ -45,15 +55,47 @@ fn vee(s: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(s[(2, 1)], s[(0, 2)], s[(1, 0)])
 }
 
+/// Braking set-point after `t` s from `p0` at `v0`, decelerating at `a`: (p, v, a) of the
+/// reference.
+fn braking_setpoint(
+    p0: &Vector3<f64>,
+    v0: &Vector3<f64>,
+    a: f64,
+    t: f64,
+) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let speed = v0.norm();
+    if !(speed > 1e-9 && speed.is_finite()) {
+        return (*p0, Vector3::zeros(), Vector3::zeros());
+    }
+    let dir = v0 / speed;
+    let stop = speed / a;
+    if t >= stop {
+        (
+            p0 + dir * (speed * speed / (2.0 * a)),
+            Vector3::zeros(),
+            Vector3::zeros(),
+        )
+    } else {
+        (
+            p0 + dir * (speed * t - 0.5 * a * t * t),
+            dir * (speed - a * t),
+            -dir * a,
+        )
+    }
+}
+
 impl OnboardHold {
-    /// Holds every UAV where `s` has it.
-    pub fn engage(s: &PlantState) -> Self {
+    /// Brakes every UAV from where `s` has it and how it moves, at `deceleration` m/s^2 (the
+    /// config's `plant.hold_deceleration`, validated > 0).
+    pub fn engage(s: &PlantState, deceleration: f64) -> Self {
         let mut position = [Vector3::zeros(); MAX_UAVS];
+        let mut velocity = [Vector3::zeros(); MAX_UAVS];
         let mut yaw = [0.0; MAX_UAVS];
         let mut pull = [Vector3::zeros(); MAX_UAVS];
         for i in 0..s.m {
             let u = &s.uav[i];
             position[i] = u.position;
+            velocity[i] = u.velocity;
             yaw[i] = u.orientation.euler_angles().2;
             let n = (u.anchor - s.cable[i].attachment)
                 .try_normalize(1e-9)
@@ -62,6 +104,9 @@ impl OnboardHold {
         }
         Self {
             position,
+            velocity,
+            deceleration,
+            t: 0.0,
             yaw,
             pull,
             integral: [Vector3::zeros(); MAX_UAVS],
@@ -79,9 +124,16 @@ impl OnboardHold {
         let k_w = j * 2.0 * ATTITUDE_DAMPING * ATTITUDE_RAD_S;
         for i in 0..self.m {
             let u = &s.uav[i];
-            let e = self.position[i] - u.position;
+            let (p_ref, v_ref, a_ref) = braking_setpoint(
+                &self.position[i],
+                &self.velocity[i],
+                self.deceleration,
+                self.t,
+            );
+            let e = p_ref - u.position;
             self.integral[i] += e * p.solver.dt;
-            let f = mass * (kp * e + POSITION_KI * self.integral[i] - kd * u.velocity)
+            let f = mass
+                * (kp * e + POSITION_KI * self.integral[i] + kd * (v_ref - u.velocity) + a_ref)
                 + Vector3::z() * mass * crate::G
                 + self.pull[i];
             let r = u.rotation;
@@ -101,5 +153,17 @@ impl OnboardHold {
             out.uav[i].thrust = thrust;
             out.uav[i].torque = torque;
         }
+        self.t += p.solver.dt;
+    }
+
+    /// Where UAV `i`'s braking ends.
+    pub fn stopping_point(&self, i: usize) -> Vector3<f64> {
+        braking_setpoint(
+            &self.position[i],
+            &self.velocity[i],
+            self.deceleration,
+            f64::INFINITY,
+        )
+        .0
     }
 }

@@ -45,6 +45,8 @@ pub struct PlantTask {
     stale_ns: u64,
     dt: f64,
     failsafe: Failsafe,
+    /// The on-board hold's braking (m/s^2).
+    hold_deceleration: f64,
     /// The autopilots' set-points while their hold is engaged.
     onboard: Option<OnboardHold>,
 }
@@ -126,6 +128,7 @@ impl Task for PlantTask {
             stale_ns: (cfg.processes.plant.stale_ms * 1e6) as u64,
             dt,
             failsafe: cfg.plant.failsafe,
+            hold_deceleration: cfg.plant.hold_deceleration,
             onboard: None,
         })
     }
@@ -166,7 +169,10 @@ impl Task for PlantTask {
             match self.failsafe {
                 Failsafe::PositionHold => {
                     let s = *self.plant.state();
-                    let hold = self.onboard.get_or_insert_with(|| OnboardHold::engage(&s));
+                    let a = self.hold_deceleration;
+                    let hold = self
+                        .onboard
+                        .get_or_insert_with(|| OnboardHold::engage(&s, a));
                     hold.command(self.plant.params(), &s, &mut self.cmd);
                 }
                 Failsafe::HoverThrust => self.cmd = self.fallback,

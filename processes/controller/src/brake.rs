@@ -1,0 +1,214 @@
+//! Braking hold: what the controller tracks while references are stale. The last valid
+//! reference is brought to rest the way the generator's shaping brakes with no input
+//! (Eqs. 48-49: acceleration bounded by `A`), instead of stopping dead: a payload cruising at
+//! 1 m/s that is told to be at rest where it is gets pulled back with the full task-space
+//! gain, and its cables slacken and snap.
+//!
+//! Conventions: world frame, SI units; roll-pitch-yaw as in the reference. The whole reference
+//! (payload pose, anchors, cable directions) moves as one rigid body from its state at the
+//! last valid reference: translation along v0 decelerating at `a_max` until it stops after
+//! |v0| / a_max s, rotation about omega0 (world) decelerating at `alpha_max`. The formation's
+//! internal motions (elevation and azimuth rates) stop at once: they are slow and small, and
+//! extrapolating them would leave the cable-length sphere.
+//!
+//! The hold is a closed-form function of the time since the last valid reference, so it does
+//! not depend on how often the controller runs while it holds.
+
+use acts_model::{rotation_exp, rotation_from_rpy, rpy_from_rotation};
+use acts_shm_types::{MAX_UAVS, Reference};
+use nalgebra::{Matrix3, Vector3};
+
+/// Distance, speed and acceleration along one axis after `t` s of braking from `s0 >= 0` at
+/// `a > 0`: (travelled, speed, signed acceleration along the motion).
+fn brake_1d(s0: f64, a: f64, t: f64) -> (f64, f64, f64) {
+    let stop = s0 / a;
+    if t >= stop {
+        (s0 * s0 / (2.0 * a), 0.0, 0.0)
+    } else {
+        (s0 * t - 0.5 * a * t * t, s0 - a * t, -a)
+    }
+}
+
+/// The last valid reference and how it brakes.
+#[derive(Debug, Clone, Copy)]
+pub struct BrakingReference {
+    start: Reference,
+    rotation0: Matrix3<f64>,
+    a_max: f64,
+    alpha_max: f64,
+}
+
+impl BrakingReference {
+    /// Brakes from `r` with the translation and rotation acceleration bounds (m/s^2, rad/s^2,
+    /// both > 0: the config's `limits` validate them).
+    pub fn engage(r: &Reference, a_max: f64, alpha_max: f64) -> Self {
+        Self {
+            start: *r,
+            rotation0: rotation_from_rpy(&Vector3::from(r.rpy)),
+            a_max,
+            alpha_max,
+        }
+    }
+
+    /// Where the stop ends: p0 + |v0|^2 / (2 a_max) along v0.
+    pub fn stopping_point(&self) -> Vector3<f64> {
+        self.at(f64::INFINITY).0
+    }
+
+    /// Payload position and the reference at `t` s (clamped at >= 0) after the last valid one.
+    fn at(&self, t: f64) -> (Vector3<f64>, Reference) {
+        let t = t.max(0.0);
+        let s = &self.start;
+        let p0 = Vector3::from(s.position);
+        let v0 = Vector3::from(s.velocity);
+        let w0 = Vector3::from(s.angular_velocity);
+        let (dir, speed0) = unit_and_norm(&v0);
+        let (axis, rate0) = unit_and_norm(&w0);
+        let (d, speed, acc) = brake_1d(speed0, self.a_max, t);
+        let (theta, rate, alpha) = brake_1d(rate0, self.alpha_max, t);
+        let p = p0 + dir * d;
+        let v = dir * speed;
+        let a = dir * acc;
+        let w = axis * rate;
+        let dw = axis * alpha;
+        // The rigid motion since the last reference: rotation q about the world axis.
+        let q = rotation_exp(&(axis * theta));
+        let mut r = *s;
+        r.position = p.into();
+        r.rpy = rpy_from_rotation(&(q * self.rotation0)).into();
+        r.velocity = v.into();
+        r.angular_velocity = w.into();
+        r.acceleration = a.into();
+        r.angular_acceleration = dw.into();
+        let m = (s.count as usize).min(MAX_UAVS);
+        for i in 0..m {
+            let arm = q * (Vector3::from(s.anchor[i]) - p0);
+            r.anchor[i] = (p + arm).into();
+            r.anchor_velocity[i] = (v + w.cross(&arm)).into();
+            r.anchor_acceleration[i] = (a + dw.cross(&arm) + w.cross(&w.cross(&arm))).into();
+            r.cable_direction[i] = (q * Vector3::from(s.cable_direction[i])).into();
+        }
+        (p, r)
+    }
+
+    /// The reference `t` s after the last valid one.
+    pub fn reference_at(&self, t: f64) -> Reference {
+        self.at(t).1
+    }
+}
+
+fn unit_and_norm(v: &Vector3<f64>) -> (Vector3<f64>, f64) {
+    let n = v.norm();
+    if n > 1e-12 && n.is_finite() {
+        (v / n, n)
+    } else {
+        (Vector3::zeros(), 0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cruising(v: [f64; 3], w: [f64; 3]) -> Reference {
+        let mut r = Reference {
+            count: 2,
+            position: [1.0, 2.0, 3.0],
+            rpy: [0.0, 0.0, 0.3],
+            velocity: v,
+            angular_velocity: w,
+            ..Default::default()
+        };
+        r.anchor[0] = [2.0, 2.0, 4.5];
+        r.anchor[1] = [0.0, 2.0, 4.5];
+        r.cable_direction[0] = [0.6, 0.0, 0.8];
+        r.cable_direction[1] = [-0.6, 0.0, 0.8];
+        for i in 0..2 {
+            r.anchor_velocity[i] = v;
+        }
+        r
+    }
+
+    #[test]
+    fn a_cruising_reference_stops_after_v_squared_over_two_a() {
+        // 1 m/s at the default 0.5 m/s^2: stops after 2 s and 1 m.
+        let b = BrakingReference::engage(&cruising([1.0, 0.0, 0.0], [0.0; 3]), 0.5, 0.3);
+        assert!((b.stopping_point() - Vector3::new(2.0, 2.0, 3.0)).norm() < 1e-12);
+        let at0 = b.reference_at(0.0);
+        assert_eq!(
+            at0.velocity,
+            [1.0, 0.0, 0.0],
+            "no velocity jump at the start"
+        );
+        assert_eq!(
+            at0.position,
+            [1.0, 2.0, 3.0],
+            "no position jump at the start"
+        );
+        let mid = b.reference_at(1.0);
+        assert!((mid.velocity[0] - 0.5).abs() < 1e-12);
+        assert!((mid.position[0] - 1.75).abs() < 1e-12);
+        assert!((mid.acceleration[0] + 0.5).abs() < 1e-12);
+        let end = b.reference_at(5.0);
+        assert_eq!(end.velocity, [0.0; 3]);
+        assert_eq!(end.acceleration, [0.0; 3]);
+        assert!((end.position[0] - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn speed_never_rises_and_never_decelerates_faster_than_the_bound() {
+        let b = BrakingReference::engage(&cruising([0.6, -0.3, 0.1], [0.0; 3]), 0.5, 0.3);
+        let mut last = f64::INFINITY;
+        for k in 0..3000 {
+            let t = k as f64 * 1e-3;
+            let r = b.reference_at(t);
+            let s = Vector3::from(r.velocity).norm();
+            assert!(s <= last + 1e-12);
+            if last.is_finite() {
+                assert!(last - s <= 0.5 * 1e-3 + 1e-12);
+            }
+            last = s;
+        }
+        assert_eq!(last, 0.0);
+    }
+
+    #[test]
+    fn the_anchors_move_with_the_payload_as_one_body() {
+        // Translating and yawing: every anchor keeps its distance to the payload, and its
+        // velocity is the rigid-body one.
+        let r0 = cruising([0.8, 0.0, 0.0], [0.0, 0.0, 0.2]);
+        let b = BrakingReference::engage(&r0, 0.5, 0.3);
+        for t in [0.0, 0.3, 0.7, 2.0] {
+            let r = b.reference_at(t);
+            let p = Vector3::from(r.position);
+            for i in 0..2 {
+                let arm0 = Vector3::from(r0.anchor[i]) - Vector3::from(r0.position);
+                let arm = Vector3::from(r.anchor[i]) - p;
+                assert!((arm.norm() - arm0.norm()).abs() < 1e-12);
+                let rigid =
+                    Vector3::from(r.velocity) + Vector3::from(r.angular_velocity).cross(&arm);
+                assert!((Vector3::from(r.anchor_velocity[i]) - rigid).norm() < 1e-12);
+                assert!((Vector3::from(r.cable_direction[i]).norm() - 1.0).abs() < 1e-12);
+            }
+        }
+        // Yaw 0.2 rad/s at 0.3 rad/s^2 stops after 2/3 s, 1/15 rad further.
+        let end = b.reference_at(10.0);
+        assert!((end.rpy[2] - (0.3 + 0.2 * 0.2 / 0.6)).abs() < 1e-9);
+        assert_eq!(end.angular_velocity, [0.0; 3]);
+    }
+
+    #[test]
+    fn a_reference_at_rest_stays_where_it_is() {
+        let r0 = cruising([0.0; 3], [0.0; 3]);
+        let b = BrakingReference::engage(&r0, 0.5, 0.3);
+        let r = b.reference_at(3.0);
+        assert_eq!(r.position, r0.position);
+        assert_eq!(r.anchor, r0.anchor);
+        assert!(
+            r.rpy
+                .iter()
+                .zip(r0.rpy.iter())
+                .all(|(a, b)| (a - b).abs() < 1e-12)
+        );
+    }
+}
