@@ -242,6 +242,20 @@ pub struct VirtualOperator {
     seen_rate: Vector3<f64>,
     /// Holding still while it opens the formation at a waypoint.
     pause: bool,
+    /// Joining a task under way: where the route started (see [`VirtualOperator::resume`]).
+    resume_from: Option<Vector3<f64>>,
+}
+
+/// Distance from `c` to the segment `a`-`b`.
+fn segment_distance(c: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let l2 = ab.norm_squared();
+    let s = if l2 > 0.0 {
+        ((c - a).dot(&ab) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (c - (a + ab * s)).norm()
 }
 
 impl VirtualOperator {
@@ -276,7 +290,34 @@ impl VirtualOperator {
             free_at: Vector3::zeros(),
             seen_rate: Vector3::zeros(),
             pause: false,
+            resume_from: None,
         })
+    }
+
+    /// Joins the task under way, as a person who takes the device over mid-route would: at
+    /// first sight of the payload it heads for the end of the route leg (from `route_start`
+    /// through the waypoints) nearest to where the payload is, instead of starting the route
+    /// again. `route_start` is in the operator's coordinates (payload position, or
+    /// roll-pitch-yaw in rotation mode).
+    pub fn resume(&mut self, route_start: Vector3<f64>) {
+        self.resume_from = Some(route_start);
+    }
+
+    /// Index of the waypoint that ends the route leg nearest to `now` (the later leg on a
+    /// tie: a payload at a waypoint has finished the leg before it).
+    fn nearest_leg(&self, start: &Vector3<f64>, now: &Vector3<f64>) -> usize {
+        let w = &self.p.waypoints;
+        let mut best = (f64::INFINITY, 0);
+        for k in 0..w.len() {
+            let a = if k == 0 { *start } else { w[k - 1] };
+            // In rotation mode compare wrapped differences: measure from `now` unwrapped.
+            let (a, b) = (now + self.diff(&a, now), now + self.diff(&w[k], now));
+            let d = segment_distance(now, &a, &b);
+            if d <= best.0 + 1e-9 {
+                best = (d, k);
+            }
+        }
+        best.1
     }
 
     pub fn params(&self) -> &OperatorParams {
@@ -336,6 +377,9 @@ impl VirtualOperator {
                 let c = self.coordinate(s);
                 self.ring.iter_mut().for_each(|x| *x = c);
                 self.seen_any = true;
+                if let Some(start) = self.resume_from.take() {
+                    self.waypoint = self.nearest_leg(&start, &c);
+                }
             }
         }
         let n = self.ring.len();
@@ -737,6 +781,32 @@ mod rotation_tests {
             op.shrink_time()
         );
         assert!(released.is_some());
+    }
+
+    #[test]
+    fn a_resumed_operator_heads_for_the_end_of_the_leg_it_finds_the_payload_on() {
+        // Route (0,0,4) -> (-6,0,4) -> (-15,5,1), as in the translation scenario.
+        let wps = vec![Vector3::new(-6.0, 0.0, 4.0), Vector3::new(-15.0, 5.0, 1.0)];
+        let start = Vector3::new(0.0, 0.0, 4.0);
+        let seen = |p: Vector3<f64>| SeenPayload {
+            position: p,
+            rpy: Vector3::zeros(),
+        };
+        let z = Vector3::zeros();
+        // Mid first leg: it keeps heading for the first waypoint.
+        let mut op = VirtualOperator::new(OperatorParams::translation(wps.clone())).unwrap();
+        op.resume(start);
+        op.step(&z, &z, &z, Some(&seen(Vector3::new(-3.0, 0.1, 4.0))));
+        assert_eq!(op.waypoint(), 0);
+        // On the second leg: it does not fly back to the first waypoint.
+        let mut op = VirtualOperator::new(OperatorParams::translation(wps.clone())).unwrap();
+        op.resume(start);
+        op.step(&z, &z, &z, Some(&seen(Vector3::new(-9.0, 1.8, 3.0))));
+        assert_eq!(op.waypoint(), 1);
+        // Not resumed: the route starts again from its first waypoint.
+        let mut op = VirtualOperator::new(OperatorParams::translation(wps)).unwrap();
+        op.step(&z, &z, &z, Some(&seen(Vector3::new(-9.0, 1.8, 3.0))));
+        assert_eq!(op.waypoint(), 0);
     }
 
     #[test]
