@@ -14,10 +14,12 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+pub mod inject;
 pub mod topology;
 mod validate;
 
-pub use validate::{Invalid, Reason, Validate};
+pub use inject::{Inject, Injection};
+pub use validate::{Invalid, MAX_MAGNITUDE, Reason, Validate};
 
 /// Capacity of every per-UAV array.
 pub const MAX_UAVS: usize = 16;

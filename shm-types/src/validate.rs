@@ -1,5 +1,8 @@
-//! Checks of a received sample before any process uses it: counts within capacity and every
-//! active number finite. A sample that fails is treated as missing (never latched).
+//! Checks of a received sample before any process uses it: counts within capacity, flags 0 or
+//! 1, and every active number finite and of a plausible magnitude (at most [`MAX_MAGNITUDE`]
+//! in SI units: nothing in this system reaches a million metres, newtons or radians per
+//! second, while random bits do half of the time). A sample that fails is treated as missing
+//! (never latched).
 
 use crate::{Actuation, CycleStats, HapticCommand, MAX_UAVS, PlantState, Reference, SystemState};
 use core::fmt;
@@ -15,8 +18,25 @@ pub struct Invalid {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reason {
     NotFinite,
+    /// Finite but beyond [`MAX_MAGNITUDE`].
+    Implausible,
     /// A `count` above [`MAX_UAVS`] (or zero where the sample needs cables).
     Count(u32),
+    /// A flag that must be 0 or 1.
+    Flag(u32),
+}
+
+/// Largest plausible magnitude of any number in a sample (SI units).
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
+fn reason_of(x: f64) -> Option<Reason> {
+    if !x.is_finite() {
+        Some(Reason::NotFinite)
+    } else if x.abs() > MAX_MAGNITUDE {
+        Some(Reason::Implausible)
+    } else {
+        None
+    }
 }
 
 impl fmt::Display for Invalid {
@@ -27,7 +47,11 @@ impl fmt::Display for Invalid {
         }
         match self.reason {
             Reason::NotFinite => f.write_str(" is not finite"),
+            Reason::Implausible => {
+                write!(f, " is beyond the plausible magnitude {MAX_MAGNITUDE:e}")
+            }
             Reason::Count(c) => write!(f, " = {c} is outside 1..={MAX_UAVS}"),
+            Reason::Flag(v) => write!(f, " = {v} is not 0 or 1"),
         }
     }
 }
@@ -40,28 +64,39 @@ pub trait Validate {
 }
 
 fn finite(field: &'static str, v: &[f64]) -> Result<(), Invalid> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(Invalid {
+    match v.iter().find_map(|x| reason_of(*x)) {
+        None => Ok(()),
+        Some(reason) => Err(Invalid {
             field,
             index: None,
-            reason: Reason::NotFinite,
-        })
+            reason,
+        }),
     }
 }
 
 fn finite_each<const N: usize>(field: &'static str, v: &[[f64; N]]) -> Result<(), Invalid> {
     for (i, e) in v.iter().enumerate() {
-        if !e.iter().all(|x| x.is_finite()) {
+        if let Some(reason) = e.iter().find_map(|x| reason_of(*x)) {
             return Err(Invalid {
                 field,
                 index: Some(i),
-                reason: Reason::NotFinite,
+                reason,
             });
         }
     }
     Ok(())
+}
+
+fn flag(field: &'static str, v: u32) -> Result<(), Invalid> {
+    if v <= 1 {
+        Ok(())
+    } else {
+        Err(Invalid {
+            field,
+            index: None,
+            reason: Reason::Flag(v),
+        })
+    }
 }
 
 fn active(field: &'static str, count: u32) -> Result<usize, Invalid> {
@@ -81,7 +116,9 @@ impl Validate for HapticCommand {
         finite("rpy_rate", &self.rpy_rate)?;
         finite("elevation_rate", &[self.elevation_rate])?;
         finite("feedback_force", &self.feedback_force)?;
-        finite("feedback_force_world", &self.feedback_force_world)
+        finite("feedback_force_world", &self.feedback_force_world)?;
+        flag("mode", self.mode)?;
+        flag("device_ok", self.device_ok)
     }
 }
 
@@ -105,14 +142,15 @@ impl Validate for Actuation {
     fn validate(&self) -> Result<(), Invalid> {
         let m = active("count", self.count)?;
         for (i, t) in self.thrust[..m].iter().enumerate() {
-            if !t.is_finite() {
+            if let Some(reason) = reason_of(*t) {
                 return Err(Invalid {
                     field: "thrust",
                     index: Some(i),
-                    reason: Reason::NotFinite,
+                    reason,
                 });
             }
         }
+        flag("tension_feasible", self.tension_feasible)?;
         finite_each("torque", &self.torque[..m])
     }
 }
@@ -209,6 +247,26 @@ mod tests {
         assert!(c.validate().is_ok());
         c.elevation_rate = f64::NAN;
         assert_eq!(c.validate().unwrap_err().field, "elevation_rate");
+    }
+
+    #[test]
+    fn implausible_magnitudes_and_flags_are_refused() {
+        let mut c = HapticCommand::default();
+        c.velocity[1] = 2.0e6;
+        let e = c.validate().unwrap_err();
+        assert_eq!((e.field, e.reason), ("velocity", Reason::Implausible));
+        assert!(e.to_string().contains("plausible magnitude"), "{e}");
+        c.velocity[1] = -MAX_MAGNITUDE;
+        assert!(c.validate().is_ok());
+        c.device_ok = 7;
+        let e = c.validate().unwrap_err();
+        assert_eq!(e.to_string(), "device_ok = 7 is not 0 or 1");
+        let mut a = Actuation {
+            count: 2,
+            ..Default::default()
+        };
+        a.thrust[1] = 1e300;
+        assert_eq!(a.validate().unwrap_err().reason, Reason::Implausible);
     }
 
     #[test]

@@ -18,6 +18,7 @@ mod generator;
 mod goal;
 mod haptic;
 mod initial;
+mod inject;
 mod limits;
 mod marks;
 mod monitor;
@@ -37,6 +38,7 @@ pub use haptic::{
     Haptic, HapticDriver, MAX_SCRIPT_STEPS, MAX_WAYPOINTS, Operator, OperatorMode, ScriptStep,
 };
 pub use initial::Initial;
+pub use inject::{Inject, InjectKind, MAX_INJECTIONS};
 pub use limits::Limits;
 pub use marks::Marks;
 pub use monitor::Monitor;
@@ -83,6 +85,9 @@ pub struct Config {
     /// Static obstacles (world frame): the generator avoids them, the plant measures the
     /// clearance to them and makes them solid. At most [`MAX_OBSTACLES`].
     pub obstacles: Vec<Obstacle>,
+    /// Faults injected on purpose (tests and campaigns); none by default.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub inject: Vec<Inject>,
 }
 
 impl Default for Config {
@@ -105,6 +110,7 @@ impl Default for Config {
             marks: Marks::default(),
             generator: Generator::default(),
             obstacles: Vec::new(),
+            inject: Vec::new(),
         }
     }
 }
@@ -165,6 +171,7 @@ impl Config {
         self.realtime.validate()?;
         self.monitor.validate(dt)?;
         self.generator.validate(dt)?;
+        inject::validate(&self.inject)?;
         self.goal.validate()
     }
 
@@ -448,6 +455,30 @@ mod tests {
             assert_eq!(e.field(), Some(f));
             assert_eq!(e.value(), Some("1000.5"));
         }
+        let inj = |body: &str| format!("[[inject]]\n{body}\n");
+        let cfg = Config::parse(&inj(
+            "process = \"controller\"\nkind = \"nan\"\nat_s = 5.0\nfor_s = 0.1",
+        ))
+        .unwrap();
+        assert!(cfg.inject[0].active("controller", 5.05));
+        assert!(!cfg.inject[0].active("controller", 5.1));
+        assert!(!cfg.inject[0].active("plant", 5.05));
+        assert_eq!(
+            field_of(&inj(
+                "process = \"monitor\"\nkind = \"nan\"\nat_s = 1.0\nfor_s = 1.0"
+            )),
+            "inject[0].process"
+        );
+        assert_eq!(
+            field_of(&inj(
+                "process = \"plant\"\nkind = \"garbage\"\nat_s = 1.0\nfor_s = 0.0"
+            )),
+            "inject[0].for_s"
+        );
+        let e = field_of(&inj(
+            "process = \"plant\"\nkind = \"zeros\"\nat_s = 1.0\nfor_s = 1.0",
+        ));
+        assert!(e.contains("inject.kind") && e.contains("\"zeros\""), "{e}");
         for v in ["0.0", "-1.0", "10.5", "nan"] {
             assert_eq!(
                 field_of(&format!("[plant]\nhold_deceleration = {v}\n")),

@@ -20,15 +20,71 @@ use crate::stats::CycleRecorder;
 use crate::{Args, KitError, Mode, Process};
 use acts_config::Config;
 use acts_shm_types::topology::{self, Origin, ProcessSpec, ServiceSpec};
-use acts_shm_types::{Header, Validate};
+use acts_shm_types::{Header, Inject, Injection, Validate};
 use iceoryx2::prelude::ZeroCopySend;
 use std::cell::Ref;
 use std::fmt::Debug;
 use std::process::ExitCode;
 
 /// A payload that crosses process boundaries.
-pub trait Sample: Debug + Copy + Default + ZeroCopySend + Validate + 'static {}
-impl<T: Debug + Copy + Default + ZeroCopySend + Validate + 'static> Sample for T {}
+pub trait Sample: Debug + Copy + Default + ZeroCopySend + Validate + Inject + 'static {}
+impl<T: Debug + Copy + Default + ZeroCopySend + Validate + Inject + 'static> Sample for T {}
+
+/// The config's `[[inject]]` entries for this process: its output is corrupted on purpose
+/// while one is active (tests and fault campaigns). Session time is the tick's simulated time
+/// in lockstep and the wall time since the process's first cycle in realtime.
+struct Injector {
+    windows: Vec<(Injection, f64, f64)>,
+    seed: u64,
+    first_wake_ns: Option<u64>,
+    dt: f64,
+    injected: u64,
+}
+
+impl Injector {
+    fn new(cfg: &Config, name: &str) -> Option<Self> {
+        let windows: Vec<_> = cfg
+            .inject
+            .iter()
+            .filter(|j| j.process == name)
+            .map(|j| {
+                let kind = match j.kind {
+                    acts_config::InjectKind::Nan => Injection::Nan,
+                    acts_config::InjectKind::Garbage => Injection::Garbage,
+                };
+                (kind, j.at_s, j.at_s + j.for_s)
+            })
+            .collect();
+        (!windows.is_empty()).then(|| Self {
+            windows,
+            seed: cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+            first_wake_ns: None,
+            dt: cfg.plant.dt,
+            injected: 0,
+        })
+    }
+
+    /// Corrupts `sample` if an injection is active for this cycle.
+    fn apply<S: Inject>(&mut self, c: &Cycle, tick: u64, mode: Mode, name: &str, sample: &mut S) {
+        let t = match mode {
+            Mode::Lockstep => tick as f64 * self.dt,
+            Mode::Realtime => {
+                let t0 = *self.first_wake_ns.get_or_insert(c.wake_ns);
+                c.wake_ns.saturating_sub(t0) as f64 * 1e-9
+            }
+        };
+        if let Some(&(kind, _, _)) = self.windows.iter().find(|(_, a, b)| t >= *a && t < *b) {
+            sample.inject(kind, &mut self.seed);
+            self.injected += 1;
+            if self.injected == 1 {
+                tracing::warn!(
+                    tick,
+                    "{name}: injecting {kind:?} into our output (config [[inject]])"
+                );
+            }
+        }
+    }
+}
 
 /// How an input stood when the cycle started.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -319,6 +375,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         .map_err(|e| KitError::task(spec.name, e))?;
     let mut last_chain_seq = None;
     let mut faults = 0u64;
+    let mut injector = Injector::new(&p.config, spec.name);
     let result = loop {
         let c = match lp.wait() {
             Ok(Wake::Cycle(c)) => c,
@@ -392,7 +449,10 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         if out.end {
             h.flags |= acts_shm_types::FLAG_END;
         }
-        let sample = out.sample;
+        let mut sample = out.sample;
+        if let Some(inj) = injector.as_mut() {
+            inj.apply(&c, out.tick, mode, spec.name, &mut sample);
+        }
         if let Err(e) = output.publish(h, |s| *s = sample) {
             break Err(e);
         }

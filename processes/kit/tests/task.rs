@@ -4,7 +4,9 @@
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task, run_task_with};
 use acts_kit::{Args, Cycle, Input, InputPort, Mode, Output, Session};
 use acts_shm_types::topology::{Origin, Pacing, ProcessSpec, STATS_PREFIX, ServiceSpec};
-use acts_shm_types::{CycleStats, FLAG_END, FLAG_STALE_INPUT, Header, Invalid, Reason, Validate};
+use acts_shm_types::{
+    CycleStats, FLAG_END, FLAG_STALE_INPUT, Header, Inject, Injection, Invalid, Reason, Validate,
+};
 use iceoryx2::prelude::ZeroCopySend;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -13,6 +15,12 @@ use std::time::{Duration, Instant};
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 struct Num {
     v: f64,
+}
+
+impl Inject for Num {
+    fn inject(&mut self, _: Injection, _: &mut u64) {
+        self.v = f64::NAN;
+    }
 }
 
 impl Validate for Num {
