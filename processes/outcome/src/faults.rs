@@ -10,8 +10,11 @@
 //!
 //! Times: `from_s` is the simulated time of the plant state when the episode was noticed;
 //! durations and latencies are wall time (publish stamps). Deviation: the payload's largest
-//! distance (ground truth) from where it was when the episode began. At most [`MAX_FAULTS`]
-//! episodes are kept; the rest are counted.
+//! distance (ground truth) from its hold path: from where it was when the episode began,
+//! braked at the holds' deceleration ([`FaultTally::with_braking`], the shaping's
+//! `limits.acceleration_max`) along the velocity it had to its stopping point, then there. A
+//! payload at rest holds where it was; one cruising at 0.4 m/s may stop 0.16 m on at
+//! 0.5 m/s^2 without deviating. At most [`MAX_FAULTS`] episodes are kept; the rest are counted.
 
 use acts_shm_types::{FLAG_STALE_INPUT, Header, MAX_UAVS, PlantState};
 use nalgebra::Vector3;
@@ -49,6 +52,8 @@ struct Episode {
     end_ns: Option<u64>,
     detected_ns: Option<u64>,
     origin: Vector3<f64>,
+    /// Payload velocity when the episode began.
+    velocity: Vector3<f64>,
     max_deviation: f64,
     tension_min: f64,
     tension_max: f64,
@@ -80,8 +85,21 @@ pub struct FaultTally {
     episodes: Vec<Episode>,
     dropped: u64,
     payload: Vector3<f64>,
+    payload_velocity: Vector3<f64>,
     sim_time: f64,
     last_ns_seen: u64,
+    /// Deceleration of the hold path (m/s^2; infinite: a dead stop).
+    braking: f64,
+}
+
+/// Where a payload at `p0` moving at `v0` is `t` s into a stop at `a` m/s^2.
+fn braking_path(p0: &Vector3<f64>, v0: &Vector3<f64>, a: f64, t: f64) -> Vector3<f64> {
+    let speed = v0.norm();
+    if !(speed > 0.0 && a.is_finite()) {
+        return *p0;
+    }
+    let t = t.clamp(0.0, speed / a);
+    p0 + v0 / speed * (speed * t - 0.5 * a * t * t)
 }
 
 fn stream_of(name: &str) -> Option<usize> {
@@ -98,9 +116,20 @@ impl FaultTally {
             episodes: Vec::new(),
             dropped: 0,
             payload: Vector3::zeros(),
+            payload_velocity: Vector3::zeros(),
             sim_time: 0.0,
             last_ns_seen: 0,
+            braking: f64::INFINITY,
         }
+    }
+
+    /// Measures deviations from a hold path that brakes at `a` m/s^2 (> 0; otherwise from
+    /// where the payload was).
+    pub fn with_braking(mut self, a: f64) -> Self {
+        if a > 0.0 {
+            self.braking = a;
+        }
+        self
     }
 
     fn open(&mut self, kind: Kind, process: &'static str, start_ns: u64) -> Option<usize> {
@@ -116,6 +145,7 @@ impl FaultTally {
             end_ns: None,
             detected_ns: None,
             origin: self.payload,
+            velocity: self.payload_velocity,
             max_deviation: 0.0,
             tension_min: f64::INFINITY,
             tension_max: f64::NEG_INFINITY,
@@ -161,6 +191,7 @@ impl FaultTally {
     pub fn on_state(&mut self, h: &Header, st: &PlantState) {
         let m = (st.count as usize).min(MAX_UAVS);
         self.payload = Vector3::from(st.truth.payload_position);
+        self.payload_velocity = Vector3::from(st.truth.payload_velocity);
         self.sim_time = st.time_s;
         if self.realtime {
             for k in 0..STREAMS.len() {
@@ -186,7 +217,8 @@ impl FaultTally {
         }
         let tensions = &st.truth.tension[..m];
         for e in self.episodes.iter_mut().filter(|e| e.end_ns.is_none()) {
-            e.max_deviation = e.max_deviation.max((self.payload - e.origin).norm());
+            let hold = braking_path(&e.origin, &e.velocity, self.braking, st.time_s - e.from_s);
+            e.max_deviation = e.max_deviation.max((self.payload - hold).norm());
             for &t in tensions {
                 e.tension_min = e.tension_min.min(t);
                 e.tension_max = e.tension_max.max(t);
@@ -265,6 +297,49 @@ mod tests {
             .unwrap();
         assert_eq!(held["process"], "controller");
         assert_eq!(held["duration_ms"], 48.0);
+    }
+
+    #[test]
+    fn a_cruising_payload_is_judged_against_its_braking_path() {
+        // Held from t = 1 s while moving at 0.4 m/s; a 0.5 m/s^2 stop ends 0.16 m on.
+        let mut f = FaultTally::new(false).with_braking(0.5);
+        for s in ["haptic_command", "actuation", "plant_state"] {
+            f.on_sample(s, &header(0, false));
+        }
+        let st = |x: f64, v: f64, t: f64| {
+            let mut s = state(x, 2.0);
+            s.truth.payload_velocity = [v, 0.0, 0.0];
+            s.time_s = t;
+            s
+        };
+        f.on_state(&header(1, false), &st(0.0, 0.4, 1.0));
+        f.on_sample("reference", &header(2, true));
+        // It stops where the braking says, 0.16 m on: no deviation to speak of.
+        for k in 0..=20 {
+            let t = k as f64 * 0.1;
+            let tb = t.min(0.8);
+            let x = 0.4 * tb - 0.25 * tb * tb;
+            f.on_state(
+                &header(3 + k, false),
+                &st(x, (0.4 - 0.5 * tb).max(0.0), 1.0 + t),
+            );
+        }
+        let d = f.json()["episodes"][0]["max_payload_deviation_m"]
+            .as_f64()
+            .unwrap();
+        assert!(d < 1e-9, "deviation {d} m");
+        // Judged as a dead stop, the same motion is 0.16 m off.
+        let mut g = FaultTally::new(false);
+        for s in ["haptic_command", "actuation", "plant_state"] {
+            g.on_sample(s, &header(0, false));
+        }
+        g.on_state(&header(1, false), &st(0.0, 0.4, 1.0));
+        g.on_sample("reference", &header(2, true));
+        g.on_state(&header(3, false), &st(0.16, 0.0, 2.0));
+        let d = g.json()["episodes"][0]["max_payload_deviation_m"]
+            .as_f64()
+            .unwrap();
+        assert!((d - 0.16).abs() < 1e-9, "deviation {d} m");
     }
 
     #[test]

@@ -54,7 +54,7 @@ impl SessionTally {
             tracks: BTreeMap::new(),
             infeasible: 0,
             sim_time: 0.0,
-            faults: FaultTally::new(realtime),
+            faults: FaultTally::new(realtime).with_braking(cfg.limits.acceleration_max),
         }
     }
 
