@@ -1,19 +1,22 @@
 #!/usr/bin/env bash
 # A fault campaign: stall each control process (kill -STOP, then -CONT) for 0.05 / 0.5 / 2 s,
-# and kill it (SIGKILL: realtime restarts it, it rejoins), one session per fault, and judge
-# every session by the campaign's marks:
+# kill it (SIGKILL: realtime restarts it, it rejoins), and make each process, the plant too,
+# publish NaN and then garbage samples for 0.2 s (config [[inject]]), one session per fault;
+# then judge every session by the campaign's marks:
 #   scripts/faults.sh [--mode realtime|lockstep] [--config FILE] [--out DIR] [--seconds S]
 #                     [--seed N]
 # Marks: the session completes, tensions within [0.1, 10] N, no collision, the payload within
-# 5 cm of where it was while the victim is silent, (realtime) a reader notices within 20 ms, and
+# 5 cm of where it was while degraded, (realtime) a reader notices a silence within 20 ms, and
 # the scenario's own marks pass. Each fault strikes at a time drawn (seeded) from [2, S - 3] s.
 # Prints one table (acts-faults) and exits non-zero if any fault misses a mark. Each session
-# goes to DIR/<victim>-stop-<s>/ or DIR/<victim>-kill/. DIR defaults to runs/faults-<time>.
-# Default: realtime hover, 8 s sessions, seed 1 (~2 min for the twelve faults).
+# goes to DIR/<victim>-stop-<s>/, DIR/<victim>-kill/ or DIR/<victim>-<nan|garbage>/. DIR
+# defaults to runs/faults-<time>. Default: realtime hover, 8 s sessions, seed 1 (~3 min for
+# the twenty faults). In lockstep a stall pauses the session and a kill ends it: use
+# --mode lockstep for the injections.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
 mode=realtime config=config/hover.toml out="" seconds=8 seed=1
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -42,10 +45,16 @@ export ACTS_GIT_REV="${ACTS_GIT_REV:-$(git rev-parse --short HEAD 2>/dev/null ||
 pid_of() { pgrep -f "acts-$1 .*--session $2( |\$)" | head -n 1; }
 
 dirs=()
-for victim in haptic generator controller; do
-  for fault in 0.05 0.5 2 kill; do
-    if [[ $fault == kill ]]; then name="$victim-kill" case="$victim kill"
-    else name="$victim-stop-$fault" case="$victim stop $fault"; fi
+for victim in haptic generator controller plant; do
+  faults="0.05 0.5 2 kill nan garbage"
+  # The plant is the world: it is not stalled or killed (that ends a session by design).
+  [[ $victim == plant ]] && faults="nan garbage"
+  for fault in $faults; do
+    case $fault in
+      kill) name="$victim-kill" case="$victim kill" ;;
+      nan|garbage) name="$victim-$fault" case="$victim $fault" ;;
+      *) name="$victim-stop-$fault" case="$victim stop $fault" ;;
+    esac
     dir="$out/$name"
     session="faults_${name//[.-]/_}_$$"
     mkdir -p "$dir"
@@ -54,7 +63,14 @@ for victim in haptic generator controller; do
     at="$((at / 10)).$((at % 10))"
     echo "$case" > "$dir/case.txt"
     echo "[$case at $at s] $dir"
-    target/release/acts-launch --config "$config" --mode "$mode" --duration "$seconds" \
+    run_config="$config"
+    if [[ $fault == nan || $fault == garbage ]]; then
+      # The victim corrupts its own output from `at` for 0.2 s.
+      run_config="$dir/config.toml"
+      { cat "$config"; printf '\n[[inject]]\nprocess = "%s"\nkind = "%s"\nat_s = %s\nfor_s = 0.2\n' \
+          "$victim" "$fault" "$at"; } > "$run_config"
+    fi
+    target/release/acts-launch --config "$run_config" --mode "$mode" --duration "$seconds" \
       --session "$session" --out "$dir" --quiet > "$dir/launch.txt" 2>&1 </dev/null &
     launcher=$!
     # Wait for the victim, then 3 s of the session.
@@ -64,7 +80,9 @@ for victim in haptic generator controller; do
       [[ -n $pid ]] && break
       sleep 0.1
     done
-    if [[ -n $pid ]]; then
+    if [[ $fault == nan || $fault == garbage ]]; then
+      : # the session injects by itself
+    elif [[ -n $pid ]]; then
       sleep "$at"
       if [[ $fault == kill ]]; then
         kill -KILL "$pid" 2>/dev/null || true

@@ -47,13 +47,27 @@ impl Row {
         self.case.split_whitespace().next().unwrap_or("")
     }
 
-    /// The longest silence of the victim's output (the injected one; scheduling can add
-    /// short ones), if the report lists any.
+    /// The victim corrupted its samples (`victim nan` / `victim garbage`) instead of going
+    /// silent: its readers hold.
+    fn injected(&self) -> bool {
+        matches!(self.case.split_whitespace().nth(1), Some("nan" | "garbage"))
+    }
+
+    /// The longest degraded episode the fault caused (the injected one; scheduling can add
+    /// short ones), if the report lists any: a silence of the victim's output, or for an
+    /// injection a reader's hold.
     fn silence(&self) -> Option<&Value> {
+        let injected = self.injected();
         self.report.as_ref()?["faults"]["episodes"]
             .as_array()?
             .iter()
-            .filter(|e| e["kind"] == "silent" && e["process"] == self.victim())
+            .filter(|e| {
+                if injected {
+                    e["kind"] == "held" && e["process"] != self.victim()
+                } else {
+                    e["kind"] == "silent" && e["process"] == self.victim()
+                }
+            })
             .max_by(|a, b| {
                 let d = |e: &Value| f(&e["duration_ms"]).unwrap_or(0.0);
                 d(a).total_cmp(&d(b))
@@ -91,7 +105,11 @@ impl Row {
                     e["max_payload_deviation_m"]
                 ));
             }
-            if self.realtime && f(&e["detection_latency_ms"]).is_none_or(|d| d > DETECT_MS) {
+            // A refused sample is noticed by the reader that refuses it, in that cycle.
+            if self.realtime
+                && !self.injected()
+                && f(&e["detection_latency_ms"]).is_none_or(|d| d > DETECT_MS)
+            {
                 m.push(format!("detected after {} ms", e["detection_latency_ms"]));
             }
         }
@@ -189,5 +207,17 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(none.missed(), ["no report"]);
+    }
+
+    #[test]
+    fn an_injection_is_judged_by_its_readers_hold() {
+        // `controller nan`: the plant's hold (1.0 m in `row`) is what counts, with no
+        // detection mark; the controller's silence is not this fault.
+        let mut r = row("completed", 0.01, 25.0, (2.6, 3.5));
+        r.case = "controller nan".into();
+        assert_eq!(r.missed(), ["payload moved 1.0 m while degraded"]);
+        r.report.as_mut().unwrap()["faults"]["episodes"][0]["max_payload_deviation_m"] =
+            0.002.into();
+        assert!(r.missed().is_empty(), "{:?}", r.missed());
     }
 }
