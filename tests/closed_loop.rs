@@ -123,9 +123,10 @@ fn realtime_session_reports_every_contract_field() {
 }
 
 #[test]
-fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
+fn sigkill_of_a_process_that_cannot_restart_stops_the_session_and_leaves_nothing_behind() {
     let _g = serial();
-    for victim in ["controller", "plant", "monitor"] {
+    // The plant is the world and the monitor the record: neither is restarted.
+    for victim in ["plant", "monitor"] {
         let session = format!("killtest{victim}{}", std::process::id());
         let out = out_dir(&format!("kill_{victim}"));
         let child = spawn_long_hover(Some(&session), &out, true);
@@ -302,4 +303,58 @@ fn a_killed_generator_is_restarted_and_rejoins_without_a_jump() {
         .unwrap_or_else(|| panic!("no silent generator in {eps:?}"));
     assert_eq!(e["recovered"], true, "{e}");
     assert!(num(e, "max_payload_deviation_m") < 0.05, "{e}");
+}
+
+/// The `held` episodes of `process` in a report's `faults`.
+fn held_episodes<'a>(r: &'a serde_json::Value, process: &str) -> Vec<&'a serde_json::Value> {
+    r["faults"]["episodes"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter(|e| e["kind"] == "held" && e["process"] == process)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn nan_actuation_and_garbage_references_are_refused_counted_and_survived() {
+    let _g = serial();
+    // Lockstep hover: the controller publishes NaN thrust for 0.2 s at 3 s, the generator
+    // garbage references for 0.2 s at 5 s (config [[inject]]).
+    let cfg = config_variant("hover.toml", "injected", |c| {
+        c.duration_s = 7.0;
+        for (process, kind, at_s) in [
+            ("controller", acts_config::InjectKind::Nan, 3.0),
+            ("generator", acts_config::InjectKind::Garbage, 5.0),
+        ] {
+            c.inject.push(acts_config::Inject {
+                process: process.into(),
+                kind,
+                at_s,
+                for_s: 0.2,
+            });
+        }
+    });
+    let r = session(&cfg, "lockstep", None, &out_dir("injected"));
+    assert_eq!(r["ended"], "completed");
+    // Not frozen: every process ran every tick.
+    for p in ["haptic", "generator", "controller", "plant"] {
+        assert_eq!(r["processes"][p]["cycles"].as_u64(), Some(7000), "{p}");
+    }
+    // Counted: the plant held through the 200 NaN actuations, the controller through the 200
+    // garbage references, each as one episode where it began.
+    for (reader, at_s) in [("plant", 3.0), ("controller", 5.0)] {
+        let held = r["processes"][reader]["stale_cycles"].as_u64().unwrap();
+        assert_eq!(held, 200, "{reader} held {held} cycles");
+        let e = held_episodes(&r, reader);
+        assert_eq!(e.len(), 1, "{reader}: {e:?}");
+        let from = e[0]["from_s"].as_f64().unwrap();
+        assert!((from - at_s).abs() < 0.01, "{reader} held from {from} s");
+        // Survived: the payload stays within the campaign's 5 cm.
+        let moved = e[0]["max_payload_deviation_m"].as_f64().unwrap();
+        assert!(moved < 0.05, "{reader}: payload moved {moved} m");
+    }
+    assert_tensions_in_bounds(&r);
+    assert_eq!(num(&r, "outcome.collisions"), 0.0);
 }

@@ -95,3 +95,45 @@ fn rotation_is_blocked_by_the_columns_squeezes_and_reaches_the_goal_orientation(
         r["outcome"]
     );
 }
+
+/// Lockstep translation with the generator killed (SIGKILL) on the way: the launcher restarts
+/// it, the chain hands it the samples it waits on (service history), it rejoins from the
+/// measured motion, and the scenario still meets every mark.
+#[test]
+fn translation_meets_its_marks_with_the_generator_killed_and_restarted_in_lockstep() {
+    let _g = serial();
+    let session = format!("killgen{}", std::process::id());
+    let out = out_dir("translation_killed_generator");
+    let cfg = repo().join("config/translation.toml");
+    let child = spawn_launch(
+        &[
+            "--config",
+            cfg.to_str().expect("repo path is UTF-8"),
+            "--mode",
+            "lockstep",
+            "--session",
+            &session,
+            "--quiet",
+        ],
+        &out,
+        true,
+    );
+    let pid = wait_for_pid("generator", &session, std::time::Duration::from_secs(300));
+    // Some way into the route (lockstep runs several simulated seconds per wall second).
+    std::thread::sleep(std::time::Duration::from_secs(6));
+    // SAFETY: a signal to a pid we just looked up.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    let o = child.wait_with_output().expect("launcher");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "launcher failed: {stderr}");
+    assert!(
+        stderr.contains("`generator` died") && stderr.contains("restarting"),
+        "no restart in: {stderr}"
+    );
+    let log = std::fs::read_to_string(out.join("logs/generator.log")).unwrap_or_default();
+    assert!(log.contains("rejoined"), "generator log: {log}");
+    let r = report(&out);
+    assert_eq!(r["ended"], "completed");
+    assert_passes(&r);
+    assert!(leftovers(&session).is_empty());
+}

@@ -27,8 +27,8 @@ pub struct Timing {
     /// [`MAX_HOLD_MS`]). Used by the generator, the controller and the plant; the haptic loop
     /// fades its force on a plant state older than `haptic.stale_ms`.
     pub stale_ms: f64,
-    /// Realtime: the launcher restarts the process when it dies, and it rejoins the running
-    /// session. Unset: yes for haptic, generator and controller; the plant cannot (it is the
+    /// The launcher restarts the process when it dies, and it rejoins the running session
+    /// (both clock modes). Unset: yes for haptic, generator and controller; the plant cannot (it is the
     /// world: its death ends the session). See [`Processes::restarts`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub restart: Option<bool>,
@@ -69,7 +69,7 @@ impl Timing {
 }
 
 impl Processes {
-    /// Whether the launcher restarts process `name` when it dies (realtime).
+    /// Whether the launcher restarts process `name` when it dies.
     pub fn restarts(&self, name: &str) -> bool {
         let (t, default) = match name {
             "haptic" => (&self.haptic, true),

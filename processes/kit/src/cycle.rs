@@ -55,6 +55,9 @@ pub enum Wake {
     Shutdown,
 }
 
+/// A wait for the trigger this long without input counts as idle.
+const IDLE: Duration = Duration::from_millis(50);
+
 pub struct CycleLoop<'a> {
     pacing: Pacing<'a>,
     timer: Option<PeriodicTimer>,
@@ -126,6 +129,12 @@ impl<'a> CycleLoop<'a> {
 
     /// Waits for the next cycle. Input errors are returned; a shutdown request wins.
     pub fn wait(&mut self) -> Result<Wake, KitError> {
+        self.wait_with(&mut || {})
+    }
+
+    /// [`CycleLoop::wait`], calling `idle` whenever a wait for the trigger times out (every
+    /// 50 ms without input): the runner welcomes late joiners of its output there.
+    pub fn wait_with(&mut self, idle: &mut dyn FnMut()) -> Result<Wake, KitError> {
         if self.shutdown.requested() {
             return Ok(Wake::Shutdown);
         }
@@ -181,7 +190,13 @@ impl<'a> CycleLoop<'a> {
                                 trigger
                                     .wait_notified(Duration::from_nanos(left.min(50_000_000)))?;
                             }
-                            None => trigger.wait_notified(Duration::from_millis(50))?,
+                            None => {
+                                let t0 = now_ns();
+                                trigger.wait_notified(IDLE)?;
+                                if now_ns().saturating_sub(t0) >= IDLE.as_nanos() as u64 {
+                                    idle();
+                                }
+                            }
                         }
                     }
                 }

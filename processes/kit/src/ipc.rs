@@ -108,7 +108,9 @@ impl Session {
             .enable_safe_overflow(self.mode == Mode::Realtime)
             .subscriber_max_buffer_size(MAX_BUFFER)
             .subscriber_max_borrowed_samples(4)
-            .history_size(0)
+            // A process that joins late (a restart) gets the latest sample of each input,
+            // delivered when the publisher next looks at its connections.
+            .history_size(1)
             .max_publishers(1)
             .max_subscribers(8)
             .max_nodes(16)
@@ -205,6 +207,7 @@ impl Session {
             notifier,
             expected_subscribers: subscribers,
             seq: 0,
+            known_subscribers: std::cell::Cell::new(0),
         })
     }
 }
@@ -373,6 +376,8 @@ pub struct Output<T: Debug + ZeroCopySend + Default + 'static> {
     notifier: Notifier<ipc::Service>,
     expected_subscribers: usize,
     seq: u64,
+    /// Subscribers seen at the last look at the connections.
+    known_subscribers: std::cell::Cell<usize>,
 }
 
 impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
@@ -413,7 +418,22 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
         self.publisher
             .update_connections()
             .map_err(|e| KitError::ipc(format!("connections of {}", self.service), e))?;
-        Ok(self.subscribers() >= self.expected_subscribers)
+        let n = self.subscribers();
+        self.known_subscribers.set(n);
+        Ok(n >= self.expected_subscribers)
+    }
+
+    /// Connects subscribers that joined since the last publish (a restarted reader): they
+    /// get the latest sample (the service's history) and a notification, so that in lockstep
+    /// a restarted process finds the sample the chain waits on instead of waiting for one
+    /// that will only come after its own.
+    pub fn welcome_late_joiners(&self) -> Result<(), KitError> {
+        let before = self.known_subscribers.get();
+        self.connect()?;
+        if self.subscribers() > before {
+            let _ = self.notifier.notify();
+        }
+        Ok(())
     }
 }
 

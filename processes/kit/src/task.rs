@@ -377,7 +377,13 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     let mut faults = 0u64;
     let mut injector = Injector::new(&p.config, spec.name);
     let result = loop {
-        let c = match lp.wait() {
+        // Waiting long (lockstep: the chain stopped at a dead process): a restarted reader
+        // gets our latest sample.
+        let c = match lp.wait_with(&mut || {
+            if let Err(e) = output.welcome_late_joiners() {
+                tracing::warn!("{e}");
+            }
+        }) {
             Ok(Wake::Cycle(c)) => c,
             Ok(Wake::Shutdown) => break Ok(()),
             Err(e) => break Err(e),

@@ -1,9 +1,11 @@
 //! acts-launch: starts every process of one session, shows progress, supervises them and
 //! cleans up. Normally run through `scripts/launch.sh`.
 //!
-//! Supervision: children are polled every 10 ms; if one exits before the session is over (a
-//! crash, a SIGKILL, an error) the others get SIGTERM, then SIGKILL after a grace period, and
-//! the launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the launcher stops the
+//! Supervision: children are polled every 10 ms. A haptic, generator or controller process
+//! that dies is started again with `--rejoin` (`processes.<name>.restart`, at most
+//! [`MAX_RESTARTS`] times). If another one exits before the session is over (a crash, a
+//! SIGKILL, an error) the others get SIGTERM, then SIGKILL after a grace period, and the
+//! launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the launcher stops the
 //! session the same way (the report is still written). At the end every shared-memory entry of
 //! the session (prefix `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
 
@@ -347,15 +349,11 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     loop {
         for p in procs.iter_mut().filter(|p| p.done.is_none()) {
             if let Ok(Some(st)) = p.child.try_wait() {
-                // Realtime: a process whose policy allows it is started again and rejoins.
+                // A process whose policy allows it is started again and rejoins (in lockstep
+                // the chain waits for it: the samples it missed reach it as history).
                 let policy = cfg.processes.restarts(p.name);
                 let n = restarts.entry(p.name).or_default();
-                if !st.success()
-                    && policy
-                    && args.mode == "realtime"
-                    && !interrupted
-                    && failure.is_none()
-                    && *n < MAX_RESTARTS
+                if !st.success() && policy && !interrupted && failure.is_none() && *n < MAX_RESTARTS
                 {
                     *n += 1;
                     bar.println(format!(
