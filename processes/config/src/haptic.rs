@@ -2,8 +2,15 @@
 //! held by the virtual operator, a plugin, a recording), the command scaling (Eq. 46), the force
 //! feedback (Eq. 47) and its passivity tank; `[haptic.operator]` is the virtual operator.
 //!
-//! Device travel in m, forces in N, energies in J, times in s except `stale_ms`. Operator
+//! Device travel in m, forces in N, energies in J, times in s except those in ms. Operator
 //! waypoints are payload positions (m) in translation and roll-pitch-yaw (deg) in rotation.
+//!
+//! Device safety (sim and plugin drivers): a sample whose timestamp has not advanced for more
+//! than `frozen_ms`, or went backwards, is a fault (zero command and force). Realtime only,
+//! since they measure wall time: a `read` longer than `read_budget_ms` (at most the haptic
+//! period) is a fault of its cycle, and a watchdog thread cuts the device's force once the loop
+//! has completed no cycle for `watchdog_ms` (longer than the haptic period; the default 1.5 ms
+//! plus its 0.25 ms check period keeps the force zero within 2 ms of the last cycle).
 
 use crate::choice::choice;
 use crate::error::{
@@ -51,6 +58,14 @@ pub struct Haptic {
     /// After this long without a plant state the feedback fades to zero (ms, at most
     /// [`MAX_HOLD_MS`]).
     pub stale_ms: f64,
+    /// A device timestamp that has not advanced for longer than this is a fault (ms, at most
+    /// [`MAX_HOLD_MS`]).
+    pub frozen_ms: f64,
+    /// Realtime: a device read that takes longer is a fault (ms, at most the haptic period).
+    pub read_budget_ms: f64,
+    /// Realtime: no completed cycle for this long and the watchdog cuts the force (ms, longer
+    /// than the haptic period, at most [`MAX_HOLD_MS`]).
+    pub watchdog_ms: f64,
     /// Plugin driver: path of the shared library and the argument string passed to its open().
     pub plugin_path: String,
     pub plugin_args: String,
@@ -79,6 +94,9 @@ impl Default for Haptic {
             driver: HapticDriver::Script,
             script: Vec::new(),
             stale_ms: 20.0,
+            frozen_ms: 3.0,
+            read_budget_ms: 0.5,
+            watchdog_ms: 1.5,
             plugin_path: String::new(),
             plugin_args: String::new(),
             replay_path: String::new(),
@@ -154,7 +172,33 @@ impl Haptic {
             }
             last_t = st.t;
         }
-        positive_at_most("haptic.stale_ms", self.stale_ms, MAX_HOLD_MS, " ms")
+        positive_at_most("haptic.stale_ms", self.stale_ms, MAX_HOLD_MS, " ms")?;
+        positive_at_most("haptic.frozen_ms", self.frozen_ms, MAX_HOLD_MS, " ms")?;
+        positive("haptic.read_budget_ms", self.read_budget_ms)?;
+        positive_at_most("haptic.watchdog_ms", self.watchdog_ms, MAX_HOLD_MS, " ms")
+    }
+
+    /// The device checks against the loop's period (`processes.haptic.period_us`).
+    pub fn validate_timing(&self, period_us: f64) -> Check {
+        let period_ms = period_us * 1e-3;
+        if self.read_budget_ms > period_ms {
+            return Err(invalid(
+                "haptic.read_budget_ms",
+                self.read_budget_ms,
+                format!("exceeds the haptic period ({period_ms} ms)"),
+            ));
+        }
+        if self.watchdog_ms <= period_ms {
+            return Err(invalid(
+                "haptic.watchdog_ms",
+                self.watchdog_ms,
+                format!(
+                    "must exceed the haptic period ({period_ms} ms): the loop completes one \
+                     cycle per period"
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -168,6 +168,8 @@ impl Config {
         self.haptic.validate()?;
         self.marks.validate(&self.goal, &self.disturbances)?;
         self.processes.validate(dt)?;
+        self.haptic
+            .validate_timing(self.processes.haptic.period_us)?;
         self.realtime.validate()?;
         self.monitor.validate(dt)?;
         self.generator.validate(dt)?;
@@ -280,6 +282,41 @@ mod tests {
             let path = config_dir().join(format!("{f}.toml"));
             Config::load(&path).unwrap_or_else(|e| panic!("{f}: {e}"));
         }
+    }
+
+    #[test]
+    fn haptic_device_checks_are_validated() {
+        let h = Config::default().haptic;
+        assert_eq!(
+            (h.frozen_ms, h.read_budget_ms, h.watchdog_ms),
+            (3.0, 0.5, 1.5)
+        );
+        for (text, field, value) in [
+            ("frozen_ms = 0.0", "haptic.frozen_ms", "0"),
+            ("frozen_ms = 1000.5", "haptic.frozen_ms", "1000.5"),
+            ("read_budget_ms = -0.5", "haptic.read_budget_ms", "-0.5"),
+            ("read_budget_ms = nan", "haptic.read_budget_ms", "NaN"),
+            // Longer than the 1 ms cycle it must fit in.
+            ("read_budget_ms = 1.5", "haptic.read_budget_ms", "1.5"),
+            ("watchdog_ms = 0.0", "haptic.watchdog_ms", "0"),
+            ("watchdog_ms = 2000.0", "haptic.watchdog_ms", "2000"),
+            // The loop beats once per 1 ms period: 1 ms would trip every cycle.
+            ("watchdog_ms = 1.0", "haptic.watchdog_ms", "1"),
+        ] {
+            let e = Config::parse(&format!("[haptic]\n{text}\n")).unwrap_err();
+            assert_eq!(e.field(), Some(field), "{text}: {e}");
+            assert_eq!(e.value(), Some(value), "{text}: {e}");
+            assert!(e.to_string().contains(field), "{e}");
+        }
+        // Against the configured period, not a fixed 1 ms.
+        let slow = "[processes.haptic]\nperiod_us = 2000.0\ndeadline_us = 2000.0\n";
+        Config::parse(&format!(
+            "{slow}[haptic]\nread_budget_ms = 1.5\nwatchdog_ms = 2.5\n"
+        ))
+        .unwrap();
+        let e = Config::parse(&format!("{slow}[haptic]\nwatchdog_ms = 1.5\n")).unwrap_err();
+        assert_eq!(e.field(), Some("haptic.watchdog_ms"));
+        assert!(e.to_string().contains("2 ms"), "{e}");
     }
 
     #[test]
