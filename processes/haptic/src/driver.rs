@@ -15,6 +15,8 @@ use crate::param::positive;
 use crate::seen::SeenPayload;
 use nalgebra::Vector3;
 use std::fmt;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Button bit masks (bit i = button i+1, as on the Phantom Omni stylus).
 pub const BUTTON_1: u32 = 1 << 0;
@@ -171,6 +173,40 @@ impl fmt::Display for OpenError {
 
 impl std::error::Error for OpenError {}
 
+/// Switches a device's force off from another thread, while a call on the driver may be
+/// stuck: the [`crate::watchdog`]'s way to reach the device. What a driver needs for it:
+/// something that zeroes the force without waiting for the stuck call, e.g. a flag its own servo
+/// loop checks (an OpenHaptics scheduler callback, a plugin's device thread) or a force disable
+/// of the SDK that may be called from another thread. A device-side watchdog (Force Dimension's
+/// `dhdSetWatchdog`) is the backstop for a process that dies or stops altogether.
+pub trait ForceCutoff: Send + Sync {
+    /// Render zero force now and until [`Self::restore`], whatever is written meanwhile. Called
+    /// from the watchdog thread concurrently with any driver call: must not wait for the driver,
+    /// block or allocate.
+    fn cut(&self);
+    /// Render the written force again. Called by the loop after it has written zero.
+    fn restore(&self);
+}
+
+/// A [`ForceCutoff`] that is a flag: the driver renders zero while [`Self::is_cut`].
+#[derive(Debug, Default)]
+pub struct CutoffFlag(AtomicBool);
+
+impl CutoffFlag {
+    pub fn is_cut(&self) -> bool {
+        self.0.load(Ordering::Acquire)
+    }
+}
+
+impl ForceCutoff for CutoffFlag {
+    fn cut(&self) {
+        self.0.store(true, Ordering::Release);
+    }
+    fn restore(&self) {
+        self.0.store(false, Ordering::Release);
+    }
+}
+
 /// A force-feedback device. One `read` per cycle advances the device's sample (a hardware
 /// device is sampled by its servo loop; the simulated one integrates one period).
 pub trait HapticDriver {
@@ -190,6 +226,11 @@ pub trait HapticDriver {
     /// What the person holding the device sees of the payload this cycle. Hardware ignores
     /// it; the simulated device passes it to its virtual operator.
     fn show_payload(&mut self, _seen: &SeenPayload) {}
+    /// The handle the watchdog cuts the force with (may allocate; called once, after `open`).
+    /// None: the driver cannot, and a stuck call keeps the last force until it returns.
+    fn force_cutoff(&self) -> Option<Arc<dyn ForceCutoff>> {
+        None
+    }
 }
 
 impl<D: HapticDriver + ?Sized> HapticDriver for Box<D> {
@@ -213,6 +254,9 @@ impl<D: HapticDriver + ?Sized> HapticDriver for Box<D> {
     }
     fn show_payload(&mut self, seen: &SeenPayload) {
         (**self).show_payload(seen)
+    }
+    fn force_cutoff(&self) -> Option<Arc<dyn ForceCutoff>> {
+        (**self).force_cutoff()
     }
 }
 

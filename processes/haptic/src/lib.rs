@@ -15,3 +15,4 @@ pub mod seen;
 pub mod setup;
 pub mod sim;
 pub mod task;
+pub mod watchdog;
