@@ -4,21 +4,30 @@
 //!   `workspace_margin`, m) or faster than `max_speed` (m/s), a failed read or a disconnected
 //!   device: zero force and a zero command with device_ok = 0 (the generator then holds the
 //!   payload), counted per reason.
+//! - A device clock that stops: a sample whose timestamp has not advanced for more than
+//!   `frozen_s` (counted in cycles of `dt`), or went backwards, is refused the same way. A real
+//!   device's servo loop stamps every sample; a timestamp of 0 means "unknown" (the header's
+//!   convention) and is not checked.
+//! - A `read` that took longer than `read_budget_s` (wall time, when set) is a fault of that
+//!   cycle; so is the first cycle after the [`crate::watchdog`] cut the force (the loop stalled).
 //! - Recovery (reconnect or good data again) never jumps: the command ramps from zero over
 //!   `resume_ramp_s` and the mapper's button history is reset.
 //! - Stale plant state (none for more than `stale_s`, or never any): the feedback force fades
 //!   to zero over `fade_s`, and back up over the same time when fresh states return.
 //!
 //! [`HapticLoop`] runs one cycle: read -> check -> map (Eq. 46) -> feedback (Eq. 47, tank) ->
-//! write. No allocation per cycle. Times in s, forces in N (device frame).
+//! write, then a heartbeat for the watchdog when one runs ([`HapticLoop::start_watchdog`]). No
+//! allocation per cycle. Times in s, forces in N (device frame).
 
 use crate::driver::{DeviceInfo, DeviceState, DeviceStatus, DriverError, HapticDriver};
 use crate::feedback::{FeedbackParams, ForceFeedback, MeasuredPayload, Rendered};
 use crate::mapping::{CommandMapper, MappingParams};
 use crate::param::{ParamError, non_negative, positive};
 use crate::seen::SeenPayload;
+use crate::watchdog::{WatchdogError, WatchdogParams, WatchdogStats, WatchdogThread};
 use acts_shm_types::{HapticCommand, SystemState};
 use nalgebra::Vector3;
+use std::time::Instant;
 
 /// Why a cycle's device data was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -33,6 +42,14 @@ pub enum Fault {
     Disconnected,
     /// The read failed with another error.
     ReadError(DriverError),
+    /// The device's timestamp has not advanced for more than `frozen_s`.
+    Frozen,
+    /// The device's timestamp went backwards.
+    TimeReversed,
+    /// The read took longer than `read_budget_s`.
+    SlowRead,
+    /// The watchdog cut the force since the last cycle: the loop had stalled.
+    Watchdog,
 }
 
 /// Per-reason counters (cycles).
@@ -44,6 +61,11 @@ pub struct SafetyCounts {
     pub disconnected: u64,
     pub read_errors: u64,
     pub write_errors: u64,
+    pub frozen: u64,
+    pub time_reversed: u64,
+    pub slow_reads: u64,
+    /// Cycles refused because the watchdog had cut the force.
+    pub watchdog: u64,
     /// Faulty -> good transitions.
     pub recoveries: u64,
     /// Cycles with a stale (or missing) plant state.
@@ -64,10 +86,17 @@ pub struct SafetyParams {
     pub stale_s: f64,
     /// Feedback fade time (s).
     pub fade_s: f64,
+    /// A device timestamp unchanged for longer than this is frozen (s, counted in cycles of
+    /// `dt`; config `haptic.frozen_ms`).
+    pub frozen_s: f64,
+    /// Longest acceptable `read` (s of wall time; config `haptic.read_budget_ms`). None: not
+    /// checked (lockstep, where wall time must not change the session).
+    pub read_budget_s: Option<f64>,
 }
 
 impl Default for SafetyParams {
-    /// 2 cm margin, 5 m/s (a hand flick is ~2 m/s), 0.5 s ramp, 20 ms stale, 0.2 s fade.
+    /// 2 cm margin, 5 m/s (a hand flick is ~2 m/s), 0.5 s ramp, 20 ms stale, 0.2 s fade, 3 ms
+    /// frozen, no read budget.
     fn default() -> Self {
         Self {
             dt: 1e-3,
@@ -76,6 +105,8 @@ impl Default for SafetyParams {
             resume_ramp_s: 0.5,
             stale_s: 0.02,
             fade_s: 0.2,
+            frozen_s: 0.003,
+            read_budget_s: None,
         }
     }
 }
@@ -87,8 +118,22 @@ impl SafetyParams {
         positive("safety.max_speed", self.max_speed)?;
         non_negative("safety.resume_ramp_s", self.resume_ramp_s)?;
         positive("safety.stale_s", self.stale_s)?;
-        non_negative("safety.fade_s", self.fade_s)
+        non_negative("safety.fade_s", self.fade_s)?;
+        positive("safety.frozen_s", self.frozen_s)?;
+        if let Some(b) = self.read_budget_s {
+            positive("safety.read_budget_s", b)?;
+        }
+        Ok(())
     }
+}
+
+/// What the loop saw of a cycle's read besides its result.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ReadContext {
+    /// Wall time the read took (s).
+    pub took_s: f64,
+    /// The watchdog cut the force since the last cycle.
+    pub watchdog_tripped: bool,
 }
 
 /// The monitor's decision on one device sample.
@@ -112,6 +157,11 @@ pub struct SafetyMonitor {
     ramp: f64,
     fade: f64,
     last_fault: Option<Fault>,
+    /// Repeats of one timestamp tolerated (`frozen_s` in cycles).
+    frozen_cycles: u64,
+    /// Last known device timestamp and how many samples since repeated it.
+    last_stamp: Option<u64>,
+    repeats: u64,
 }
 
 impl SafetyMonitor {
@@ -120,12 +170,16 @@ impl SafetyMonitor {
         info.validate()?;
         Ok(Self {
             limit: info.workspace_half_extents.add_scalar(p.workspace_margin),
-            p,
             counts: SafetyCounts::default(),
             ok: false,
             ramp: 0.0,
             fade: 0.0,
             last_fault: None,
+            // The small epsilon keeps 3 ms / 1 ms at 3 cycles despite rounding.
+            frozen_cycles: (p.frozen_s / p.dt + 1e-9).floor() as u64,
+            last_stamp: None,
+            repeats: 0,
+            p,
         })
     }
 
@@ -142,19 +196,60 @@ impl SafetyMonitor {
         self.fade
     }
 
+    /// Tracks the device clock on every sample read (faulty or not); Err when it is stuck or
+    /// went back. A read error forgets it: a device may restart its clock on a reconnect.
+    fn clock(&mut self, read: &Result<DeviceState, DriverError>) -> Result<(), Fault> {
+        let stamp = match read {
+            Ok(s) if s.timestamp_ns == 0 => return Ok(()), // unknown
+            Ok(s) => s.timestamp_ns,
+            Err(_) => {
+                self.last_stamp = None;
+                return Ok(());
+            }
+        };
+        let prev = self.last_stamp.replace(stamp);
+        match prev {
+            Some(p) if stamp == p => {
+                self.repeats += 1;
+                if self.repeats > self.frozen_cycles {
+                    return Err(Fault::Frozen);
+                }
+                Ok(())
+            }
+            Some(p) if stamp < p => {
+                // Refused once; the new stamp is the reference from here on.
+                self.repeats = 0;
+                Err(Fault::TimeReversed)
+            }
+            _ => {
+                self.repeats = 0;
+                Ok(())
+            }
+        }
+    }
+
     fn classify(
         &self,
         read: &Result<DeviceState, DriverError>,
         status: &DeviceStatus,
+        ctx: &ReadContext,
+        clock: Result<(), Fault>,
     ) -> Result<DeviceState, Fault> {
         let s = match read {
             Ok(s) => s,
             Err(DriverError::Disconnected) => return Err(Fault::Disconnected),
             Err(e) => return Err(Fault::ReadError(*e)),
         };
+        if ctx.watchdog_tripped {
+            return Err(Fault::Watchdog);
+        }
+        if self.p.read_budget_s.is_some_and(|b| ctx.took_s > b) {
+            return Err(Fault::SlowRead);
+        }
         if !status.connected {
             return Err(Fault::Disconnected);
         }
+        clock?;
         if !s
             .position
             .iter()
@@ -177,8 +272,10 @@ impl SafetyMonitor {
         &mut self,
         read: Result<DeviceState, DriverError>,
         status: &DeviceStatus,
+        ctx: &ReadContext,
     ) -> Verdict {
-        match self.classify(&read, status) {
+        let clock = self.clock(&read);
+        match self.classify(&read, status, ctx, clock) {
             Ok(s) => {
                 if !self.ok && self.last_fault.is_some() {
                     self.counts.recoveries += 1;
@@ -202,6 +299,10 @@ impl SafetyMonitor {
                     Fault::Implausible => self.counts.implausible += 1,
                     Fault::Disconnected => self.counts.disconnected += 1,
                     Fault::ReadError(_) => self.counts.read_errors += 1,
+                    Fault::Frozen => self.counts.frozen += 1,
+                    Fault::TimeReversed => self.counts.time_reversed += 1,
+                    Fault::SlowRead => self.counts.slow_reads += 1,
+                    Fault::Watchdog => self.counts.watchdog += 1,
                 }
                 self.ok = false;
                 self.ramp = 0.0;
@@ -271,6 +372,8 @@ pub struct CycleOutput {
 
 /// One safe haptic cycle around a driver.
 pub struct HapticLoop<D: HapticDriver> {
+    /// Declared first: stopped and joined before the driver is dropped.
+    watchdog: Option<WatchdogThread>,
     driver: D,
     safety: SafetyMonitor,
     mapper: CommandMapper,
@@ -290,6 +393,7 @@ impl<D: HapticDriver> HapticLoop<D> {
         feedback.max_force = feedback.max_force.min(info.max_force);
         feedback.axes = mapping.axes;
         Ok(Self {
+            watchdog: None,
             driver,
             safety,
             mapper: CommandMapper::new(mapping)?,
@@ -313,20 +417,75 @@ impl<D: HapticDriver> HapticLoop<D> {
         &self.feedback
     }
 
+    /// Starts the watchdog thread on the driver's force cutoff (see [`crate::watchdog`]); a
+    /// running one is replaced. Ok(false): the driver has no cutoff, so a stall is counted and
+    /// refused afterwards but the last force stays until the stuck call returns.
+    pub fn start_watchdog(&mut self, p: WatchdogParams) -> Result<bool, WatchdogError> {
+        self.stop_watchdog();
+        let cutoff = self.driver.force_cutoff();
+        let can_cut = cutoff.is_some();
+        if !can_cut {
+            tracing::warn!(
+                "haptic device {:?} has no force cutoff: the watchdog cannot zero its force \
+                 while a driver call is stuck",
+                self.driver.info().name
+            );
+        }
+        self.watchdog = Some(WatchdogThread::start(p, cutoff)?);
+        Ok(can_cut)
+    }
+
+    /// Stops and joins the watchdog thread; its final stats. A cut it left is answered (zero
+    /// written, then restored) so the device is not left cut.
+    pub fn stop_watchdog(&mut self) -> Option<WatchdogStats> {
+        let mut w = self.watchdog.take()?;
+        w.stop();
+        if w.tripped() && self.driver.write_force(&Vector3::zeros()).is_ok() {
+            w.restore();
+        }
+        Some(w.stats())
+    }
+
+    /// Trips and longest gap of the running watchdog.
+    pub fn watchdog(&self) -> Option<WatchdogStats> {
+        self.watchdog.as_ref().map(WatchdogThread::stats)
+    }
+
     /// One cycle with the newest plant state (the MEASURED part of `PlantState`, if any) and
     /// its age (s).
     pub fn cycle(&mut self, plant: Option<&SystemState>, plant_age_s: Option<f64>) -> CycleOutput {
+        let out = self.run_cycle(plant, plant_age_s);
+        if let Some(w) = &self.watchdog {
+            w.beat();
+        }
+        out
+    }
+
+    fn run_cycle(&mut self, plant: Option<&SystemState>, plant_age_s: Option<f64>) -> CycleOutput {
         if let Some(s) = plant {
             self.driver.show_payload(&SeenPayload::from_system(s));
         }
+        let t0 = Instant::now();
         let read = self.driver.read();
+        let took_s = t0.elapsed().as_secs_f64();
         let status = self.driver.status();
+        // After the read: a stall inside it is seen by this cycle.
+        let watchdog_tripped = self.watchdog.as_mut().is_some_and(WatchdogThread::tripped);
+        let ctx = ReadContext {
+            took_s,
+            watchdog_tripped,
+        };
         let was_ok = self.safety.ok;
-        let v = self.safety.check_device(read, &status);
+        let v = self.safety.check_device(read, &status, &ctx);
         let gain = self.safety.plant_age(plant_age_s);
         let Some(state) = v.state else {
-            if self.driver.write_force(&Vector3::zeros()).is_err() {
+            let zeroed = self.driver.write_force(&Vector3::zeros()).is_ok();
+            if !zeroed {
                 self.safety.write_failed();
+            }
+            // Restored only once zero is written: the force from before the stall stays off.
+            if zeroed && let Some(w) = self.watchdog.as_mut() {
+                w.restore();
             }
             return CycleOutput {
                 command: zero_command(self.mapper.mode().code()),
@@ -549,5 +708,145 @@ mod tests {
         for _ in 0..1000 {
             assert_eq!(fresh.cycle(None, None).force, Vector3::zeros());
         }
+    }
+}
+
+#[cfg(test)]
+mod device_checks {
+    use super::*;
+
+    fn monitor(p: SafetyParams) -> SafetyMonitor {
+        SafetyMonitor::new(p, &DeviceInfo::phantom_omni_like("t")).unwrap()
+    }
+
+    fn stamped(ns: u64) -> Result<DeviceState, DriverError> {
+        Ok(DeviceState {
+            timestamp_ns: ns,
+            ..Default::default()
+        })
+    }
+
+    const MS: u64 = 1_000_000;
+    const FAST: ReadContext = ReadContext {
+        took_s: 1e-6,
+        watchdog_tripped: false,
+    };
+
+    fn fault(m: &mut SafetyMonitor, read: Result<DeviceState, DriverError>) -> Option<Fault> {
+        m.check_device(read, &DeviceStatus::OK, &FAST).fault
+    }
+
+    #[test]
+    fn a_stamp_stuck_for_more_than_frozen_s_is_refused() {
+        let mut m = monitor(SafetyParams::default());
+        for k in 1..=100 {
+            assert_eq!(fault(&mut m, stamped(k * MS)), None);
+        }
+        // 3 ms (3 repeats at 1 ms) is tolerated, the 4th repeat is frozen, and so on.
+        for _ in 0..3 {
+            assert_eq!(fault(&mut m, stamped(100 * MS)), None);
+        }
+        for _ in 0..5 {
+            let v = m.check_device(stamped(100 * MS), &DeviceStatus::OK, &FAST);
+            assert_eq!(
+                (v.fault, v.state, v.command_scale),
+                (Some(Fault::Frozen), None, 0.0)
+            );
+        }
+        // Advancing again: good, and the command ramps from zero.
+        let v = m.check_device(stamped(101 * MS), &DeviceStatus::OK, &FAST);
+        assert_eq!(v.fault, None);
+        assert!(v.command_scale > 0.0 && v.command_scale < 0.01);
+        assert_eq!((m.counts().frozen, m.counts().recoveries), (5, 1));
+        // A longer limit in cycles of dt: 10 ms tolerates 10 repeats.
+        let mut m = monitor(SafetyParams {
+            frozen_s: 0.01,
+            ..Default::default()
+        });
+        let faults: Vec<_> = (0..12).map(|_| fault(&mut m, stamped(7))).collect();
+        assert!(faults[..11].iter().all(Option::is_none), "{faults:?}");
+        assert_eq!(faults[11], Some(Fault::Frozen));
+    }
+
+    #[test]
+    fn a_stamp_going_back_is_refused_once() {
+        let mut m = monitor(SafetyParams::default());
+        assert_eq!(fault(&mut m, stamped(50 * MS)), None);
+        assert_eq!(fault(&mut m, stamped(49 * MS)), Some(Fault::TimeReversed));
+        // The new stamp is the reference.
+        assert_eq!(fault(&mut m, stamped(50 * MS)), None);
+        assert_eq!(m.counts().time_reversed, 1);
+        // A read error forgets the clock: a device may restart it on a reconnect.
+        assert_eq!(
+            fault(&mut m, Err(DriverError::Disconnected)),
+            Some(Fault::Disconnected)
+        );
+        assert_eq!(fault(&mut m, stamped(MS)), None);
+        // Every sample is tracked, refused or not: a bad sample still advances the clock.
+        let nan = Ok(DeviceState {
+            position: Vector3::new(f64::NAN, 0.0, 0.0),
+            timestamp_ns: 5 * MS,
+            ..Default::default()
+        });
+        assert_eq!(fault(&mut m, nan), Some(Fault::NonFinite));
+        assert_eq!(fault(&mut m, stamped(4 * MS)), Some(Fault::TimeReversed));
+    }
+
+    #[test]
+    fn an_unknown_stamp_is_not_checked() {
+        let mut m = monitor(SafetyParams::default());
+        for _ in 0..100 {
+            assert_eq!(fault(&mut m, stamped(0)), None);
+        }
+        assert_eq!(m.counts().frozen, 0);
+    }
+
+    #[test]
+    fn a_read_over_budget_or_after_a_watchdog_trip_is_refused() {
+        let budget = SafetyParams {
+            read_budget_s: Some(0.5e-3),
+            ..Default::default()
+        };
+        let mut m = monitor(budget.clone());
+        let ctx = |took_s, watchdog_tripped| ReadContext {
+            took_s,
+            watchdog_tripped,
+        };
+        let ok = &DeviceStatus::OK;
+        assert_eq!(
+            m.check_device(stamped(0), ok, &ctx(0.5e-3, false)).fault,
+            None
+        );
+        let v = m.check_device(stamped(0), ok, &ctx(0.6e-3, false));
+        assert_eq!((v.fault, v.state), (Some(Fault::SlowRead), None));
+        let v = m.check_device(stamped(0), ok, &ctx(1e-6, true));
+        assert_eq!((v.fault, v.state), (Some(Fault::Watchdog), None));
+        // A failed read says more than its timing.
+        let v = m.check_device(Err(DriverError::Device(-9)), ok, &ctx(1.0, true));
+        assert_eq!(v.fault, Some(Fault::ReadError(DriverError::Device(-9))));
+        let c = m.counts();
+        assert_eq!((c.slow_reads, c.watchdog, c.read_errors), (1, 1, 1));
+        // No budget (lockstep): a slow read is fine.
+        let mut m = monitor(SafetyParams::default());
+        assert_eq!(m.check_device(stamped(0), ok, &ctx(1.0, false)).fault, None);
+    }
+
+    #[test]
+    fn new_params_are_checked() {
+        let e = SafetyParams {
+            frozen_s: 0.0,
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.field, "safety.frozen_s");
+        let e = SafetyParams {
+            read_budget_s: Some(f64::NAN),
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert_eq!(e.field, "safety.read_budget_s");
+        assert!(e.to_string().contains("safety.read_budget_s = NaN"), "{e}");
     }
 }
