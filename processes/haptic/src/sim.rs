@@ -5,14 +5,19 @@
 //! host (saturated at the device's max force), f_HD the hand's force from the held
 //! [`VirtualOperator`] (or a force set by a test). Semi-implicit Euler at `dt` (1 kHz): each
 //! `read` integrates one period, as a hardware device is sampled once per servo tick.
+//!
+//! Its force cutoff is a flag: while the watchdog has cut it, tau_HD is zero for the dynamics,
+//! for the operator's hand and in [`SimDevice::rendered_force`], whatever was written.
 
 use crate::driver::{
-    DeviceInfo, DeviceState, DeviceStatus, DriverError, HapticDriver, OpenError, saturate,
+    CutoffFlag, DeviceInfo, DeviceState, DeviceStatus, DriverError, ForceCutoff, HapticDriver,
+    OpenError, saturate,
 };
 use crate::operator::VirtualOperator;
 use crate::param::{ParamError, non_negative, positive};
 use crate::seen::SeenPayload;
 use nalgebra::Vector3;
+use std::sync::Arc;
 
 /// Parameters of the simulated device.
 #[derive(Debug, Clone, PartialEq)]
@@ -78,13 +83,14 @@ impl SimParams {
 }
 
 /// The simulated device (see the module doc).
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct SimDevice {
     p: SimParams,
     q: Vector3<f64>,
     q_dot: Vector3<f64>,
-    /// tau_HD as rendered (saturated).
+    /// tau_HD as written (saturated); rendered unless cut.
     tau: Vector3<f64>,
+    cutoff: Arc<CutoffFlag>,
     /// f_HD used when there is no operator.
     fixed_hand_force: Vector3<f64>,
     buttons: u32,
@@ -104,6 +110,7 @@ impl SimDevice {
             p,
             q_dot: Vector3::zeros(),
             tau: Vector3::zeros(),
+            cutoff: Arc::default(),
             fixed_hand_force: Vector3::zeros(),
             buttons: 0,
             operator: None,
@@ -150,9 +157,13 @@ impl SimDevice {
         self.q_dot
     }
 
-    /// tau_HD currently rendered (N).
+    /// tau_HD currently rendered (N): zero while the watchdog has cut it.
     pub fn rendered_force(&self) -> Vector3<f64> {
-        self.tau
+        if self.cutoff.is_cut() {
+            Vector3::zeros()
+        } else {
+            self.tau
+        }
     }
 
     /// f_HD of the last step (N).
@@ -180,16 +191,17 @@ impl SimDevice {
 
     /// Integrates one period of Eq. 45 (semi-implicit Euler).
     pub fn step(&mut self) {
+        let tau = self.rendered_force();
         let f_hd = match self.operator.as_mut() {
             Some(op) => {
-                let a = op.step(&self.q, &self.q_dot, &self.tau, self.seen.take().as_ref());
+                let a = op.step(&self.q, &self.q_dot, &tau, self.seen.take().as_ref());
                 self.buttons = a.buttons;
                 a.hand_force
             }
             None => self.fixed_hand_force,
         };
         self.last_hand_force = f_hd;
-        let f = self.tau + f_hd + self.wall_force() - self.p.friction.component_mul(&self.q_dot);
+        let f = tau + f_hd + self.wall_force() - self.p.friction.component_mul(&self.q_dot);
         let q_ddot = f.component_div(&self.p.mass);
         self.q_dot += q_ddot * self.p.dt;
         self.q += self.q_dot * self.p.dt;
@@ -252,6 +264,10 @@ impl HapticDriver for SimDevice {
 
     fn show_payload(&mut self, seen: &SeenPayload) {
         self.seen = Some(*seen);
+    }
+
+    fn force_cutoff(&self) -> Option<Arc<dyn ForceCutoff>> {
+        Some(self.cutoff.clone())
     }
 }
 
@@ -344,6 +360,36 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(SimDevice::new(bad).unwrap_err().field, "sim.wall_stiffness");
+    }
+
+    #[test]
+    fn a_cut_force_is_neither_rendered_nor_felt() {
+        let mut d = SimDevice::new(frictionless()).unwrap();
+        d.open().unwrap();
+        let cutoff = d.force_cutoff().unwrap();
+        d.write_force(&Vector3::new(0.5, 0.0, 0.0)).unwrap();
+        cutoff.cut();
+        assert_eq!(d.rendered_force(), Vector3::zeros());
+        // Nobody holds it, no friction: without the force it stays at rest, even if written.
+        for _ in 0..50 {
+            d.read().unwrap();
+        }
+        d.write_force(&Vector3::new(0.5, 0.0, 0.0)).unwrap();
+        for _ in 0..50 {
+            d.read().unwrap();
+        }
+        assert_eq!(
+            (d.position(), d.velocity()),
+            (Vector3::zeros(), Vector3::zeros())
+        );
+        // Restored, the written force acts again: 5 m/s^2 for 0.1 s.
+        cutoff.restore();
+        assert_eq!(d.rendered_force().x, 0.5);
+        let mut s = d.read().unwrap();
+        for _ in 0..99 {
+            s = d.read().unwrap();
+        }
+        assert!((s.velocity.x - 0.5).abs() < 1e-12);
     }
 
     #[test]
