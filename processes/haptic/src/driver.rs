@@ -181,8 +181,8 @@ impl std::error::Error for OpenError {}
 /// `dhdSetWatchdog`) is the backstop for a process that dies or stops altogether.
 pub trait ForceCutoff: Send + Sync {
     /// Render zero force now and until [`Self::restore`], whatever is written meanwhile. Called
-    /// from the watchdog thread concurrently with any driver call: must not wait for the driver,
-    /// block or allocate.
+    /// from the watchdog thread concurrently with any driver call, possibly again before a
+    /// restore: must not wait for the driver, block or allocate.
     fn cut(&self);
     /// Render the written force again. Called by the loop after it has written zero.
     fn restore(&self);
