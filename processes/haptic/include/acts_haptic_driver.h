@@ -16,9 +16,15 @@
  *
  * Calling sequence: info at any time; open; then once per cycle (1 kHz) read followed by
  * write_force; close; open again is allowed (reconnect); destroy. All calls on one instance
- * come from one thread at a time. read, write_force and info must not block for longer than a
- * fraction of a cycle and must not allocate; they must not unwind (C++ exceptions, Rust
- * panics) across this boundary.
+ * come from one thread at a time (except the optional acts_haptic_force_off below). read,
+ * write_force and info must not block for longer than a fraction of a cycle and must not
+ * allocate; they must not unwind (C++ exceptions, Rust panics) across this boundary.
+ *
+ * Device safety: in realtime sessions a read taking longer than haptic.read_budget_ms (0.5 ms)
+ * is a fault of its cycle (zero command, zero force), and if the loop completes no cycle for
+ * haptic.watchdog_ms (1.5 ms) a watchdog thread switches the force off through
+ * acts_haptic_force_off, without waiting for the stuck call. A sample whose timestamp_ns has
+ * not advanced for more than haptic.frozen_ms (3 ms) or went backwards is refused too.
  *
  * Units and frames: SI. Positions (m) of the tool tip from the centre of the workspace,
  * velocities (m/s) and forces (N, applied to the tip) along the DEVICE's own axes; acts maps
@@ -69,7 +75,8 @@ extern "C" {
 typedef struct acts_haptic_state {
     double position[3];    /* m, device frame */
     double velocity[3];    /* m/s, device frame */
-    uint64_t timestamp_ns; /* device's monotonic clock at the sample; 0 if unknown */
+    uint64_t timestamp_ns; /* device's monotonic clock at the sample (advances with each
+                              servo tick); 0 if unknown (then not checked) */
     uint32_t buttons;      /* ACTS_HAPTIC_BUTTON_* bit mask */
     uint32_t status;       /* ACTS_HAPTIC_STATUS_* flags */
 } acts_haptic_state_t;
@@ -107,6 +114,24 @@ typedef struct acts_haptic_driver {
 
 /* The entry point every plugin exports. */
 const acts_haptic_driver_t *acts_haptic_driver_v1(void);
+
+/* Optional export, looked up by name: the force cutoff of acts's device watchdog.
+ *
+ * acts calls it with off = 1 from its watchdog thread when the haptic loop has stalled (a read
+ * or write_force stuck in the device, say): render zero force at once and keep it zero,
+ * whatever write_force asks, until it is called with off = 0 (from the loop thread, after acts
+ * has written a zero force). It may come at any time before destroy, more than once, and
+ * concurrently with any other call on the instance, including a blocked read: it must not wait
+ * for those calls (take no lock they may hold), block or allocate. E.g. set an atomic flag
+ * that the plugin's servo thread or callback checks before it applies a force (an OpenHaptics
+ * scheduler callback), or call an SDK force disable that is safe from another thread. While
+ * forces are off, read should clear ACTS_HAPTIC_STATUS_FORCE_ENABLED.
+ *
+ * Without this export acts warns at open: its watchdog still refuses the cycle after a stall,
+ * but the last force stays until the stuck call returns. The device's own watchdog (e.g. Force
+ * Dimension's dhdSetWatchdog) is the backstop when the whole process dies or stops. */
+#define ACTS_HAPTIC_FORCE_OFF_SYMBOL "acts_haptic_force_off"
+void acts_haptic_force_off(void *handle, int32_t off);
 
 #ifdef __cplusplus
 }

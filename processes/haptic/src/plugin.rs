@@ -5,21 +5,28 @@
 //! The `#[repr(C)]` types below mirror the header field by field (device frame, SI units; see
 //! the header for the contract). `unsafe` appears only where acts calls into the library, each
 //! with the part of the header's contract it relies on.
+//!
+//! The optional export `acts_haptic_force_off` ([`FORCE_OFF_SYMBOL`]) is the plugin's
+//! [`ForceCutoff`] for the watchdog; without it acts warns at `open` that the watchdog cannot cut
+//! the force of a stuck call.
 
 use crate::driver::{
-    DeviceInfo, DeviceState, DeviceStatus, DriverError, ForceDisabledReason, HapticDriver,
-    OpenError, saturate,
+    DeviceInfo, DeviceState, DeviceStatus, DriverError, ForceCutoff, ForceDisabledReason,
+    HapticDriver, OpenError, saturate,
 };
 use libloading::Library;
 use nalgebra::Vector3;
 use std::ffi::{CString, c_char, c_void};
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// `ACTS_HAPTIC_ABI_VERSION`.
 pub const ABI_VERSION: u32 = 1;
 /// `ACTS_HAPTIC_ENTRY_SYMBOL`.
 pub const ENTRY_SYMBOL: &str = "acts_haptic_driver_v1";
+/// `ACTS_HAPTIC_FORCE_OFF_SYMBOL`: the optional watchdog hook.
+pub const FORCE_OFF_SYMBOL: &str = "acts_haptic_force_off";
 /// `ACTS_HAPTIC_NAME_LEN`.
 pub const NAME_LEN: usize = 64;
 
@@ -78,6 +85,8 @@ pub type InfoFn = unsafe extern "C" fn(*mut c_void, *mut CInfo) -> i32;
 pub type DestroyFn = unsafe extern "C" fn(*mut c_void);
 /// Type of the entry symbol.
 pub type EntryFn = unsafe extern "C" fn() -> *const CDriver;
+/// Type of `acts_haptic_force_off(handle, off)`.
+pub type ForceOffFn = unsafe extern "C" fn(*mut c_void, i32);
 
 /// `acts_haptic_driver_t`.
 #[repr(C)]
@@ -182,10 +191,51 @@ struct Table {
     destroy: DestroyFn,
 }
 
+/// `acts_haptic_force_off` bound to one instance, for the watchdog thread.
+struct PluginCutoff {
+    force_off: ForceOffFn,
+    handle: *mut c_void,
+    /// False once the instance is about to be destroyed. Held during each call, so the drop
+    /// waits for a call in flight and none comes after.
+    alive: Mutex<bool>,
+}
+
+// SAFETY: the header allows `acts_haptic_force_off` from any thread, concurrently with the
+// instance's other calls; the handle is passed to nothing else here, and only while `alive`.
+unsafe impl Send for PluginCutoff {}
+// SAFETY: as for Send; concurrent calls are serialised by `alive` anyway.
+unsafe impl Sync for PluginCutoff {}
+
+impl PluginCutoff {
+    fn call(&self, off: i32) {
+        let alive = self.alive.lock().unwrap_or_else(PoisonError::into_inner);
+        if *alive {
+            // SAFETY: the instance is not destroyed (checked under the lock `release` takes);
+            // the header makes this call safe from any thread.
+            unsafe { (self.force_off)(self.handle, off) };
+        }
+    }
+
+    /// No call after this returns.
+    fn release(&self) {
+        *self.alive.lock().unwrap_or_else(PoisonError::into_inner) = false;
+    }
+}
+
+impl ForceCutoff for PluginCutoff {
+    fn cut(&self) {
+        self.call(1);
+    }
+    fn restore(&self) {
+        self.call(0);
+    }
+}
+
 /// A device driver in a shared library. Not `Send`: the header allows one thread at a time,
-/// and the haptic loop owns it.
+/// and the haptic loop owns it (only its force cutoff is shared with the watchdog thread).
 pub struct PluginDriver {
     table: Table,
+    cutoff: Option<Arc<PluginCutoff>>,
     path: PathBuf,
     args: Option<CString>,
     info: DeviceInfo,
@@ -202,6 +252,7 @@ impl fmt::Debug for PluginDriver {
             .field("path", &self.path)
             .field("info", &self.info)
             .field("open", &self.open)
+            .field("force_off", &self.cutoff.is_some())
             .finish()
     }
 }
@@ -327,8 +378,21 @@ impl PluginDriver {
         if let Some(reason) = bad_info {
             return Err(release(LoadError::Info { path, reason }));
         }
+        // SAFETY: the header declares the optional export as
+        // `void acts_haptic_force_off(void *, int32_t)`, which is `ForceOffFn`.
+        let force_off = unsafe { lib.get::<ForceOffFn>(FORCE_OFF_SYMBOL) }
+            .ok()
+            .map(|s| *s);
+        let cutoff = force_off.map(|force_off| {
+            Arc::new(PluginCutoff {
+                force_off,
+                handle: table.handle,
+                alive: Mutex::new(true),
+            })
+        });
         Ok(Self {
             table,
+            cutoff,
             path,
             args,
             info,
@@ -380,6 +444,13 @@ impl HapticDriver for PluginDriver {
         self.open = true;
         self.flags = STATUS_CONNECTED | STATUS_FORCE_ENABLED;
         self.last_error = None;
+        if self.cutoff.is_none() {
+            tracing::warn!(
+                "haptic plugin {}: no `{FORCE_OFF_SYMBOL}` export: the watchdog cannot cut its \
+                 force while a call is stuck",
+                self.path.display()
+            );
+        }
         Ok(())
     }
 
@@ -438,6 +509,10 @@ impl HapticDriver for PluginDriver {
         self.info.clone()
     }
 
+    fn force_cutoff(&self) -> Option<Arc<dyn ForceCutoff>> {
+        self.cutoff.clone().map(|c| c as Arc<dyn ForceCutoff>)
+    }
+
     fn status(&self) -> DeviceStatus {
         if !self.open {
             return DeviceStatus::CLOSED;
@@ -471,6 +546,10 @@ impl HapticDriver for PluginDriver {
 
 impl Drop for PluginDriver {
     fn drop(&mut self) {
+        // A cutoff handle may outlive the driver: it must not reach a destroyed instance.
+        if let Some(c) = &self.cutoff {
+            c.release();
+        }
         let _ = self.close();
         // SAFETY: the handle came from the entry call and is destroyed exactly once, before
         // the library (a later field) is unloaded.

@@ -5,8 +5,9 @@
 use acts_haptic::driver::{DeviceStatus, DriverError, HapticDriver};
 use acts_haptic::feedback::FeedbackParams;
 use acts_haptic::mapping::MappingParams;
-use acts_haptic::plugin::{LoadError, PluginDriver};
+use acts_haptic::plugin::{LoadError, PluginDriver, STATUS_FORCE_ENABLED};
 use acts_haptic::safety::{Fault, HapticLoop, SafetyParams};
+use acts_haptic::watchdog::WatchdogParams;
 use acts_shm_types::SystemState;
 use nalgebra::Vector3;
 use std::path::{Path, PathBuf};
@@ -159,6 +160,50 @@ fn plugin_disconnect_gives_zero_command_then_resumes() {
     assert_eq!(l.safety().counts().recoveries, 1);
 }
 
+fn looped(d: PluginDriver) -> HapticLoop<PluginDriver> {
+    HapticLoop::new(
+        d,
+        MappingParams::default(),
+        FeedbackParams::default(),
+        SafetyParams::default(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn plugin_frozen_clock_is_refused() {
+    let mut l = looped(opened("freeze_after=100"));
+    let plant = still_payload();
+    let faults: Vec<_> = (0..110)
+        .map(|_| l.cycle(Some(&plant), Some(0.001)).fault)
+        .collect();
+    // Reads 101-103 repeat the stamp for 3 ms (tolerated); from read 104 on it is frozen.
+    assert!(faults[..103].iter().all(Option::is_none), "{faults:?}");
+    assert!(faults[103..].iter().all(|f| *f == Some(Fault::Frozen)));
+    assert_eq!(l.safety().counts().frozen, 7);
+}
+
+#[test]
+fn the_watchdog_cuts_a_blocked_plugin_read_through_the_c_abi() {
+    // Read 51 blocks 200 ms; the example plugin reports the cut in that very sample.
+    let mut l = looped(opened("block_after=50 block_ms=200"));
+    assert!(l.start_watchdog(WatchdogParams::default()).unwrap());
+    let plant = still_payload();
+    for _ in 0..50 {
+        l.cycle(Some(&plant), Some(0.001));
+    }
+    let out = l.cycle(Some(&plant), Some(0.001));
+    assert_eq!(out.fault, Some(Fault::Watchdog));
+    assert_eq!(out.force, Vector3::zeros());
+    assert_eq!(l.driver().raw_status() & STATUS_FORCE_ENABLED, 0);
+    let stats = l.stop_watchdog().unwrap();
+    assert!(stats.can_cut && stats.trips >= 1, "{stats:?}");
+    // Restored once zero was written: the next sample has forces on again.
+    let out = l.cycle(Some(&plant), Some(0.001));
+    assert_eq!(out.fault, None);
+    assert_ne!(l.driver().raw_status() & STATUS_FORCE_ENABLED, 0);
+}
+
 /// A plugin written in C against the header: read reports fixed values and echoes the last
 /// force as velocity, so every field crosses the boundary.
 const C_PLUGIN: &str = r#"
@@ -179,7 +224,7 @@ _Static_assert(offsetof(acts_haptic_driver_t, destroy) == 56, "driver.destroy");
 #ifndef ABI
 #define ABI ACTS_HAPTIC_ABI_VERSION
 #endif
-typedef struct { acts_haptic_driver_t table; int open; double f[3]; } inst_t;
+typedef struct { acts_haptic_driver_t table; int open; double f[3]; volatile int off; } inst_t;
 static int32_t c_open(void *h, const char *args) { (void)args; ((inst_t *)h)->open = 1; return ACTS_HAPTIC_OK; }
 static int32_t c_close(void *h) { ((inst_t *)h)->open = 0; return ACTS_HAPTIC_OK; }
 static int32_t c_read(void *h, acts_haptic_state_t *s) {
@@ -187,6 +232,7 @@ static int32_t c_read(void *h, acts_haptic_state_t *s) {
     if (!i->open) return ACTS_HAPTIC_ERR_NOT_OPEN;
     s->position[0] = 0.01; s->position[1] = -0.02; s->position[2] = 0.03;
     memcpy(s->velocity, i->f, sizeof i->f);
+    if (i->off) memset(s->velocity, 0, sizeof s->velocity);
     s->timestamp_ns = 123456789u;
     s->buttons = ACTS_HAPTIC_BUTTON_1 | ACTS_HAPTIC_BUTTON_3;
     s->status = ACTS_HAPTIC_STATUS_CONNECTED | ACTS_HAPTIC_STATUS_SAFETY;
@@ -203,6 +249,11 @@ static int32_t c_info(void *h, acts_haptic_info_t *info) {
     return ACTS_HAPTIC_OK;
 }
 static void c_destroy(void *h) { free(h); }
+#ifdef FORCE_OFF
+/* Counts the calls, so the host can see none comes after destroy. */
+int force_off_calls = 0;
+void acts_haptic_force_off(void *h, int32_t off) { ((inst_t *)h)->off = off; force_off_calls++; }
+#endif
 #ifndef NO_ENTRY
 const acts_haptic_driver_t *acts_haptic_driver_v1(void) {
     inst_t *i = calloc(1, sizeof *i);
@@ -277,6 +328,38 @@ fn a_c_plugin_built_from_the_header_works() {
         st.force_disabled_reason,
         Some(acts_haptic::driver::ForceDisabledReason::DeviceSafety)
     );
+}
+
+#[test]
+fn a_c_plugin_exporting_force_off_gives_the_watchdog_a_cutoff() {
+    let so = c_plugin("forceoff", &["-DFORCE_OFF"]);
+    // SAFETY: our own test library; its initialisers do nothing. Kept loaded to read the
+    // counter after the driver is gone.
+    let lib = unsafe { libloading::Library::new(&so) }.unwrap();
+    // SAFETY: `force_off_calls` is an `int` in C_PLUGIN.
+    let calls = unsafe { lib.get::<*const i32>("force_off_calls") }
+        .map(|s| *s)
+        .unwrap();
+    // SAFETY: a valid static of the loaded library; the host writes it from one thread here.
+    let count = || unsafe { calls.read_volatile() };
+    let mut d = PluginDriver::load(&so).unwrap();
+    d.open().unwrap();
+    d.write_force(&Vector3::new(1.0, -2.0, 0.5)).unwrap();
+    let cutoff = d.force_cutoff().expect("exported");
+    // From another thread, as the watchdog does.
+    let c = cutoff.clone();
+    std::thread::spawn(move || c.cut()).join().unwrap();
+    assert_eq!(d.read().unwrap().velocity, Vector3::zeros());
+    cutoff.restore();
+    assert_eq!(d.read().unwrap().velocity, Vector3::new(1.0, -2.0, 0.5));
+    assert_eq!(count(), 2);
+    // The handle outlives the driver, but never reaches the destroyed instance.
+    drop(d);
+    cutoff.cut();
+    assert_eq!(count(), 2);
+    // Without the export there is no cutoff (its own name: tests build in parallel).
+    let d = PluginDriver::load(c_plugin("noforceoff", &[])).unwrap();
+    assert!(d.force_cutoff().is_none());
 }
 
 #[test]

@@ -10,12 +10,20 @@
 //! `open` args (whitespace or comma separated `key=value`, all optional): `stiffness` (N/m,
 //! 200), `damping` (N s/m, 2), `mass` (kg, 0.1), `dt` (s, 0.001), `offset_x` (m, initial tip x,
 //! 0), and fault injection for tests: `nan_after=N` (reads after the N-th report NaN),
-//! `disconnect_after=N` (reads after the N-th fail with ERR_DISCONNECTED) and
-//! `reconnect_after=M` (from the M-th read on, the device answers again).
+//! `disconnect_after=N` (reads after the N-th fail with ERR_DISCONNECTED),
+//! `reconnect_after=M` (from the M-th read on, the device answers again), `freeze_after=N`
+//! (reads after the N-th repeat its timestamp) and `block_after=N` with `block_ms=M` (read N+1
+//! blocks M ms, 200 by default, like a stuck USB transfer).
+//!
+//! It also exports the optional `acts_haptic_force_off`: an atomic flag, kept outside the state
+//! the per-cycle calls use, so the host's watchdog can set it while a read is blocked. While it
+//! is set the spring feels no force and reads clear STATUS_FORCE_ENABLED.
 //!
 //! The types below mirror the header; the host checks sizes and offsets against it.
 
+use std::cell::UnsafeCell;
 use std::ffi::{CStr, c_char, c_void};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 const ABI_VERSION: u32 = 1;
 const NAME_LEN: usize = 64;
@@ -75,6 +83,9 @@ struct Params {
     nan_after: Option<u64>,
     disconnect_after: Option<u64>,
     reconnect_after: Option<u64>,
+    freeze_after: Option<u64>,
+    block_after: Option<u64>,
+    block_ms: u64,
 }
 
 impl Default for Params {
@@ -88,6 +99,9 @@ impl Default for Params {
             nan_after: None,
             disconnect_after: None,
             reconnect_after: None,
+            freeze_after: None,
+            block_after: None,
+            block_ms: 200,
         }
     }
 }
@@ -110,6 +124,9 @@ fn parse_args(s: &str) -> Option<Params> {
             "nan_after" => p.nan_after = Some(v.parse().ok()?),
             "disconnect_after" => p.disconnect_after = Some(v.parse().ok()?),
             "reconnect_after" => p.reconnect_after = Some(v.parse().ok()?),
+            "freeze_after" => p.freeze_after = Some(v.parse().ok()?),
+            "block_after" => p.block_after = Some(v.parse().ok()?),
+            "block_ms" => p.block_ms = v.parse().ok()?,
             _ => return None,
         }
     }
@@ -143,8 +160,8 @@ impl Spring {
             && self.p.reconnect_after.is_none_or(|r| n < r)
     }
 
-    /// One period of m q_ddot = F - k q - c q_dot.
-    fn read(&mut self) -> Result<State, i32> {
+    /// One period of m q_ddot = F - k q - c q_dot; F is zero while `off` (the host's cutoff).
+    fn read(&mut self, off: &AtomicBool) -> Result<State, i32> {
         if !self.open {
             return Err(ERR_NOT_OPEN);
         }
@@ -153,17 +170,28 @@ impl Spring {
             return Err(ERR_DISCONNECTED);
         }
         let p = self.p;
+        if p.block_after.is_some_and(|n| self.reads == n + 1) {
+            std::thread::sleep(std::time::Duration::from_millis(p.block_ms));
+        }
+        // After the block: a cut made meanwhile shows in this very sample.
+        let off = off.load(Ordering::Acquire);
+        let f = if off { [0.0; 3] } else { self.f };
         for i in 0..3 {
-            let a = (self.f[i] - p.stiffness * self.q[i] - p.damping * self.v[i]) / p.mass;
+            let a = (f[i] - p.stiffness * self.q[i] - p.damping * self.v[i]) / p.mass;
             self.v[i] += a * p.dt;
             self.q[i] += self.v[i] * p.dt;
         }
+        let stamped = p.freeze_after.map_or(self.reads, |n| self.reads.min(n));
         let mut s = State {
             position: self.q,
             velocity: self.v,
-            timestamp_ns: (self.reads as f64 * p.dt * 1e9).round() as u64,
+            timestamp_ns: (stamped as f64 * p.dt * 1e9).round() as u64,
             buttons: 0,
-            status: STATUS_CONNECTED | STATUS_FORCE_ENABLED,
+            status: if off {
+                STATUS_CONNECTED
+            } else {
+                STATUS_CONNECTED | STATUS_FORCE_ENABLED
+            },
         };
         if self.p.nan_after.is_some_and(|n| self.reads > n) {
             s.position = [f64::NAN; 3];
@@ -193,17 +221,20 @@ impl Spring {
 #[repr(C)]
 struct Instance {
     table: Driver,
-    dev: Spring,
+    /// Set by `acts_haptic_force_off` from another thread: shared, never behind `&mut`.
+    off: AtomicBool,
+    /// Used by the table's functions, one thread at a time (the header's contract).
+    dev: UnsafeCell<Spring>,
 }
 
 /// Recovers the instance from a handle.
 ///
 /// # Safety
-/// `h` is NULL or a handle returned by `acts_haptic_driver_v1` and not yet destroyed, used by
-/// one thread at a time (the header's contract).
-unsafe fn instance<'a>(h: *mut c_void) -> Option<&'a mut Instance> {
-    // SAFETY: per the contract above, a non-NULL `h` points to a live, unaliased Instance.
-    unsafe { h.cast::<Instance>().as_mut() }
+/// `h` is NULL or a handle returned by `acts_haptic_driver_v1` and not yet destroyed.
+unsafe fn instance<'a>(h: *mut c_void) -> Option<&'a Instance> {
+    // SAFETY: per the contract above, a non-NULL `h` points to a live Instance; only shared
+    // references to it are made, mutation goes through the atomic or the UnsafeCell.
+    unsafe { h.cast::<Instance>().as_ref() }
 }
 
 unsafe extern "C" fn open(h: *mut c_void, args: *const c_char) -> i32 {
@@ -220,7 +251,8 @@ unsafe extern "C" fn open(h: *mut c_void, args: *const c_char) -> i32 {
     };
     match params {
         Some(p) => {
-            i.dev.open(p);
+            // SAFETY: table functions run one thread at a time (header): the only reference.
+            unsafe { &mut *i.dev.get() }.open(p);
             OK
         }
         None => ERR_INVALID,
@@ -232,8 +264,10 @@ unsafe extern "C" fn close(h: *mut c_void) -> i32 {
     let Some(i) = (unsafe { instance(h) }) else {
         return ERR_INVALID;
     };
-    i.dev.open = false;
-    i.dev.f = [0.0; 3];
+    // SAFETY: table functions run one thread at a time (header): the only reference.
+    let d = unsafe { &mut *i.dev.get() };
+    d.open = false;
+    d.f = [0.0; 3];
     OK
 }
 
@@ -245,7 +279,8 @@ unsafe extern "C" fn read(h: *mut c_void, out: *mut State) -> i32 {
     if out.is_null() {
         return ERR_INVALID;
     }
-    match i.dev.read() {
+    // SAFETY: table functions run one thread at a time (header): the only reference.
+    match unsafe { &mut *i.dev.get() }.read(&i.off) {
         Ok(s) => {
             // SAFETY: a non-NULL `out` points to a writable acts_haptic_state_t (header).
             unsafe { out.write(s) };
@@ -265,7 +300,8 @@ unsafe extern "C" fn write_force(h: *mut c_void, f: *const f64) -> i32 {
     }
     // SAFETY: a non-NULL `f` points to 3 readable doubles (header: `const double force[3]`).
     let f = unsafe { [f.read(), f.add(1).read(), f.add(2).read()] };
-    i.dev.write_force(f)
+    // SAFETY: table functions run one thread at a time (header): the only reference.
+    unsafe { &mut *i.dev.get() }.write_force(f)
 }
 
 unsafe extern "C" fn info(h: *mut c_void, out: *mut Info) -> i32 {
@@ -296,6 +332,19 @@ unsafe extern "C" fn destroy(h: *mut c_void) {
     }
 }
 
+/// The header's optional watchdog hook: forces off (`off` != 0) or back on. Any thread, any
+/// time before `destroy`, concurrently with a blocked read: it only touches the atomic flag.
+///
+/// # Safety
+/// `h` is NULL or a handle returned by `acts_haptic_driver_v1` and not yet destroyed.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn acts_haptic_force_off(h: *mut c_void, off: i32) {
+    // SAFETY: handle from the entry, not yet destroyed (header contract).
+    if let Some(i) = unsafe { instance(h) } {
+        i.off.store(off != 0, Ordering::Release);
+    }
+}
+
 /// The entry point of the header: one new instance per call.
 #[unsafe(no_mangle)]
 pub extern "C" fn acts_haptic_driver_v1() -> *const Driver {
@@ -311,7 +360,8 @@ pub extern "C" fn acts_haptic_driver_v1() -> *const Driver {
             info: Some(info),
             destroy: Some(destroy),
         },
-        dev: Spring::default(),
+        off: AtomicBool::new(false),
+        dev: UnsafeCell::new(Spring::default()),
     }));
     // SAFETY: `inst` is a fresh, valid, unaliased allocation; we store its own address as the
     // handle. The table is the first field of a #[repr(C)] struct, so `inst` is its address.
@@ -338,9 +388,10 @@ mod tests {
         let mut s = Spring::default();
         s.open(Params::default());
         assert_eq!(s.write_force([1.0, 0.0, -0.5]), OK);
-        let mut st = s.read().unwrap();
+        let on = AtomicBool::new(false);
+        let mut st = s.read(&on).unwrap();
         for _ in 0..3000 {
-            st = s.read().unwrap();
+            st = s.read(&on).unwrap();
         }
         // 1 N / 200 N/m = 5 mm, -0.5 N -> -2.5 mm.
         assert!((st.position[0] - 0.005).abs() < 1e-9);
@@ -353,13 +404,34 @@ mod tests {
 
     #[test]
     fn faults_follow_the_args() {
+        let on = AtomicBool::new(false);
         let mut s = Spring::default();
         s.open(parse_args("disconnect_after=2 reconnect_after=4 nan_after=5").unwrap());
-        assert!(s.read().is_ok() && s.read().is_ok());
-        assert_eq!(s.read().err(), Some(ERR_DISCONNECTED));
+        assert!(s.read(&on).is_ok() && s.read(&on).is_ok());
+        assert_eq!(s.read(&on).err(), Some(ERR_DISCONNECTED));
         assert_eq!(s.write_force([0.0; 3]), ERR_DISCONNECTED);
-        assert!(s.read().unwrap().position[0].is_finite()); // read 4: back
-        assert!(s.read().unwrap().position[0].is_finite()); // read 5
-        assert!(s.read().unwrap().position[0].is_nan()); // read 6
+        assert!(s.read(&on).unwrap().position[0].is_finite()); // read 4: back
+        assert!(s.read(&on).unwrap().position[0].is_finite()); // read 5
+        assert!(s.read(&on).unwrap().position[0].is_nan()); // read 6
+        s.open(parse_args("freeze_after=2").unwrap());
+        let stamps: Vec<u64> = (0..4).map(|_| s.read(&on).unwrap().timestamp_ns).collect();
+        assert_eq!(stamps, [1_000_000, 2_000_000, 2_000_000, 2_000_000]);
+    }
+
+    #[test]
+    fn forces_off_are_not_felt_and_show_in_the_status() {
+        let mut s = Spring::default();
+        s.open(parse_args("block_after=1 block_ms=5").unwrap());
+        s.write_force([1.0, 0.0, 0.0]);
+        let off = AtomicBool::new(true);
+        let t0 = std::time::Instant::now();
+        s.read(&off).unwrap();
+        let st = s.read(&off).unwrap(); // read 2 blocks 5 ms
+        assert!(t0.elapsed() >= std::time::Duration::from_millis(5));
+        assert_eq!((st.position, st.status), ([0.0; 3], STATUS_CONNECTED));
+        off.store(false, Ordering::Release);
+        let st = s.read(&off).unwrap();
+        assert!(st.position[0] > 0.0);
+        assert_eq!(st.status, STATUS_CONNECTED | STATUS_FORCE_ENABLED);
     }
 }
