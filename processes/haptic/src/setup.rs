@@ -1,6 +1,6 @@
 //! Haptic parameters and drivers from a session config: the command mapping (Eq. 46), force
-//! feedback (Eq. 47), the safety limits, the configured device, and a recording's commands for
-//! the replay driver.
+//! feedback (Eq. 47), the safety limits and the device watchdog, the configured device, and a
+//! recording's commands for the replay driver.
 
 use crate::driver::HapticDriver;
 use crate::driver::OpenError;
@@ -13,6 +13,7 @@ use crate::plugin::PluginDriver;
 use crate::replay::{Replay, ReplayError};
 use crate::safety::SafetyParams;
 use crate::sim::{SimDevice, SimParams};
+use crate::watchdog::WatchdogParams;
 use acts_config::{Config, HapticDriver as Driver, OperatorMode};
 use nalgebra::Vector3;
 
@@ -69,10 +70,23 @@ pub fn feedback(cfg: &Config) -> FeedbackParams {
     }
 }
 
-pub fn safety(cfg: &Config) -> SafetyParams {
+/// `realtime`: with the read budget, which measures wall time (a lockstep session must not
+/// depend on how busy the machine is).
+pub fn safety(cfg: &Config, realtime: bool) -> SafetyParams {
+    let h = &cfg.haptic;
     SafetyParams {
         dt: cfg.processes.haptic.period_us * 1e-6,
-        stale_s: cfg.haptic.stale_ms * 1e-3,
+        stale_s: h.stale_ms * 1e-3,
+        frozen_s: h.frozen_ms * 1e-3,
+        read_budget_s: realtime.then_some(h.read_budget_ms * 1e-3),
+        ..Default::default()
+    }
+}
+
+/// The device watchdog (realtime only, like the read budget).
+pub fn watchdog(cfg: &Config) -> WatchdogParams {
+    WatchdogParams {
+        limit_s: cfg.haptic.watchdog_ms * 1e-3,
         ..Default::default()
     }
 }

@@ -8,14 +8,16 @@
 //! - the replay driver: the operator commands of a recording, tick by tick.
 //!
 //! Safe state: a stale plant state fades the rendered force (the safety monitor's stale limit);
-//! a driver fault zeroes the command and the force.
+//! a driver fault zeroes the command and the force. In realtime a device also gets the read
+//! budget and the watchdog thread (`haptic.read_budget_ms`, `haptic.watchdog_ms`); in lockstep
+//! the loop waits for the plant by design and wall time must not change the session.
 
 use crate::driver::HapticDriver;
 use crate::feedback::{ForceFeedback, MeasuredPayload};
 use crate::replay::Replay;
 use crate::safety::HapticLoop;
 use crate::script::ScriptDriver;
-use crate::setup::{feedback, mapping, open_device, recorded_commands, safety};
+use crate::setup::{feedback, mapping, open_device, recorded_commands, safety, watchdog};
 use acts_config::HapticDriver as Driver;
 use acts_kit::clock::now_ns;
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Latest, Out, Task};
@@ -32,6 +34,8 @@ pub enum HapticError {
     Params(#[from] crate::driver::ParamError),
     #[error("driver fault: {0:?}; zero command and force")]
     Driver(crate::safety::Fault),
+    #[error(transparent)]
+    Watchdog(#[from] crate::watchdog::WatchdogError),
 }
 
 enum Source {
@@ -121,12 +125,25 @@ impl Task for HapticTask {
             Driver::Replay => {
                 Source::Replay(recorded_commands(&cfg.haptic.replay_path, ctx.ticks)?)
             }
-            Driver::Sim | Driver::Plugin => Source::Device(Box::new(HapticLoop::new(
-                open_device(cfg)?,
-                mapping(cfg),
-                feedback(cfg),
-                safety(cfg),
-            )?)),
+            Driver::Sim | Driver::Plugin => {
+                let realtime = ctx.mode == Mode::Realtime;
+                let mut l = HapticLoop::new(
+                    open_device(cfg)?,
+                    mapping(cfg),
+                    feedback(cfg),
+                    safety(cfg, realtime),
+                )?;
+                if realtime {
+                    let can_cut = l.start_watchdog(watchdog(cfg))?;
+                    tracing::info!(
+                        watchdog_ms = cfg.haptic.watchdog_ms,
+                        read_budget_ms = cfg.haptic.read_budget_ms,
+                        can_cut,
+                        "haptic device watchdog running"
+                    );
+                }
+                Source::Device(Box::new(l))
+            }
         };
         Ok(Self {
             source,
@@ -173,6 +190,29 @@ impl Task for HapticTask {
 
     fn stop(&mut self) {
         if let Source::Device(d) = &mut self.source {
+            // First: the gap until the device is closed is no stall.
+            if let Some(w) = d.stop_watchdog() {
+                let longest_gap_ms = w.longest_gap_ns as f64 * 1e-6;
+                if w.trips > 0 {
+                    tracing::warn!(
+                        trips = w.trips,
+                        longest_gap_ms,
+                        "haptic watchdog: the device loop stalled and the force was cut"
+                    );
+                } else {
+                    tracing::info!(longest_gap_ms, "haptic watchdog: no stall");
+                }
+            }
+            let c = d.safety().counts();
+            if c.frozen + c.time_reversed + c.slow_reads + c.watchdog > 0 {
+                tracing::warn!(
+                    frozen = c.frozen,
+                    time_reversed = c.time_reversed,
+                    slow_reads = c.slow_reads,
+                    watchdog = c.watchdog,
+                    "haptic device cycles refused"
+                );
+            }
             let _ = d.driver_mut().write_force(&Vector3::zeros());
             let _ = d.driver_mut().close();
         }
