@@ -20,11 +20,11 @@
  * write_force and info must not block for longer than a fraction of a cycle and must not
  * allocate; they must not unwind (C++ exceptions, Rust panics) across this boundary.
  *
- * Device safety: in realtime sessions a read taking longer than haptic.read_budget_ms (0.5 ms)
- * is a fault of its cycle (zero command, zero force), and if the loop completes no cycle for
- * haptic.watchdog_ms (1.5 ms) a watchdog thread switches the force off through
- * acts_haptic_force_off, without waiting for the stuck call. A sample whose timestamp_ns has
- * not advanced for more than haptic.frozen_ms (3 ms) or went backwards is refused too.
+ * Device safety: a sample whose timestamp_ns has not advanced for more than haptic.frozen_ms
+ * (3 ms) or went backwards is refused (zero command, zero force). In realtime sessions, also a
+ * read taking longer than haptic.read_budget_ms (0.5 ms), and if the loop completes no cycle
+ * for haptic.watchdog_ms (1.5 ms) a watchdog thread switches the force off through
+ * acts_haptic_force_off (below), without waiting for the stuck call.
  *
  * Units and frames: SI. Positions (m) of the tool tip from the centre of the workspace,
  * velocities (m/s) and forces (N, applied to the tip) along the DEVICE's own axes; acts maps
