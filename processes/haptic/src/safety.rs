@@ -187,6 +187,10 @@ impl SafetyMonitor {
         &self.counts
     }
 
+    pub fn params(&self) -> &SafetyParams {
+        &self.p
+    }
+
     pub fn last_fault(&self) -> Option<Fault> {
         self.last_fault
     }

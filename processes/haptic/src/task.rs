@@ -218,3 +218,49 @@ impl Task for HapticTask {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use acts_config::Config;
+
+    fn device_task(mode: Mode) -> HapticTask {
+        let mut config = Config::default();
+        config.haptic.driver = Driver::Sim;
+        config.haptic.read_budget_ms = 0.4;
+        config.haptic.frozen_ms = 5.0;
+        let ctx = Context {
+            config: &config,
+            mode,
+            ticks: 1000,
+            rejoin: false,
+        };
+        HapticTask::new(&ctx).unwrap()
+    }
+
+    fn device(t: &mut HapticTask) -> &mut HapticLoop<Box<dyn HapticDriver>> {
+        match &mut t.source {
+            Source::Device(d) => d,
+            _ => panic!("not a device source"),
+        }
+    }
+
+    #[test]
+    fn only_realtime_devices_get_the_wall_clock_checks() {
+        let mut rt = device_task(Mode::Realtime);
+        let d = device(&mut rt);
+        let w = d.watchdog().expect("a watchdog in realtime");
+        assert!(w.can_cut, "the sim device has a cutoff");
+        assert_eq!(d.safety().params().read_budget_s, Some(0.4e-3));
+        assert_eq!(d.safety().params().frozen_s, 5e-3);
+        // stop() joins it before the device closes.
+        rt.stop();
+        assert!(device(&mut rt).watchdog().is_none());
+
+        let mut ls = device_task(Mode::Lockstep);
+        let d = device(&mut ls);
+        assert!(d.watchdog().is_none());
+        assert_eq!(d.safety().params().read_budget_s, None);
+        assert_eq!(d.safety().params().frozen_s, 5e-3);
+    }
+}
