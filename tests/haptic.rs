@@ -17,7 +17,7 @@ fn a_plugin_driver_that_returns_nan_leaves_the_payload_held() {
         .status()
         .expect("cargo build of the example plugin");
     assert!(build.success());
-    let lib = repo().join("target/release/libacts_haptic_example_plugin.so");
+    let lib = target_dir().join("release/libacts_haptic_example_plugin.so");
     assert!(lib.exists(), "{}", lib.display());
     let cfg = config_variant("hover.toml", "plugin_nan", |c| {
         c.haptic.driver = acts_config::HapticDriver::Plugin;

@@ -17,6 +17,13 @@ pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// Where cargo builds: CARGO_TARGET_DIR when set (relative to the workspace), else target/.
+pub fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .map_or_else(|| repo().join("target"), |t| repo().join(t))
+}
+
 /// A fresh directory under target/e2e.
 pub fn out_dir(name: &str) -> PathBuf {
     let d = repo().join("target/e2e").join(name);

@@ -11,7 +11,9 @@
 //! - A `read` that took longer than `read_budget_s` (wall time, when set) is a fault of that
 //!   cycle; so is the first cycle after the [`crate::watchdog`] cut the force (the loop stalled).
 //! - Recovery (reconnect or good data again) never jumps: the command ramps from zero over
-//!   `resume_ramp_s` and the mapper's button history is reset.
+//!   `resume_ramp_s` and the mapper's button history is reset. After a watchdog trip alone the
+//!   device itself was fine (a late wake-up is the usual cause on a shared machine): the one
+//!   refused cycle writes zero force, and the next one goes on at the command scale it had.
 //! - Stale plant state (none for more than `stale_s`, or never any): the feedback force fades
 //!   to zero over `fade_s`, and back up over the same time when fresh states return.
 //!
@@ -309,7 +311,10 @@ impl SafetyMonitor {
                     Fault::Watchdog => self.counts.watchdog += 1,
                 }
                 self.ok = false;
-                self.ramp = 0.0;
+                // A stall of the loop, not of the device: no ramp from zero again.
+                if f != Fault::Watchdog {
+                    self.ramp = 0.0;
+                }
                 self.last_fault = Some(f);
                 Verdict {
                     state: None,

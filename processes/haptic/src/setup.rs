@@ -91,8 +91,10 @@ pub fn watchdog(cfg: &Config) -> WatchdogParams {
     }
 }
 
-/// The configured device driver, opened.
-pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, SetupError> {
+/// The configured device driver, opened. `rejoin`: the process was restarted into a running
+/// session, so the virtual operator resumes its route where the payload is
+/// ([`VirtualOperator::resume`]) instead of starting it again.
+pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, SetupError> {
     let h = &cfg.haptic;
     let mut d: Box<dyn HapticDriver> = match h.driver {
         Driver::Sim => {
@@ -124,8 +126,16 @@ pub fn open_device(cfg: &Config) -> Result<Box<dyn HapticDriver>, SetupError> {
             if let Some(d) = o.moved_on {
                 op.moved_on = if rotation { d.to_radians() } else { d };
             }
-            let op =
+            let mut op =
                 VirtualOperator::new(op).map_err(|e| SetupError::Param("haptic.operator", e))?;
+            if rejoin {
+                // The route starts at the initial pose, in the operator's coordinates.
+                op.resume(if rotation {
+                    Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians)
+                } else {
+                    Vector3::from(cfg.initial.position)
+                });
+            }
             let sim = SimParams {
                 dt: cfg.processes.haptic.period_us * 1e-6,
                 ..Default::default()

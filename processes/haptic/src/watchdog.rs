@@ -9,8 +9,11 @@
 //! (small under the realtime FIFO priority, which the thread inherits from the process).
 //!
 //! The loop's next cycle sees the trip: it refuses that cycle (`Fault::Watchdog`), writes zero
-//! and only then restores the force, so the normal recovery ramp follows and the force written
-//! before the stall never comes back at full strength.
+//! and only then restores the force, so the force written before the stall never comes back.
+//! The cycle after renders a fresh force at the command scale of before: a trip alone (the
+//! loop woke late, the device answered in budget) does not restart the recovery ramp, which
+//! would slow the operator on every scheduling hiccup. A stuck read also misses its budget
+//! and is refused with the ramp, as any device fault.
 //!
 //! It arms at the first heartbeat (opening the device and the ready barrier are no stall). It
 //! cannot act when the whole process dies or is stopped; that is for the device's own watchdog.

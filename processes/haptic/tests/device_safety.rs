@@ -179,8 +179,9 @@ fn a_blocked_read_is_cut_before_it_returns_and_restored_after() {
     let cutoff = Arc::new(Cutoff::default());
     let mut l = looped(Stub::new(Some(cutoff.clone())), SafetyParams::default());
     assert!(l.start_watchdog(WatchdogParams::default()).unwrap());
+    let mut before = 0.0;
     for _ in 0..10 {
-        cycle(&mut l); // the first beat arms it
+        before = cycle(&mut l).command.velocity[0]; // the first beat arms it
     }
     // The read blocks 200 ms; the watchdog cuts 1.5-1.75 ms into it.
     l.driver_mut().stall = Some(Duration::from_millis(200));
@@ -196,8 +197,14 @@ fn a_blocked_read_is_cut_before_it_returns_and_restored_after() {
     assert!(cutoff.restores.load(Ordering::SeqCst) >= 1);
     assert!(stats.can_cut && stats.trips >= 1, "{stats:?}");
     assert!(stats.longest_gap_ns > 1_500_000, "{stats:?}");
-    // The normal recovery ramp follows.
-    assert_ramps_from_zero(&cycle(&mut l));
+    // The loop stalled, not the device (no read budget here): the command goes on at the
+    // scale it had instead of ramping from zero again.
+    let after = cycle(&mut l);
+    assert_eq!(after.fault, None);
+    assert!(
+        after.command.velocity[0] > before,
+        "{after:?} after {before}"
+    );
     // The thread is gone: only this test holds the cutoff once the loop is dropped.
     drop(l);
     assert_eq!(Arc::strong_count(&cutoff), 1);

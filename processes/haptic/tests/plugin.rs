@@ -22,7 +22,12 @@ fn root() -> PathBuf {
 fn example_plugin() -> &'static Path {
     static SO: OnceLock<PathBuf> = OnceLock::new();
     SO.get_or_init(|| {
-        let so = root().join("target/release/libacts_haptic_example_plugin.so");
+        // Where cargo builds: CARGO_TARGET_DIR when set (relative to the workspace), else
+        // the workspace's target/.
+        let target = std::env::var_os("CARGO_TARGET_DIR")
+            .map(PathBuf::from)
+            .map_or_else(|| root().join("target"), |t| root().join(t));
+        let so = target.join("release/libacts_haptic_example_plugin.so");
         let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("example-plugin/src/lib.rs");
         let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
         let stale = match (modified(&so), modified(&src)) {
