@@ -356,12 +356,15 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                 if !st.success() && policy && !interrupted && failure.is_none() && *n < MAX_RESTARTS
                 {
                     *n += 1;
-                    bar.println(format!(
-                        "acts: process `{}` died ({}); restarting it ({} of {MAX_RESTARTS})",
-                        p.name,
-                        describe(&st),
-                        *n
-                    ));
+                    note(
+                        &bar,
+                        format!(
+                            "acts: process `{}` died ({}); restarting it ({} of {MAX_RESTARTS})",
+                            p.name,
+                            describe(&st),
+                            *n
+                        ),
+                    );
                     match spawn.start(p.name, true) {
                         Ok(c) => {
                             p.child = c;
@@ -392,7 +395,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         }
         if stop.load(Ordering::Relaxed) && !interrupted {
             interrupted = true;
-            bar.println("acts: stopping the session (Ctrl-C)");
+            note(&bar, "acts: stopping the session (Ctrl-C)".into());
         }
         // A stalled session: nothing advanced for 60 s (a dead peer in lockstep, a hang).
         if failure.is_none() && !interrupted && last_progress.1.elapsed() > Duration::from_secs(60)
@@ -485,6 +488,16 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         out.join("report.json").display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A line for the user: above the progress bar, or on stderr when there is none (`--quiet`,
+/// no terminal), where a hidden bar would swallow it.
+fn note(bar: &ProgressBar, line: String) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
 }
 
 fn tracing_free_note(removed: usize) {
