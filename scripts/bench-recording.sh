@@ -8,6 +8,8 @@
 # acts-launch directly so that no build runs between the measured sessions.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# The binaries cargo builds (CARGO_TARGET_DIR when set).
+bin="${CARGO_TARGET_DIR:-$root/target}/release"
 config="$root/config/hover.toml"
 duration=20
 runs=3
@@ -40,7 +42,7 @@ done
 for i in $(seq 1 "$runs"); do
   for rec in true false; do
     echo "run $i, record = $rec" >&2
-    "$root/target/release/acts-launch" --config "$out/record-$rec.toml" --mode realtime \
+    "$bin/acts-launch" --config "$out/record-$rec.toml" --mode realtime \
       --duration "$duration" --out "$out/record-$rec-$i" --quiet >/dev/null
   done
 done

@@ -16,6 +16,8 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+# The binaries cargo builds (CARGO_TARGET_DIR when set).
+bin="${CARGO_TARGET_DIR:-$root/target}/release"
 usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
 mode=realtime config=config/hover.toml out="" seconds=8 seed=1
 while [[ $# -gt 0 ]]; do
@@ -70,7 +72,7 @@ for victim in haptic generator controller plant; do
       { cat "$config"; printf '\n[[inject]]\nprocess = "%s"\nkind = "%s"\nat_s = %s\nfor_s = 0.2\n' \
           "$victim" "$fault" "$at"; } > "$run_config"
     fi
-    target/release/acts-launch --config "$run_config" --mode "$mode" --duration "$seconds" \
+    "$bin"/acts-launch --config "$run_config" --mode "$mode" --duration "$seconds" \
       --session "$session" --out "$dir" --quiet > "$dir/launch.txt" 2>&1 </dev/null &
     launcher=$!
     # Wait for the victim, then 3 s of the session.
@@ -102,6 +104,6 @@ for victim in haptic generator controller plant; do
 done
 echo
 status=0
-target/release/acts-faults "${dirs[@]}" | tee "$out/faults.txt" || status=$?
+"$bin"/acts-faults "${dirs[@]}" | tee "$out/faults.txt" || status=$?
 echo "table: $out/faults.txt"
 exit $status
