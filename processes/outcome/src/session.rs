@@ -8,7 +8,9 @@
 use crate::faults::FaultTally;
 use crate::outcome::Outcome;
 use acts_config::Config;
-use acts_shm_types::{Actuation, CycleStats, HapticCommand, Header, PlantState, Reference};
+use acts_shm_types::{
+    Actuation, CycleStats, HapticCommand, Header, PlantState, Reference, Validate,
+};
 use std::collections::BTreeMap;
 
 /// Counts samples and the ones lost in transit (gaps in the publisher's sequence).
@@ -16,6 +18,8 @@ use std::collections::BTreeMap;
 pub struct SeqTrack {
     pub seen: u64,
     pub lost: u64,
+    /// Samples refused by validation (as the processes refuse them): not in the outcome.
+    pub invalid: u64,
     last: Option<u64>,
 }
 
@@ -58,30 +62,42 @@ impl SessionTally {
         }
     }
 
+    /// Counts a sample of `stream`; whether it is valid (an invalid one is counted, and its
+    /// header still tells the faults what its publisher did, but its contents are not used).
+    fn see(&mut self, stream: &'static str, h: &Header, valid: bool) -> bool {
+        let t = self.tracks.entry(stream).or_default();
+        t.see(h);
+        if !valid {
+            t.invalid += 1;
+        }
+        self.faults.on_sample(stream, h);
+        valid
+    }
+
     pub fn on_state(&mut self, h: &Header, st: &PlantState) {
-        self.tracks.entry("plant_state").or_default().see(h);
-        self.outcome.on_state(h.tick, st);
-        self.sim_time = st.time_s;
-        self.faults.on_sample("plant_state", h);
-        self.faults.on_state(h, st);
+        if self.see("plant_state", h, st.validate().is_ok()) {
+            self.outcome.on_state(h.tick, st);
+            self.sim_time = st.time_s;
+            self.faults.on_state(h, st);
+        }
     }
 
     pub fn on_reference(&mut self, h: &Header, r: &Reference) {
-        self.tracks.entry("reference").or_default().see(h);
-        self.faults.on_sample("reference", h);
-        self.outcome.on_reference(h.tick, r);
+        if self.see("reference", h, r.validate().is_ok()) {
+            self.outcome.on_reference(h.tick, r);
+        }
     }
 
     pub fn on_command(&mut self, h: &Header, c: &HapticCommand) {
-        self.tracks.entry("haptic_command").or_default().see(h);
-        self.faults.on_sample("haptic_command", h);
-        self.outcome.on_command(h.tick, c);
+        if self.see("haptic_command", h, c.validate().is_ok()) {
+            self.outcome.on_command(h.tick, c);
+        }
     }
 
     pub fn on_actuation(&mut self, h: &Header, a: &Actuation) {
-        self.tracks.entry("actuation").or_default().see(h);
-        self.faults.on_sample("actuation", h);
-        self.infeasible = self.infeasible.max(a.infeasible_count);
+        if self.see("actuation", h, a.validate().is_ok()) {
+            self.infeasible = self.infeasible.max(a.infeasible_count);
+        }
     }
 
     pub fn on_stats(&mut self, process: &str, st: &CycleStats) {
@@ -103,7 +119,13 @@ impl SessionTally {
         let samples = self
             .tracks
             .iter()
-            .flat_map(|(k, t)| [(k.to_string(), t.seen), (format!("{k}_lost"), t.lost)])
+            .flat_map(|(k, t)| {
+                [
+                    (k.to_string(), t.seen),
+                    (format!("{k}_lost"), t.lost),
+                    (format!("{k}_invalid"), t.invalid),
+                ]
+            })
             .collect();
         (stats, samples)
     }
@@ -124,6 +146,29 @@ mod tests {
         }
         assert_eq!(t.seen, 6);
         assert_eq!(t.lost, 2 + 3);
+    }
+
+    #[test]
+    fn invalid_samples_are_counted_but_not_judged() {
+        let mut s = SessionTally::new(&Config::default(), false);
+        let good = PlantState {
+            count: 8,
+            ..Default::default()
+        };
+        let mut bad = good;
+        bad.truth.tension[0] = -1.7e308;
+        s.on_state(&Header::default(), &good);
+        s.on_state(
+            &Header {
+                seq: 1,
+                ..Default::default()
+            },
+            &bad,
+        );
+        let (_, samples) = s.finish();
+        assert_eq!(samples["plant_state"], 2);
+        assert_eq!(samples["plant_state_invalid"], 1);
+        assert!(s.outcome.tension_min_n >= 0.0 || s.outcome.tension_min_n.is_infinite());
     }
 
     #[test]
@@ -160,6 +205,7 @@ mod tests {
         s.on_actuation(
             &Header::default(),
             &Actuation {
+                count: 8,
                 infeasible_count: 4,
                 ..Default::default()
             },
