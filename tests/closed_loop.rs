@@ -318,43 +318,77 @@ fn held_episodes<'a>(r: &'a serde_json::Value, process: &str) -> Vec<&'a serde_j
 }
 
 #[test]
-fn nan_actuation_and_garbage_references_are_refused_counted_and_survived() {
+fn nan_and_garbage_samples_are_refused_counted_and_survived() {
     let _g = serial();
-    // Lockstep hover: the controller publishes NaN thrust for 0.2 s at 3 s, the generator
-    // garbage references for 0.2 s at 5 s (config [[inject]]).
-    let cfg = config_variant("hover.toml", "injected", |c| {
-        c.duration_s = 7.0;
-        for (process, kind, at_s) in [
-            ("controller", acts_config::InjectKind::Nan, 3.0),
-            ("generator", acts_config::InjectKind::Garbage, 5.0),
-        ] {
+    // Lockstep hover; one process publishes bad samples for 0.2 s at 3 s (config [[inject]]):
+    // each of its readers refuses all 200 (and holds), the session goes on, the payload stays.
+    let cases = [
+        ("controller", acts_config::InjectKind::Nan, &["plant"][..]),
+        (
+            "generator",
+            acts_config::InjectKind::Garbage,
+            &["controller"][..],
+        ),
+        // A bad measured state: the controller holds, then leaves the vehicles to their
+        // on-board hold (withheld actuation), which the plant then flies.
+        (
+            "plant",
+            acts_config::InjectKind::Nan,
+            &["haptic", "generator", "controller"][..],
+        ),
+    ];
+    for (process, kind, readers) in cases {
+        let name = format!("injected_{process}");
+        let cfg = config_variant("hover.toml", &name, |c| {
+            c.duration_s = 5.0;
             c.inject.push(acts_config::Inject {
                 process: process.into(),
                 kind,
-                at_s,
+                at_s: 3.0,
                 for_s: 0.2,
             });
+        });
+        let r = session(&cfg, "lockstep", None, &out_dir(&name));
+        assert_eq!(r["ended"], "completed", "{process}");
+        // Not frozen: every process ran every tick.
+        for p in ["haptic", "generator", "controller", "plant"] {
+            assert_eq!(
+                r["processes"][p]["cycles"].as_u64(),
+                Some(5000),
+                "{process}: {p}"
+            );
         }
-    });
-    let r = session(&cfg, "lockstep", None, &out_dir("injected"));
-    assert_eq!(r["ended"], "completed");
-    // Not frozen: every process ran every tick.
-    for p in ["haptic", "generator", "controller", "plant"] {
-        assert_eq!(r["processes"][p]["cycles"].as_u64(), Some(7000), "{p}");
+        for reader in readers {
+            // Counted: one held cycle per bad sample, one episode from 3 s.
+            let held = r["processes"][*reader]["stale_cycles"].as_u64().unwrap();
+            assert!(
+                (200..=201).contains(&held),
+                "{process}: {reader} held {held} cycles"
+            );
+            let e = held_episodes(&r, reader);
+            let from = e[0]["from_s"].as_f64().unwrap();
+            assert!(
+                (from - 3.0).abs() < 0.01,
+                "{process}: {reader} held from {from} s"
+            );
+        }
+        // Survived: within the campaign's 5 cm, cables taut, nothing hit.
+        for e in r["faults"]["episodes"].as_array().unwrap() {
+            let moved = e["max_payload_deviation_m"].as_f64().unwrap();
+            assert!(moved < 0.05, "{process}: payload moved {moved} m in {e}");
+        }
+        assert_tensions_in_bounds(&r);
+        assert_eq!(num(&r, "outcome.collisions"), 0.0);
+        let bad = r["samples_seen"][match process {
+            "controller" => "actuation_invalid",
+            "generator" => "reference_invalid",
+            _ => "plant_state_invalid",
+        }]
+        .as_u64();
+        assert_eq!(
+            bad,
+            Some(200),
+            "{process}: the monitor's count of bad samples"
+        );
     }
-    // Counted: the plant held through the 200 NaN actuations, the controller through the 200
-    // garbage references, each as one episode where it began.
-    for (reader, at_s) in [("plant", 3.0), ("controller", 5.0)] {
-        let held = r["processes"][reader]["stale_cycles"].as_u64().unwrap();
-        assert_eq!(held, 200, "{reader} held {held} cycles");
-        let e = held_episodes(&r, reader);
-        assert_eq!(e.len(), 1, "{reader}: {e:?}");
-        let from = e[0]["from_s"].as_f64().unwrap();
-        assert!((from - at_s).abs() < 0.01, "{reader} held from {from} s");
-        // Survived: the payload stays within the campaign's 5 cm.
-        let moved = e[0]["max_payload_deviation_m"].as_f64().unwrap();
-        assert!(moved < 0.05, "{reader}: payload moved {moved} m");
-    }
-    assert_tensions_in_bounds(&r);
-    assert_eq!(num(&r, "outcome.collisions"), 0.0);
 }

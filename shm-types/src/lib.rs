@@ -64,6 +64,10 @@ pub struct Header {
 pub const FLAG_END: u32 = 1;
 /// At least one input of this sample was stale (held or replaced by a safe value).
 pub const FLAG_STALE_INPUT: u32 = 2;
+/// The publisher has nothing to command this cycle (it lacks what it computes from): readers
+/// treat the sample as missing and hold, as if it had not come (the controller without a
+/// valid plant state leaves the vehicles to their on-board hold).
+pub const FLAG_WITHHELD: u32 = 4;
 
 impl Header {
     pub fn is_end(&self) -> bool {

@@ -7,8 +7,11 @@
 //!   the plant state paces it while references are silent (the topology's fallback). When
 //!   references return they are used as they come: the generator rejoins from the measured
 //!   system after a gap, so there is no jump.
-//! - plant state stale (realtime), or a step failed: the last good actuation is held for
-//!   `controller.hold_ms`, then every UAV hovers level ([`ClosedLoop::safe_state`]).
+//! - plant state stale (realtime), missing or invalid, or a step failed: the last good
+//!   actuation is held for `controller.hold_ms`; then the controller withholds its output
+//!   (`Out::withhold`: without a state it has nothing to command), so the vehicles fly their
+//!   on-board hold on their own state, as real vehicles do when offboard commands stop. The
+//!   withheld sample carries level hover thrust ([`ClosedLoop::safe_state`]) for the record.
 
 use crate::brake::BrakingReference;
 use crate::closed_loop::{ClosedLoop, StepError};
@@ -30,11 +33,12 @@ pub enum ControllerError {
 pub struct ControllerTask {
     ctrl: ClosedLoop,
     safe: Actuation,
-    hold_ns: u64,
+    /// Cycles (one per plant tick) the last good actuation is held for.
+    hold_cycles: u64,
     /// An input older than this is stale (realtime): the controller holds.
     stale_ns: u64,
-    /// Wake time of the last cycle whose step succeeded.
-    last_ok_ns: Option<u64>,
+    /// Index of the last cycle whose step succeeded.
+    last_ok_cycle: Option<u64>,
     /// The last valid reference, braking: what a hold tracks, and the plant tick it was for.
     held: Option<(BrakingReference, u64)>,
     /// Acceleration bounds of the braking (the shaping's, `limits`).
@@ -57,7 +61,7 @@ impl ControllerTask {
             .step(r, &x.measured, &mut a)
             .map_err(|e| Fault::Recoverable(e.into()))?;
         out.sample = a;
-        self.last_ok_ns = Some(c.wake_ns);
+        self.last_ok_cycle = Some(c.index);
         Ok(())
     }
 }
@@ -76,9 +80,9 @@ impl Task for ControllerTask {
         Ok(Self {
             ctrl,
             safe,
-            hold_ns: (cfg.controller.hold_ms * 1e6) as u64,
+            hold_cycles: (cfg.controller.hold_ms * 1e-3 / cfg.plant.dt).round() as u64,
             stale_ns: (cfg.processes.controller.stale_ms * 1e6) as u64,
-            last_ok_ns: None,
+            last_ok_cycle: None,
             held: None,
             a_max: cfg.limits.acceleration_max,
             alpha_max: cfg.limits.angular_acceleration_max,
@@ -124,12 +128,13 @@ impl Task for ControllerTask {
             let held = brake.reference_at(x_tick.saturating_sub(from_tick) as f64 * self.dt);
             return self.control(c, &held, x, out);
         }
-        // The last good actuation, then the safe state.
+        // The last good actuation, then nothing to command: the on-board hold takes over.
         if self
-            .last_ok_ns
-            .is_none_or(|t| c.wake_ns.saturating_sub(t) > self.hold_ns)
+            .last_ok_cycle
+            .is_none_or(|k| c.index.saturating_sub(k) > self.hold_cycles)
         {
             out.sample = self.safe;
+            out.withhold = true;
         }
         Ok(())
     }

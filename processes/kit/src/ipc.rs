@@ -312,6 +312,12 @@ impl<T: Debug + ZeroCopySend + Validate + 'static> InputPort for Input<T> {
                     fresh = true;
                     self.received.set(self.received.get() + 1);
                     self.arrival.set(Some(*s.user_header()));
+                    let withheld = s.user_header().flags & acts_shm_types::FLAG_WITHHELD != 0;
+                    if withheld {
+                        // Nothing to act on: as missing, not as broken (not counted refused).
+                        self.newest_invalid.set(true);
+                        continue;
+                    }
                     match s.payload().validate() {
                         Ok(()) => {
                             self.newest_invalid.set(false);

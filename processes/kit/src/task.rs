@@ -222,6 +222,9 @@ pub struct Out<T> {
     pub tick: u64,
     /// Last sample of the session; preset from the inputs' end flag.
     pub end: bool,
+    /// Publish this cycle's sample flagged [`acts_shm_types::FLAG_WITHHELD`]: it carries no
+    /// command and its readers hold as if it were missing. Cleared before every cycle.
+    pub withhold: bool,
 }
 
 /// Why [`Task::hold`] is called.
@@ -406,6 +409,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
             .max()
             .unwrap_or(0);
         out.end = c.end;
+        out.withhold = false;
         let fresh = T::Inputs::all_fresh(&latest);
         // A first cycle run before any input can exist (the plant's initial state) holds by
         // design: it is start-up, not a stale input.
@@ -454,6 +458,9 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         }
         if out.end {
             h.flags |= acts_shm_types::FLAG_END;
+        }
+        if out.withhold {
+            h.flags |= acts_shm_types::FLAG_WITHHELD;
         }
         let mut sample = out.sample;
         if let Some(inj) = injector.as_mut() {
