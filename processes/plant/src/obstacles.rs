@@ -109,6 +109,34 @@ pub struct Clearance {
     pub collision: bool,
 }
 
+/// A part of the system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    Payload,
+    Cable(usize),
+    Uav(usize),
+}
+
+impl std::fmt::Display for Part {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Part::Payload => write!(f, "the payload"),
+            Part::Cable(i) => write!(f, "cable {i}"),
+            Part::Uav(i) => write!(f, "UAV {i}"),
+        }
+    }
+}
+
+/// The part of the system nearest an obstacle, closer than a margin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Intrusion {
+    /// Index into the config's obstacles.
+    pub obstacle: usize,
+    pub part: Part,
+    /// Its distance (m; 0 when touching or inside).
+    pub distance: f64,
+}
+
 /// Obstacles prepared for distance queries.
 #[derive(Debug, Clone)]
 pub struct ObstacleSet {
@@ -157,6 +185,50 @@ impl ObstacleSet {
             }
         }
         d
+    }
+
+    /// The part and obstacle of `state` nearest each other, if closer than `margin` m (every
+    /// obstacle, not only the first [`MAX_OBSTACLE_CLEARANCES`]); the closest one wins.
+    pub fn intrusion(
+        &self,
+        state: &PlantState,
+        payload_half_extents: &Vector3<f64>,
+        uav_radius: f64,
+        margin: f64,
+    ) -> Option<Intrusion> {
+        let m = state.m.min(MAX_UAVS);
+        let payload = (
+            pose_to_r(&state.payload.position, &state.payload.orientation),
+            Cuboid::new(vec_to_r(payload_half_extents)),
+        );
+        let ball = Ball::new(uav_radius);
+        let mut worst: Option<Intrusion> = None;
+        for (k, (op, os)) in self.shapes.iter().enumerate() {
+            let mut consider = |part: Part, pose: &Pose, shape: &dyn Shape| {
+                let d = query::distance(pose, shape, op, os.as_shape())
+                    .map(|r| r.distance)
+                    .unwrap_or(0.0);
+                if d < margin && worst.is_none_or(|w| d < w.distance) {
+                    worst = Some(Intrusion {
+                        obstacle: k,
+                        part,
+                        distance: d,
+                    });
+                }
+            };
+            consider(Part::Payload, &payload.0, &payload.1);
+            for i in 0..m {
+                let (a, b) = (&state.cable[i].attachment, &state.uav[i].anchor);
+                consider(
+                    Part::Cable(i),
+                    &Pose::IDENTITY,
+                    &Segment::new(vec_to_r(a), vec_to_r(b)),
+                );
+                let at = Pose::from_translation(vec_to_r(&state.uav[i].position));
+                consider(Part::Uav(i), &at, &ball);
+            }
+        }
+        worst
     }
 
     /// Distance of a sphere to the nearest obstacle.

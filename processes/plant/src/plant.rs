@@ -447,6 +447,16 @@ impl Plant {
         )
     }
 
+    /// The part of the current ground truth nearest an obstacle, if closer than `margin` m.
+    pub fn intrusion(&self, margin: f64) -> Option<crate::obstacles::Intrusion> {
+        self.obstacles.intrusion(
+            &self.state,
+            &self.params.payload.half_extents(),
+            self.params.uav.radius,
+            margin,
+        )
+    }
+
     /// The obstacles prepared for distance queries (e.g. to evaluate a measured state).
     pub fn obstacles(&self) -> &ObstacleSet {
         &self.obstacles

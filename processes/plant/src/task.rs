@@ -26,6 +26,18 @@ pub enum PlantTaskError {
     Step(#[from] StepError),
     #[error("the simulation diverged at t = {time_s:.3} s")]
     Diverged { time_s: f64 },
+    /// The start pose puts a part of the system into (or within the clearance mark of) an
+    /// obstacle: the session would begin in a collision or with its mark already missed.
+    #[error(
+        "the start pose puts {part} {distance:.3} m from obstacles[{obstacle}] ({shape}), {limit}; move `initial` or the obstacle"
+    )]
+    StartInObstacle {
+        part: crate::obstacles::Part,
+        obstacle: usize,
+        shape: &'static str,
+        distance: f64,
+        limit: String,
+    },
 }
 
 pub struct PlantTask {
@@ -111,6 +123,21 @@ impl Task for PlantTask {
         let pp = params(cfg);
         let init = initial_state(cfg, &pp)?;
         let plant = Plant::new(pp, &init)?;
+        // Refuse a start inside an obstacle or within the clearance the marks ask for.
+        let mark = cfg.marks.min_clearance_m.unwrap_or(0.0);
+        if let Some(i) = plant.intrusion(mark.max(1e-9)) {
+            return Err(PlantTaskError::StartInObstacle {
+                part: i.part,
+                obstacle: i.obstacle,
+                shape: cfg.obstacles[i.obstacle].kind(),
+                distance: i.distance,
+                limit: if i.distance <= 0.0 || mark <= 0.0 {
+                    "inside it".into()
+                } else {
+                    format!("closer than the clearance mark marks.min_clearance_m = {mark} m")
+                },
+            });
+        }
         let schedule = schedule(cfg)?;
         let forces = schedule.forces_at(0.0);
         let fallback = hover_actuation(cfg);

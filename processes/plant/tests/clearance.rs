@@ -210,3 +210,56 @@ fn each_obstacle_gets_its_own_clearance() {
     // No third obstacle.
     assert!(c.per_obstacle[2].iter().all(|d| d.is_infinite()));
 }
+
+/// A start pose inside an obstacle, or within the clearance mark of one, is refused at
+/// start-up with the part and the obstacle named (the session would begin in a collision).
+#[test]
+fn a_start_pose_in_an_obstacle_is_refused_naming_it() {
+    use acts_kit::Mode;
+    use acts_kit::task::{Context, Task};
+    use acts_plant::task::PlantTask;
+    let base = acts_config::Config::default();
+    let p = base.initial.position;
+    let start = |cfg: &acts_config::Config| {
+        let ctx = Context {
+            config: cfg,
+            mode: Mode::Lockstep,
+            ticks: 1,
+            rejoin: false,
+        };
+        PlantTask::new(&ctx).err().map(|e| e.to_string())
+    };
+    assert_eq!(start(&base), None, "the default start is clear");
+    // So is every shipped scenario's.
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+    for f in std::fs::read_dir(&dir).unwrap().flatten() {
+        if f.path().extension().is_some_and(|x| x == "toml") {
+            let cfg = acts_config::Config::load(&f.path()).unwrap();
+            assert_eq!(start(&cfg), None, "{}", f.path().display());
+        }
+    }
+    // A sphere where the payload starts, after a far one: obstacles[1] is named.
+    let mut cfg = base.clone();
+    for c in [[p[0] + 50.0, p[1], p[2]], p] {
+        cfg.obstacles.push(acts_config::Obstacle::Sphere {
+            center: c,
+            radius: 0.3,
+        });
+    }
+    let e = start(&cfg).expect("refused");
+    assert!(
+        e.contains("the payload") && e.contains("obstacles[1] (sphere)") && e.contains("inside"),
+        "{e}"
+    );
+    // Clear of it by 0.2 m, but the marks ask for 0.3 m.
+    let mut cfg = base.clone();
+    cfg.obstacles.push(acts_config::Obstacle::Sphere {
+        center: [p[0], p[1], p[2] - 0.1 - 0.2 - 0.5],
+        radius: 0.5,
+    });
+    cfg.marks.min_clearance_m = Some(0.3);
+    let e = start(&cfg).expect("refused");
+    assert!(e.contains("marks.min_clearance_m = 0.3"), "{e}");
+    cfg.marks.min_clearance_m = Some(0.1);
+    assert_eq!(start(&cfg), None);
+}
