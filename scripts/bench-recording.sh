@@ -40,7 +40,7 @@ done
 for i in $(seq 1 "$runs"); do
   for rec in true false; do
     echo "run $i, record = $rec" >&2
-    "$root/target/release/acts-launch" --config "$out/record-$rec.toml" --mode realtime \
+    "${CARGO_TARGET_DIR:-$root/target}/release/acts-launch" --config "$out/record-$rec.toml" --mode realtime \
       --duration "$duration" --out "$out/record-$rec-$i" --quiet >/dev/null
   done
 done

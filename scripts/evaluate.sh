@@ -11,6 +11,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+bin="${CARGO_TARGET_DIR:-target}/release"
 usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
 out="" figures=1 mode=lockstep configs=()
 while [[ $# -gt 0 ]]; do
@@ -45,17 +46,17 @@ for c in "${configs[@]}"; do
   echo "[$i/$n] $name ($c)"
   # The launcher's progress bar and status lines go to the terminal (stderr), its report to
   # DIR/<scenario>.txt. A failed session still leaves its report (or none): the table says.
-  if ! target/release/acts-launch --config "$c" --mode "$mode" --out "$dir" > "$out/$name.txt" \
+  if ! "$bin"/acts-launch --config "$c" --mode "$mode" --out "$dir" > "$out/$name.txt" \
       </dev/null; then
     echo "      session failed; see $dir/logs/"
   fi
   if [[ $figures -eq 1 && -f "$dir/session.mcap" ]]; then
-    target/release/acts-report "$dir/session.mcap" > /dev/null 2>&1 \
-      || echo "      figures failed: target/release/acts-report $dir/session.mcap"
+    "$bin"/acts-report "$dir/session.mcap" > /dev/null 2>&1 \
+      || echo "      figures failed: $bin/acts-report $dir/session.mcap"
   fi
 done
 echo
 status=0
-target/release/acts-evaluate "${dirs[@]}" | tee "$out/evaluation.txt" || status=$?
+"$bin"/acts-evaluate "${dirs[@]}" | tee "$out/evaluation.txt" || status=$?
 echo "figures: $out/<scenario>/figures/   table: $out/evaluation.txt"
 exit $status

@@ -13,6 +13,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+bin="${CARGO_TARGET_DIR:-target}/release"
 usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 mode=realtime config=config/hover.toml out="" seconds=8 seed=1
 while [[ $# -gt 0 ]]; do
@@ -54,7 +55,7 @@ for victim in haptic generator controller; do
     at="$((at / 10)).$((at % 10))"
     echo "$case" > "$dir/case.txt"
     echo "[$case at $at s] $dir"
-    target/release/acts-launch --config "$config" --mode "$mode" --duration "$seconds" \
+    "$bin"/acts-launch --config "$config" --mode "$mode" --duration "$seconds" \
       --session "$session" --out "$dir" --quiet > "$dir/launch.txt" 2>&1 </dev/null &
     launcher=$!
     # Wait for the victim, then 3 s of the session.
@@ -84,6 +85,6 @@ for victim in haptic generator controller; do
 done
 echo
 status=0
-target/release/acts-faults "${dirs[@]}" | tee "$out/faults.txt" || status=$?
+"$bin"/acts-faults "${dirs[@]}" | tee "$out/faults.txt" || status=$?
 echo "table: $out/faults.txt"
 exit $status

@@ -11,4 +11,5 @@ if ! cargo build --release --quiet --workspace --bins; then
   exit 1
 fi
 export ACTS_GIT_REV="${ACTS_GIT_REV:-$(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)}"
-exec "$root/target/release/acts-launch" "$@"
+# The binaries are where cargo put them (CARGO_TARGET_DIR, if set, is relative to the repo).
+exec "${CARGO_TARGET_DIR:-$root/target}/release/acts-launch" "$@"

@@ -9,4 +9,4 @@ if ! cargo build --release --quiet -p acts-report --manifest-path "$root/Cargo.t
   echo "report.sh: build failed" >&2
   exit 1
 fi
-exec "$root/target/release/acts-report" "$@"
+exec "${CARGO_TARGET_DIR:-$root/target}/release/acts-report" "$@"
