@@ -11,6 +11,13 @@
 //!   input and the latency of the whole chain can be measured.
 //!
 //! All types are `#[repr(C)]` and `ZeroCopySend`: they live in shared memory as they are.
+//!
+//! Layout version: every type's iceoryx2 type name is `acts::<Type>@v<LAYOUT_VERSION>`.
+//! iceoryx2 compares the payload's and the user header's type name, size and alignment when a
+//! port opens a service, so a process built from a revision with another layout is refused at
+//! connection. A unit test pins a fingerprint of every layout (sizes, alignments, field offsets
+//! and types): changing a layout fails it until [`LAYOUT_VERSION`], the type names and the
+//! fingerprint are bumped together.
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -18,6 +25,19 @@ pub mod topology;
 mod validate;
 
 pub use validate::{Invalid, Reason, Validate};
+
+/// Version of the sample layouts; part of every type name (`acts::PlantState@v1`). Bump it,
+/// every `#[type_name]` and the pinned fingerprint (the `layout` test says so) whenever a
+/// sample's layout changes.
+pub const LAYOUT_VERSION: u32 = 1;
+
+/// The iceoryx2 type name of `T` (for acts samples `acts::<Type>@v<LAYOUT_VERSION>`): what a
+/// service records and compares when a port opens it.
+pub fn type_name_of<T: ZeroCopySend>() -> &'static str {
+    // SAFETY: reading the name is harmless; the trait's contract (the same name means the same
+    // layout) is what the layout test and LAYOUT_VERSION keep.
+    unsafe { <T as ZeroCopySend>::type_name() }
+}
 
 /// Capacity of every per-UAV array.
 pub const MAX_UAVS: usize = 16;
@@ -29,6 +49,7 @@ pub const MAX_INPUTS: usize = 4;
 /// Stamp of one input sample a sample was computed from.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::InputStamp@v1")]
 pub struct InputStamp {
     pub seq: u64,
     pub tick: u64,
@@ -39,6 +60,7 @@ pub struct InputStamp {
 /// Header of every sample (iceoryx2 user header).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::Header@v1")]
 pub struct Header {
     /// Per-publisher sequence number, starting at 0.
     pub seq: u64,
@@ -72,6 +94,7 @@ impl Header {
 /// Operator command from the haptic process (section 4.1.1).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::HapticCommand@v1")]
 pub struct HapticCommand {
     /// Commanded payload velocity p_dot_hmn (m/s, world).
     pub velocity: [f64; 3],
@@ -95,6 +118,7 @@ pub struct HapticCommand {
 /// Reference trajectory from the generator (section 4.2).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::Reference@v1")]
 pub struct Reference {
     pub count: u32,
     pub _pad: u32,
@@ -118,6 +142,7 @@ pub struct Reference {
 /// Signals of the generator for the paper's plots (Figs. 11, 15).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::GeneratorDiagnostics@v1")]
 pub struct GeneratorDiagnostics {
     pub human_velocity: [f64; 3],
     pub obstacle_velocity: [f64; 3],
@@ -137,6 +162,7 @@ pub struct GeneratorDiagnostics {
 /// UAV inputs from the controller (section 4.3).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::Actuation@v1")]
 pub struct Actuation {
     pub count: u32,
     /// 1 when the tension distribution found a feasible solution this cycle.
@@ -156,6 +182,7 @@ pub struct Actuation {
 /// State of the whole system: payload, UAVs, cables.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::SystemState@v1")]
 pub struct SystemState {
     pub payload_position: [f64; 3],
     pub payload_orientation: [f64; 4],
@@ -171,6 +198,7 @@ pub struct SystemState {
 /// What the plant publishes every tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::PlantState@v1")]
 pub struct PlantState {
     pub count: u32,
     /// 1 while any body touches an obstacle (ground truth).
@@ -196,6 +224,7 @@ pub struct PlantState {
 /// Percentiles of one per-cycle quantity, in microseconds.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::Percentiles@v1")]
 pub struct Percentiles {
     pub p50: f64,
     pub p99: f64,
@@ -207,6 +236,7 @@ pub struct Percentiles {
 /// Cycle statistics of one process, published periodically and once more at exit (`final_`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::CycleStats@v1")]
 pub struct CycleStats {
     /// Process name, NUL padded ASCII.
     pub process: [u8; 16],
@@ -284,5 +314,200 @@ mod tests {
         };
         assert!(h.is_end());
         assert!(!Header::default().is_end());
+    }
+}
+
+/// The layout guard: a fingerprint of every sample's layout, pinned, and the version in every
+/// type name.
+#[cfg(test)]
+mod layout {
+    use super::*;
+    use core::mem::{align_of, offset_of, size_of};
+
+    /// One line per type: its name, size and alignment, and each field's offset and declared
+    /// type. The destructuring pattern makes the field list exhaustive and the `&$ty` binding
+    /// makes each stated type the field's real one: adding, removing or retyping a field does
+    /// not compile until it is listed here, and then it changes the fingerprint.
+    macro_rules! describe {
+        ($t:ident { $($f:ident : $ty:ty),* $(,)? }) => {{
+            #[allow(dead_code)]
+            fn every_field_listed(v: $t) {
+                let $t { $($f: _),* } = v;
+            }
+            let v = $t::default();
+            $(let _: &$ty = &v.$f;)*
+            let mut d = format!(
+                "{} size {} align {}",
+                stringify!($t),
+                size_of::<$t>(),
+                align_of::<$t>()
+            );
+            $(d += &format!("; {} @{}: {}", stringify!($f), offset_of!($t, $f), stringify!($ty));)*
+            (stringify!($t), type_name_of::<$t>(), d)
+        }};
+    }
+
+    /// Every type that crosses a process boundary: (short name, iceoryx2 type name, layout).
+    fn samples() -> Vec<(&'static str, &'static str, String)> {
+        vec![
+            describe!(InputStamp {
+                seq: u64,
+                tick: u64,
+                publish_ns: u64
+            }),
+            describe!(Header {
+                seq: u64,
+                tick: u64,
+                publish_ns: u64,
+                origin_ns: u64,
+                origin_seq: u64,
+                flags: u32,
+                input_count: u32,
+                inputs: [InputStamp; MAX_INPUTS],
+            }),
+            describe!(HapticCommand {
+                velocity: [f64; 3],
+                rpy_rate: [f64; 3],
+                elevation_rate: f64,
+                feedback_force: [f64; 3],
+                feedback_force_world: [f64; 3],
+                mode: u32,
+                buttons: u32,
+                device_ok: u32,
+                _pad: u32,
+            }),
+            describe!(Reference {
+                count: u32,
+                _pad: u32,
+                position: [f64; 3],
+                rpy: [f64; 3],
+                velocity: [f64; 3],
+                angular_velocity: [f64; 3],
+                acceleration: [f64; 3],
+                angular_acceleration: [f64; 3],
+                anchor: [[f64; 3]; MAX_UAVS],
+                anchor_velocity: [[f64; 3]; MAX_UAVS],
+                anchor_acceleration: [[f64; 3]; MAX_UAVS],
+                cable_direction: [[f64; 3]; MAX_UAVS],
+                diag: GeneratorDiagnostics,
+            }),
+            describe!(GeneratorDiagnostics {
+                human_velocity: [f64; 3],
+                obstacle_velocity: [f64; 3],
+                dib_velocity: [f64; 3],
+                human_angular_velocity: [f64; 3],
+                dib_angular_velocity: [f64; 3],
+                dib_ratio_trn: f64,
+                dib_ratio_rot: f64,
+                dib_active_trn: u32,
+                dib_active_rot: u32,
+                elevation_des: [f64; MAX_UAVS],
+                elevation_ref: [f64; MAX_UAVS],
+                azimuth_des: [f64; MAX_UAVS],
+                azimuth_ref: [f64; MAX_UAVS],
+            }),
+            describe!(Actuation {
+                count: u32,
+                tension_feasible: u32,
+                thrust: [f64; MAX_UAVS],
+                torque: [[f64; 3]; MAX_UAVS],
+                tension_ref: [f64; MAX_UAVS],
+                wrench_ref: [f64; 6],
+                infeasible_count: u64,
+            }),
+            describe!(SystemState {
+                payload_position: [f64; 3],
+                payload_orientation: [f64; 4],
+                payload_velocity: [f64; 3],
+                payload_angular_velocity: [f64; 3],
+                uav_position: [[f64; 3]; MAX_UAVS],
+                uav_orientation: [[f64; 4]; MAX_UAVS],
+                uav_velocity: [[f64; 3]; MAX_UAVS],
+                uav_angular_velocity: [[f64; 3]; MAX_UAVS],
+                tension: [f64; MAX_UAVS],
+            }),
+            describe!(PlantState {
+                count: u32,
+                collision: u32,
+                time_s: f64,
+                measured: SystemState,
+                truth: SystemState,
+                disturbance_payload: [f64; 3],
+                disturbance_uav: [[f64; 3]; MAX_UAVS],
+                clearance_payload: f64,
+                clearance_cable: [f64; MAX_UAVS],
+                clearance_uav: [f64; MAX_UAVS],
+                clearance_obstacle: [[f64; 3]; MAX_OBSTACLE_CLEARANCES],
+            }),
+            describe!(Percentiles {
+                p50: f64,
+                p99: f64,
+                p999: f64,
+                max: f64,
+                count: u64,
+            }),
+            describe!(CycleStats {
+                process: [u8; 16],
+                cycles: u64,
+                deadline_misses: u64,
+                stale_cycles: u64,
+                step_errors: u64,
+                period_us: f64,
+                deadline_us: f64,
+                wake_lateness: Percentiles,
+                compute: Percentiles,
+                input_age: Percentiles,
+                chain_latency: Percentiles,
+                rt_flags: u32,
+                final_: u32,
+            }),
+        ]
+    }
+
+    /// The fingerprint of [`LAYOUT_VERSION`]'s layouts.
+    const PINNED_FINGERPRINT: u64 = 0xd819_d201_4ba4_b61a;
+
+    /// FNV-1a, 64 bit: stable across toolchains and platforms (unlike `DefaultHasher`).
+    fn fnv1a(text: &str) -> u64 {
+        text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    }
+
+    fn fingerprint() -> (u64, String) {
+        let text: Vec<String> = samples().into_iter().map(|(_, _, d)| d).collect();
+        let text = text.join("\n");
+        (fnv1a(&text), text)
+    }
+
+    #[test]
+    fn the_layouts_are_the_pinned_ones() {
+        let (f, text) = fingerprint();
+        assert!(
+            f == PINNED_FINGERPRINT,
+            "the sample layouts changed (fingerprint {f:#018x}, pinned {PINNED_FINGERPRINT:#018x}).\n\
+             A process of another build would misread these samples: bump LAYOUT_VERSION (now {LAYOUT_VERSION}) \
+             in shm-types/src/lib.rs, the version in every #[type_name(\"acts::<Type>@v{LAYOUT_VERSION}\")], \
+             and set PINNED_FINGERPRINT to {f:#018x}.\nThe layouts now:\n{text}"
+        );
+    }
+
+    #[test]
+    fn every_type_name_carries_the_layout_version() {
+        for (short, name, _) in samples() {
+            assert_eq!(
+                name,
+                format!("acts::{short}@v{LAYOUT_VERSION}"),
+                "{short}: its #[type_name] must carry LAYOUT_VERSION = {LAYOUT_VERSION}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_fingerprint_sees_a_moved_field() {
+        let (f, text) = fingerprint();
+        // Any change to the text (an offset, a type, a size) changes the hash.
+        assert_ne!(f, fnv1a(&text.replacen("@8:", "@16:", 1)));
+        assert_ne!(f, fnv1a(&text.replacen("u32", "f32", 1)));
     }
 }

@@ -8,12 +8,14 @@
 //! Names are relative to the session: the session's isolation is the iceoryx2 prefix.
 
 use crate::{Actuation, HapticCommand, PlantState, Reference};
+use iceoryx2::prelude::ZeroCopySend;
 
 /// One publish-subscribe service (plus the event service of the same name that wakes readers).
 #[derive(Debug)]
 pub struct ServiceSpec {
     pub name: &'static str,
-    /// Rust type name of the payload, checked when a port is opened.
+    /// iceoryx2 type name of the payload (`acts::<Type>@v<LAYOUT_VERSION>`), checked against
+    /// the task's types when a port is opened.
     pub sample: fn() -> &'static str,
     /// The one process that publishes it.
     pub publisher: &'static str,
@@ -22,14 +24,14 @@ pub struct ServiceSpec {
 }
 
 impl ServiceSpec {
-    pub const fn of<T>(
+    pub const fn of<T: ZeroCopySend>(
         name: &'static str,
         publisher: &'static str,
         readers: &'static [&'static str],
     ) -> Self {
         Self {
             name,
-            sample: core::any::type_name::<T>,
+            sample: crate::type_name_of::<T>,
             publisher,
             readers,
         }

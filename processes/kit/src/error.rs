@@ -13,10 +13,12 @@ pub enum KitError {
     /// An iceoryx2 operation failed; `what` names the port or service.
     #[error("{what}: {detail}")]
     Ipc { what: String, detail: String },
-    /// Two builds of acts with different sample layouts met on one service.
+    /// Two builds of acts with different sample layouts met on one service: the type names
+    /// carry the layout version (`acts::<Type>@v<N>`), so iceoryx2 refuses the connection.
     #[error(
-        "service {service}: its sample layout differs from this build's ({detail}); \
-         is a process of another acts build still running in this session?"
+        "service {service}: its peer was built from another acts revision (sample layout \
+         version mismatch: {detail}); rebuild all processes from one revision and stop any \
+         process of another build still running in this session"
     )]
     Layout { service: String, detail: String },
     #[error("{0}")]

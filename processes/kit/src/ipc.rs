@@ -120,11 +120,42 @@ impl Session {
                 match e {
                     E::PublishSubscribeOpenError(O::IncompatibleTypes) => KitError::Layout {
                         service: service.to_string(),
-                        detail: format!("{e:?}"),
+                        detail: self.layout_mismatch::<T>(&name),
                     },
                     e => KitError::ipc(format!("service {service}"), e),
                 }
             })
+    }
+
+    /// What the service carries against what this build sends, for [`KitError::Layout`].
+    fn layout_mismatch<T: ZeroCopySend>(&self, name: &ServiceName) -> String {
+        use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
+        let ours = format!(
+            "this build has {} ({} bytes) with header {}",
+            acts_shm_types::type_name_of::<T>(),
+            core::mem::size_of::<T>(),
+            acts_shm_types::type_name_of::<Header>()
+        );
+        let theirs =
+            ipc::Service::details(name, self.node.config(), MessagingPattern::PublishSubscribe)
+                .ok()
+                .flatten()
+                .and_then(|d| match d.static_details.messaging_pattern() {
+                    Static::PublishSubscribe(ps) => {
+                        let t = ps.message_type_details();
+                        Some(format!(
+                            "the service carries {} ({} bytes) with header {}",
+                            t.payload.type_name(),
+                            t.payload.size(),
+                            t.user_header.type_name()
+                        ))
+                    }
+                    _ => None,
+                });
+        match theirs {
+            Some(t) => format!("{t}, {ours}"),
+            None => ours,
+        }
     }
 
     fn event(

@@ -108,7 +108,7 @@ fn latest_of<'a, T: Sample>(
 }
 
 fn open_input<T: Sample>(session: &Session, spec: &ServiceSpec) -> Result<Input<T>, KitError> {
-    let want = core::any::type_name::<T>();
+    let want = acts_shm_types::type_name_of::<T>();
     if (spec.sample)() != want {
         return Err(KitError::Topology(format!(
             "input {} carries {}, but the task reads {want}",
@@ -273,12 +273,12 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     let out_spec = spec.output.ok_or_else(|| {
         KitError::Topology(format!("process {} has no output to publish", spec.name))
     })?;
-    if (out_spec.sample)() != core::any::type_name::<T::Output>() {
+    let writes = acts_shm_types::type_name_of::<T::Output>();
+    if (out_spec.sample)() != writes {
         return Err(KitError::Topology(format!(
-            "output {} carries {}, but the task writes {}",
+            "output {} carries {}, but the task writes {writes}",
             out_spec.name,
             (out_spec.sample)(),
-            core::any::type_name::<T::Output>()
         )));
     }
     let inputs = T::Inputs::open(&p.session, spec.inputs)?;
