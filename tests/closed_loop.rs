@@ -302,4 +302,17 @@ fn a_killed_generator_is_restarted_and_rejoins_without_a_jump() {
         .unwrap_or_else(|| panic!("no silent generator in {eps:?}"));
     assert_eq!(e["recovered"], true, "{e}");
     assert!(num(e, "max_payload_deviation_m") < 0.05, "{e}");
+    // The launcher's account: one restart of the generator, why, when, and its downtime (the
+    // silence around it).
+    let restarts = r["faults"]["restarts"].as_array().expect("faults.restarts");
+    assert_eq!(restarts.len(), 1, "{restarts:?}");
+    let x = &restarts[0];
+    assert_eq!(x["process"], "generator");
+    assert_eq!(x["cause"], "died");
+    assert!(x["detail"].as_str().unwrap().contains("SIGKILL"), "{x}");
+    let at = num(x, "at_s");
+    assert!((1.0..5.0).contains(&at), "restart at {at} s: {x}");
+    assert_eq!(num(x, "downtime_ms"), num(e, "duration_ms"), "{x}");
+    assert_eq!(r["faults"]["restart_counts"]["generator"], 1);
+    assert_eq!(r["faults"]["restart_counts"]["controller"], 0);
 }

@@ -4,9 +4,12 @@
 //! Supervision: children are polled every 10 ms; if one exits before the session is over (a
 //! crash, a SIGKILL, an error) the others get SIGTERM, then SIGKILL after a grace period, and
 //! the launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the launcher stops the
-//! session the same way (the report is still written). At the end every shared-memory entry of
+//! session the same way (the report is still written). In realtime a haptic, generator or
+//! controller that dies is restarted instead (it rejoins); each restart is one line of
+//! `DIR/restarts.jsonl` (why and when), which the report lists under `faults.restarts`. At the end every shared-memory entry of
 //! the session (prefix `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
 
+use acts_outcome::restarts;
 use acts_shm_types::topology;
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -274,6 +277,8 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     std::fs::create_dir_all(&logs)
         .map_err(|e| format!("--out {}: cannot create: {e}", out.display()))?;
     let _ = std::fs::remove_file(out.join("report.json"));
+    let _ = std::fs::remove_file(out.join(restarts::FILE));
+    let restart_log = RestartLog(out.join(restarts::FILE));
     let prefix = format!("acts_{session}_");
     cleanup(&prefix);
 
@@ -358,12 +363,29 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                     && *n < MAX_RESTARTS
                 {
                     *n += 1;
-                    bar.println(format!(
-                        "acts: process `{}` died ({}); restarting it ({} of {MAX_RESTARTS})",
-                        p.name,
-                        describe(&st),
-                        *n
-                    ));
+                    say(
+                        &bar,
+                        &format!(
+                            "acts: process `{}` died ({}); restarting it ({} of {MAX_RESTARTS})",
+                            p.name,
+                            describe(&st),
+                            *n
+                        ),
+                    );
+                    // Session time: the monitor's last progress plus the wall time since
+                    // (realtime runs at the wall clock's pace).
+                    let at_s = (last_progress.0 > 0).then(|| {
+                        (last_progress.0 as f64 / 1e3 + last_progress.1.elapsed().as_secs_f64())
+                            .min(duration)
+                    });
+                    restart_log.append(&restarts::Restart {
+                        process: p.name.to_string(),
+                        cause: restarts::Cause::Died,
+                        detail: describe(&st),
+                        count: *n,
+                        at_s,
+                        at_ns: acts_kit::clock::now_ns(),
+                    });
                     match spawn.start(p.name, true) {
                         Ok(c) => {
                             p.child = c;
@@ -394,7 +416,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         }
         if stop.load(Ordering::Relaxed) && !interrupted {
             interrupted = true;
-            bar.println("acts: stopping the session (Ctrl-C)");
+            say(&bar, "acts: stopping the session (Ctrl-C)");
         }
         // A stalled session: nothing advanced for 60 s (a dead peer in lockstep, a hang).
         if failure.is_none() && !interrupted && last_progress.1.elapsed() > Duration::from_secs(60)
@@ -487,6 +509,31 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         out.join("report.json").display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A line on stderr above the progress bar (also when the bar is hidden: `--quiet`).
+fn say(bar: &ProgressBar, line: &str) {
+    bar.suspend(|| eprintln!("{line}"));
+}
+
+/// The session's restart log (`DIR/restarts.jsonl`, read back by the report): one line per
+/// restart, written at once.
+struct RestartLog(PathBuf);
+
+impl RestartLog {
+    fn append(&self, r: &restarts::Restart) {
+        use std::io::Write;
+        let line = r.to_line();
+        // One write of the whole line, unbuffered: a crash right after loses nothing.
+        let written = std::fs::File::options()
+            .create(true)
+            .append(true)
+            .open(&self.0)
+            .and_then(|mut f| f.write_all(line.as_bytes()));
+        if let Err(e) = written {
+            eprintln!("acts: cannot log the restart to {}: {e}", self.0.display());
+        }
+    }
 }
 
 fn tracing_free_note(removed: usize) {

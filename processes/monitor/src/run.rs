@@ -283,7 +283,9 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
         meta,
         ended,
         recording,
-        faults: tally.faults.json(),
+        faults: tally
+            .faults
+            .json(&acts_outcome::restarts::Restarts::read(&out_dir)),
     };
     let json = report::to_json(&input);
     let text = report::to_text(&json);

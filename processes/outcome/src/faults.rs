@@ -11,8 +11,10 @@
 //! Times: `from_s` is the simulated time of the plant state when the episode was noticed;
 //! durations and latencies are wall time (publish stamps). Deviation: the payload's largest
 //! distance (ground truth) from where it was when the episode began. At most [`MAX_FAULTS`]
-//! episodes are kept; the rest are counted.
+//! episodes are kept; the rest are counted. The launcher's restarts ([`crate::restarts`]) join
+//! them in the report, each with the downtime of the silence around it.
 
+use crate::restarts::Restarts;
 use acts_shm_types::{FLAG_STALE_INPUT, Header, MAX_UAVS, PlantState};
 use nalgebra::Vector3;
 use serde_json::{Value, json};
@@ -194,11 +196,28 @@ impl FaultTally {
         }
     }
 
-    /// The report's `faults` section.
-    pub fn json(&self) -> Value {
+    /// How long `process`'s output was silent around `at_ns` (CLOCK_MONOTONIC), until it
+    /// published again: the downtime of a restart. None when no recovered silence holds it.
+    pub fn downtime_ms(&self, process: &str, at_ns: u64) -> Option<f64> {
+        self.episodes
+            .iter()
+            .filter(|e| e.kind == Kind::Silent && e.process == process)
+            .find_map(|e| {
+                let end = e.end_ns?;
+                (e.start_ns <= at_ns && at_ns <= end)
+                    .then(|| end.saturating_sub(e.start_ns) as f64 * 1e-6)
+            })
+    }
+
+    /// The report's `faults` section, with the launcher's restarts.
+    pub fn json(&self, restarts: &Restarts) -> Value {
+        let (listed, counts, skipped) = restarts.json(|p, at| self.downtime_ms(p, at));
         json!({
             "episodes": self.episodes.iter().map(|e| e.json(self.last_ns_seen)).collect::<Vec<_>>(),
             "not_listed": self.dropped,
+            "restarts": listed,
+            "restart_counts": counts,
+            "restart_lines_skipped": skipped,
         })
     }
 }
@@ -242,8 +261,12 @@ mod tests {
         }
         f.on_sample("reference", &header(60, false));
         f.on_sample("actuation", &header(61, false));
-        let j = f.json();
+        let j = f.json(&Restarts::default());
         let e = &j["episodes"];
+        // A restart noticed inside the silence gets its downtime; one outside it none.
+        assert_eq!(f.downtime_ms("generator", 30_000_000), Some(50.0));
+        assert_eq!(f.downtime_ms("generator", 5_000_000), None);
+        assert_eq!(f.downtime_ms("controller", 30_000_000), None);
         let silent = e
             .as_array()
             .unwrap()
@@ -275,9 +298,14 @@ mod tests {
         }
         f.on_sample("reference", &header(0, false));
         f.on_state(&header(1000, false), &state(0.0, 2.0));
-        assert!(f.json()["episodes"].as_array().unwrap().is_empty());
+        assert!(
+            f.json(&Restarts::default())["episodes"]
+                .as_array()
+                .unwrap()
+                .is_empty()
+        );
         f.on_sample("reference", &header(1001, true));
-        assert_eq!(f.json()["episodes"][0]["kind"], "held");
+        assert_eq!(f.json(&Restarts::default())["episodes"][0]["kind"], "held");
     }
 
     #[test]
@@ -285,7 +313,12 @@ mod tests {
         let mut f = FaultTally::new(true);
         f.on_sample("actuation", &header(0, true));
         f.on_sample("actuation", &header(1, false));
-        assert!(f.json()["episodes"].as_array().unwrap().is_empty());
+        assert!(
+            f.json(&Restarts::default())["episodes"]
+                .as_array()
+                .unwrap()
+                .is_empty()
+        );
     }
 
     #[test]
@@ -298,7 +331,7 @@ mod tests {
             f.on_sample("reference", &header(2 * i, true));
             f.on_sample("reference", &header(2 * i + 1, false));
         }
-        let j = f.json();
+        let j = f.json(&Restarts::default());
         assert_eq!(j["episodes"].as_array().unwrap().len(), MAX_FAULTS);
         assert_eq!(j["not_listed"], 10);
     }

@@ -155,6 +155,62 @@ fn f(x: &Value) -> String {
     }
 }
 
+/// The launcher's restarts as a table (nothing when there were none).
+fn restarts_text(faults: &Value) -> String {
+    let mut s = String::new();
+    let listed = faults["restarts"].as_array().map_or(&[][..], Vec::as_slice);
+    if !listed.is_empty() {
+        s.push_str("restarts         cause     at (s)  downtime (ms)  #   detail\n");
+        for r in listed {
+            let num = |k: &str| r[k].as_f64().map_or("-".to_string(), |v| format!("{v:.3}"));
+            s.push_str(&format!(
+                "{:<16} {:<8} {:>7}  {:>13}  {:<3} {}\n",
+                r["process"].as_str().unwrap_or("?"),
+                r["cause"].as_str().unwrap_or("?"),
+                num("at_s"),
+                r["downtime_ms"]
+                    .as_f64()
+                    .map_or("-".to_string(), |v| format!("{v:.1}")),
+                f(&r["count"]),
+                r["detail"].as_str().unwrap_or("")
+            ));
+        }
+    }
+    let counts: Vec<String> = faults["restart_counts"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter(|(_, n)| n.as_u64().is_some_and(|n| n > 0))
+        .map(|(p, n)| format!("{p} {n}"))
+        .collect();
+    let total: u64 = faults["restart_counts"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter_map(|(_, n)| n.as_u64())
+        .sum();
+    if total > listed.len() as u64 {
+        s.push_str(&format!(
+            "  ... {} more restarts not listed\n",
+            total - listed.len() as u64
+        ));
+    }
+    if !counts.is_empty() {
+        s.push_str(&format!("  restarts per process: {}\n", counts.join(", ")));
+    }
+    if let Some(n) = faults["restart_lines_skipped"].as_u64()
+        && n > 0
+    {
+        s.push_str(&format!(
+            "  {n} malformed lines of the launcher's restart log skipped\n"
+        ));
+    }
+    if !s.is_empty() {
+        s.push('\n');
+    }
+    s
+}
+
 /// The same figures for a person.
 pub fn to_text(j: &Value) -> String {
     let mut s = String::new();
@@ -272,6 +328,7 @@ pub fn to_text(j: &Value) -> String {
         }
         s.push('\n');
     }
+    s.push_str(&restarts_text(&j["faults"]));
     let o = &j["outcome"];
     s.push_str("outcome\n");
     for (k, label) in [
@@ -347,4 +404,44 @@ pub fn to_text(j: &Value) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::restarts::{Cause, Restart, Restarts};
+
+    #[test]
+    fn restarts_are_a_table_with_their_counts() {
+        let line = |p: &str, cause, count| {
+            Restart {
+                process: p.into(),
+                cause,
+                detail: "no cycle for 21 ms".into(),
+                count,
+                at_s: Some(2.5),
+                at_ns: 7,
+            }
+            .to_line()
+        };
+        let log =
+            line("generator", Cause::Stalled, 1) + &line("generator", Cause::Died, 2) + "garbage\n";
+        let r = Restarts::parse(&log);
+        let (listed, counts, skipped) = r.json(|_, at| (at == 7).then_some(63.5));
+        let faults = json!({"restarts": listed, "restart_counts": counts,
+            "restart_lines_skipped": skipped});
+        let t = restarts_text(&faults);
+        let rows: Vec<&str> = t.lines().collect();
+        assert!(rows[0].starts_with("restarts"), "{t}");
+        assert!(rows[1].starts_with("generator") && rows[1].contains("stalled"));
+        assert!(rows[1].contains("2.500") && rows[1].contains("63.5"), "{t}");
+        assert!(rows[1].ends_with("no cycle for 21 ms"), "{t}");
+        assert!(rows[2].contains("died"));
+        assert!(t.contains("restarts per process: generator 2"), "{t}");
+        assert!(t.contains("1 malformed lines"), "{t}");
+        // No restarts, no section.
+        let (l, c, k) = Restarts::default().json(|_, _| None);
+        let none = json!({"restarts": l, "restart_counts": c, "restart_lines_skipped": k});
+        assert_eq!(restarts_text(&none), "");
+    }
 }

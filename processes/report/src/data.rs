@@ -354,7 +354,10 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
         meta,
         ended: &ended,
         recording: contents.summary_json(&file),
-        faults: tally.faults.json(),
+        // The launcher's restart log lies beside the recording in the session's directory.
+        faults: tally.faults.json(&acts_outcome::restarts::Restarts::read(
+            path.parent().unwrap_or(Path::new(".")),
+        )),
     });
     Ok(Loaded {
         count: m,

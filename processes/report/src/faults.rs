@@ -4,7 +4,8 @@
 //! Marks: the session completes; cable tensions stay within [`TENSION_MIN_N`, `TENSION_MAX_N`];
 //! no collision; while the victim is silent the payload stays within [`HOLD_M`] of where it
 //! was; in realtime a reader notices the silence within [`DETECT_MS`]; and the scenario's own
-//! marks still pass (a translation still reaches its goal).
+//! marks still pass (a translation still reaches its goal). The table also shows the launcher's
+//! restarts of the session (`faults.restart_counts`, with their causes).
 
 use serde_json::Value;
 use std::fmt::Write;
@@ -60,6 +61,33 @@ impl Row {
             })
     }
 
+    /// The launcher's restarts in this session: how many, and their causes
+    /// (`1 stalled`, `2 died`), `0` without any, `-` without a report.
+    pub fn restarts(&self) -> String {
+        let Some(r) = &self.report else {
+            return "-".into();
+        };
+        let listed = r["faults"]["restarts"]
+            .as_array()
+            .map_or(&[][..], Vec::as_slice);
+        let total: u64 = r["faults"]["restart_counts"]
+            .as_object()
+            .into_iter()
+            .flatten()
+            .filter_map(|(_, n)| n.as_u64())
+            .sum();
+        if total == 0 {
+            return "0".into();
+        }
+        let mut causes: Vec<&str> = Vec::new();
+        for c in listed.iter().filter_map(|e| e["cause"].as_str()) {
+            if !causes.contains(&c) {
+                causes.push(c);
+            }
+        }
+        format!("{total} {}", causes.join("+"))
+    }
+
     /// The marks this row missed (empty: pass).
     pub fn missed(&self) -> Vec<String> {
         let mut m = Vec::new();
@@ -104,8 +132,8 @@ pub fn table(rows: &[Row]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{:<26} {:<10} {:>11} {:>12} {:>10} {:>13}  verdict",
-        "fault", "ended", "silent (ms)", "detect (ms)", "moved (m)", "tensions (N)"
+        "{:<26} {:<10} {:>11} {:>12} {:>10} {:>13}  {:<12} verdict",
+        "fault", "ended", "silent (ms)", "detect (ms)", "moved (m)", "tensions (N)", "restarts"
     );
     let num = |v: Option<&Value>, k: &str, p: usize| {
         v.and_then(|e| f(&e[k]))
@@ -128,13 +156,14 @@ pub fn table(rows: &[Row]) -> String {
         };
         let _ = writeln!(
             s,
-            "{:<26} {:<10} {:>11} {:>12} {:>10} {:>13}  {verdict}",
+            "{:<26} {:<10} {:>11} {:>12} {:>10} {:>13}  {:<12} {verdict}",
             r.case,
             ended,
             num(e, "duration_ms", 0),
             num(e, "detection_latency_ms", 1),
             num(e, "max_payload_deviation_m", 3),
-            tensions
+            tensions,
+            r.restarts()
         );
     }
     for r in rows {
@@ -173,6 +202,28 @@ mod tests {
         let r = row("completed", 0.014, 11.0, (2.6, 3.5));
         assert!(r.missed().is_empty(), "{:?}", r.missed());
         assert!(table(&[r]).contains("pass"));
+    }
+
+    #[test]
+    fn the_table_shows_the_restarts() {
+        let quiet = row("completed", 0.014, 11.0, (2.6, 3.5));
+        assert_eq!(quiet.restarts(), "0");
+        let mut r = quiet.clone();
+        r.report.as_mut().unwrap()["faults"]["restarts"] = json!([
+            {"process": "controller", "cause": "stalled"},
+            {"process": "controller", "cause": "died"}
+        ]);
+        r.report.as_mut().unwrap()["faults"]["restart_counts"] =
+            json!({"haptic": 0, "controller": 2});
+        assert_eq!(r.restarts(), "2 stalled+died");
+        let t = table(&[quiet, r]);
+        let lines: Vec<&str> = t.lines().collect();
+        assert!(lines[0].contains("restarts"), "{t}");
+        assert!(
+            lines[2].contains("2 stalled+died") && lines[2].ends_with("pass"),
+            "{t}"
+        );
+        assert_eq!(Row::default().restarts(), "-");
     }
 
     #[test]
