@@ -168,31 +168,45 @@ fn sigkill_of_a_process_stops_the_session_and_leaves_nothing_behind() {
 }
 
 /// Starts a realtime hover session of `seconds`, stops `victim` (`kill -STOP`) for `stall`
-/// 2.5 s after it started, resumes it (`kill -CONT`) and returns the report.
+/// 2.5 s after it started, resumes it (`kill -CONT`) and returns the report. The launcher's
+/// stall watch is off for the victim (`stall_ms = 0`): this is the readers' hold alone.
 fn stalled_session(victim: &str, stall: Duration, seconds: u32) -> serde_json::Value {
-    faulted_session("stop", victim, seconds, |pid| {
+    let config = config_variant("hover.toml", &format!("hover_unwatched_{victim}"), |c| {
+        if let Some(t) = match victim {
+            "haptic" => Some(&mut c.processes.haptic),
+            "generator" => Some(&mut c.processes.generator),
+            "controller" => Some(&mut c.processes.controller),
+            _ => None,
+        } {
+            t.stall_ms = 0.0;
+        }
+    });
+    faulted_session("stop", victim, &config, seconds, |pid, _| {
         // SAFETY: signals to a pid we just looked up.
         unsafe { libc::kill(pid, libc::SIGSTOP) };
         std::thread::sleep(stall);
         // SAFETY: as above.
         unsafe { libc::kill(pid, libc::SIGCONT) };
     })
+    .0
 }
 
-/// Starts a realtime hover session of `seconds`, runs `fault` on `victim`'s pid 2.5 s after it
-/// started, and returns the report once the session ended successfully.
+/// Starts a realtime session of `config` for `seconds`, runs `fault` on `victim`'s pid (and
+/// the session id) 2.5 s after it started, and returns the report and the launcher's stderr
+/// once the session ended successfully.
 fn faulted_session(
     label: &str,
     victim: &str,
+    config: &std::path::Path,
     seconds: u32,
-    fault: impl FnOnce(i32),
-) -> serde_json::Value {
+    fault: impl FnOnce(i32, &str),
+) -> (serde_json::Value, String) {
     let session = format!("fault{label}{victim}{}", std::process::id());
     let out = out_dir(&format!("fault_{label}_{victim}"));
     let child = spawn_launch(
         &[
             "--config",
-            hover().to_str().unwrap(),
+            config.to_str().unwrap(),
             "--mode",
             "realtime",
             "--duration",
@@ -207,14 +221,19 @@ fn faulted_session(
     let pid = wait_for_pid(victim, &session, Duration::from_secs(300));
     // 2.5 s into the session (launch.sh may have built the binaries first).
     std::thread::sleep(Duration::from_millis(2500));
-    fault(pid);
+    fault(pid, &session);
     let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr).to_string();
     assert!(
         o.status.success(),
-        "session failed after the fault of {victim}: {}",
-        String::from_utf8_lossy(&o.stderr)
+        "session failed after the fault of {victim}: {stderr}"
     );
-    report(&out)
+    assert!(
+        leftovers(&session).is_empty(),
+        "left behind: {:?}",
+        leftovers(&session)
+    );
+    (report(&out), stderr)
 }
 
 /// Realtime hover with the generator, then the controller, stopped for half a second: while
@@ -286,7 +305,7 @@ fn a_killed_launcher_takes_its_children_with_it() {
 #[test]
 fn a_killed_generator_is_restarted_and_rejoins_without_a_jump() {
     let _g = serial();
-    let r = faulted_session("kill", "generator", 6, |pid| {
+    let (r, _) = faulted_session("kill", "generator", &hover(), 6, |pid, _| {
         // SAFETY: a signal to a pid we just looked up.
         unsafe { libc::kill(pid, libc::SIGKILL) };
     });
@@ -315,4 +334,51 @@ fn a_killed_generator_is_restarted_and_rejoins_without_a_jump() {
     assert_eq!(num(x, "downtime_ms"), num(e, "duration_ms"), "{x}");
     assert_eq!(r["faults"]["restart_counts"]["generator"], 1);
     assert_eq!(r["faults"]["restart_counts"]["controller"], 0);
+}
+
+/// Realtime hover with the generator stopped (`kill -STOP`, never resumed): the launcher's
+/// stall watch notices it ran no cycle for `processes.generator.stall_ms` (20 ms) although the
+/// plant state kept coming, kills it and restarts it; it rejoins and the session completes.
+/// The report lists the restart as a stall.
+#[test]
+fn a_stalled_generator_is_killed_and_restarted() {
+    let _g = serial();
+    let mut back_after = None;
+    let (r, stderr) = faulted_session("stall", "generator", &hover(), 6, |pid, session| {
+        // SAFETY: a signal to a pid we just looked up.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        let t0 = Instant::now();
+        // Until the restarted generator runs (its pid differs from the stopped one's).
+        while find_pid("generator", session).is_none_or(|p| p == pid) {
+            assert!(
+                t0.elapsed() < Duration::from_secs(10),
+                "the stopped generator was not replaced"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        back_after = Some(t0.elapsed());
+    });
+    // Wide margins: the machine is shared (20 ms watch + a process start).
+    let back = back_after.expect("replaced");
+    assert!(back < Duration::from_secs(2), "replaced after {back:?}");
+    assert!(
+        stderr.contains("process `generator` stalled for"),
+        "the launcher did not say so: {stderr}"
+    );
+    assert_eq!(r["ended"], "completed");
+    let dev = num(&r, "outcome.max_position_error_m");
+    assert!(dev < 0.05, "payload {dev} m from its reference");
+    assert_tensions_in_bounds(&r);
+    let restarts = r["faults"]["restarts"].as_array().expect("faults.restarts");
+    assert_eq!(restarts.len(), 1, "{restarts:?}");
+    let x = &restarts[0];
+    assert_eq!(x["process"], "generator");
+    assert_eq!(x["cause"], "stalled", "{x}");
+    assert!(
+        x["detail"].as_str().unwrap().starts_with("no cycle for"),
+        "{x}"
+    );
+    let down = num(x, "downtime_ms");
+    assert!(down < 2000.0, "generator silent for {down} ms: {x}");
+    assert_eq!(r["faults"]["restart_counts"]["generator"], 1);
 }

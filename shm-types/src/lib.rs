@@ -26,10 +26,10 @@ mod validate;
 
 pub use validate::{Invalid, Reason, Validate};
 
-/// Version of the sample layouts; part of every type name (`acts::PlantState@v1`). Bump it,
+/// Version of the sample layouts; part of every type name (`acts::PlantState@v2`). Bump it,
 /// every `#[type_name]` and the pinned fingerprint (the `layout` test says so) whenever a
 /// sample's layout changes.
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 
 /// The iceoryx2 type name of `T` (for acts samples `acts::<Type>@v<LAYOUT_VERSION>`): what a
 /// service records and compares when a port opens it.
@@ -49,7 +49,7 @@ pub const MAX_INPUTS: usize = 4;
 /// Stamp of one input sample a sample was computed from.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::InputStamp@v1")]
+#[type_name("acts::InputStamp@v2")]
 pub struct InputStamp {
     pub seq: u64,
     pub tick: u64,
@@ -60,7 +60,7 @@ pub struct InputStamp {
 /// Header of every sample (iceoryx2 user header).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Header@v1")]
+#[type_name("acts::Header@v2")]
 pub struct Header {
     /// Per-publisher sequence number, starting at 0.
     pub seq: u64,
@@ -94,7 +94,7 @@ impl Header {
 /// Operator command from the haptic process (section 4.1.1).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::HapticCommand@v1")]
+#[type_name("acts::HapticCommand@v2")]
 pub struct HapticCommand {
     /// Commanded payload velocity p_dot_hmn (m/s, world).
     pub velocity: [f64; 3],
@@ -118,7 +118,7 @@ pub struct HapticCommand {
 /// Reference trajectory from the generator (section 4.2).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Reference@v1")]
+#[type_name("acts::Reference@v2")]
 pub struct Reference {
     pub count: u32,
     pub _pad: u32,
@@ -142,7 +142,7 @@ pub struct Reference {
 /// Signals of the generator for the paper's plots (Figs. 11, 15).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::GeneratorDiagnostics@v1")]
+#[type_name("acts::GeneratorDiagnostics@v2")]
 pub struct GeneratorDiagnostics {
     pub human_velocity: [f64; 3],
     pub obstacle_velocity: [f64; 3],
@@ -162,7 +162,7 @@ pub struct GeneratorDiagnostics {
 /// UAV inputs from the controller (section 4.3).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Actuation@v1")]
+#[type_name("acts::Actuation@v2")]
 pub struct Actuation {
     pub count: u32,
     /// 1 when the tension distribution found a feasible solution this cycle.
@@ -182,7 +182,7 @@ pub struct Actuation {
 /// State of the whole system: payload, UAVs, cables.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::SystemState@v1")]
+#[type_name("acts::SystemState@v2")]
 pub struct SystemState {
     pub payload_position: [f64; 3],
     pub payload_orientation: [f64; 4],
@@ -198,7 +198,7 @@ pub struct SystemState {
 /// What the plant publishes every tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::PlantState@v1")]
+#[type_name("acts::PlantState@v2")]
 pub struct PlantState {
     pub count: u32,
     /// 1 while any body touches an obstacle (ground truth).
@@ -224,7 +224,7 @@ pub struct PlantState {
 /// Percentiles of one per-cycle quantity, in microseconds.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Percentiles@v1")]
+#[type_name("acts::Percentiles@v2")]
 pub struct Percentiles {
     pub p50: f64,
     pub p99: f64,
@@ -236,7 +236,7 @@ pub struct Percentiles {
 /// Cycle statistics of one process, published periodically and once more at exit (`final_`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::CycleStats@v1")]
+#[type_name("acts::CycleStats@v2")]
 pub struct CycleStats {
     /// Process name, NUL padded ASCII.
     pub process: [u8; 16],
@@ -258,6 +258,26 @@ pub struct CycleStats {
     /// 1 on the last sample a process sends before it exits.
     pub final_: u32,
 }
+
+/// A process's liveness, published after every cycle in realtime on
+/// [`topology::HEARTBEAT_PREFIX`]`<process>` (no event: nobody waits for it). The launcher
+/// polls it and restarts a process whose cycles stopped (`processes.<name>.stall_ms`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::Heartbeat@v2")]
+pub struct Heartbeat {
+    /// The publishing process (a restarted process has a new one).
+    pub pid: u32,
+    /// See `HEARTBEAT_*`.
+    pub flags: u32,
+    /// Cycles run so far.
+    pub cycles: u64,
+    /// CLOCK_MONOTONIC ns at the end of the last cycle.
+    pub last_cycle_ns: u64,
+}
+
+/// The process ran its last cycle (the session ends, or it stops): no more heartbeats.
+pub const HEARTBEAT_LAST: u32 = 1;
 
 pub const RT_SCHED_FIFO: u32 = 1;
 pub const RT_MLOCKALL: u32 = 2;
@@ -461,11 +481,17 @@ mod layout {
                 rt_flags: u32,
                 final_: u32,
             }),
+            describe!(Heartbeat {
+                pid: u32,
+                flags: u32,
+                cycles: u64,
+                last_cycle_ns: u64,
+            }),
         ]
     }
 
     /// The fingerprint of [`LAYOUT_VERSION`]'s layouts.
-    const PINNED_FINGERPRINT: u64 = 0xd819_d201_4ba4_b61a;
+    const PINNED_FINGERPRINT: u64 = 0x90f1_f760_777b_99db;
 
     /// FNV-1a, 64 bit: stable across toolchains and platforms (unlike `DefaultHasher`).
     fn fnv1a(text: &str) -> u64 {

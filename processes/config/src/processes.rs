@@ -1,5 +1,6 @@
-//! `[processes.*]`: period and deadline of each process (us), and how old an input may be
-//! before the process holds (ms, realtime).
+//! `[processes.*]`: period and deadline of each process (us), how old an input may be before
+//! the process holds (ms, realtime), and the launcher's policy for it: whether it is restarted
+//! when it dies, and after how long without a cycle it counts as stalled (realtime).
 //!
 //! The deadline counts from the cycle's release (its timer instant, or the publish time of the
 //! input that woke it) and is at most the period. The plant's period is its physics step.
@@ -32,7 +33,15 @@ pub struct Timing {
     /// world: its death ends the session). See [`Processes::restarts`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub restart: Option<bool>,
+    /// Realtime: the launcher kills a process that ran no cycle for this long although it had
+    /// work (its timer, or a new input), and its `restart` policy applies as to a death (ms;
+    /// more than the period, at most [`MAX_STALL_MS`]; 0: not watched). A stalled plant ends
+    /// the session. Lockstep pauses with a stalled process: no stall watch there.
+    pub stall_ms: f64,
 }
+
+/// Longest stall watch (ms): the launcher's 60 s no-progress guard covers the rest.
+pub const MAX_STALL_MS: f64 = 60_000.0;
 
 impl Default for Timing {
     fn default() -> Self {
@@ -42,6 +51,8 @@ impl Default for Timing {
             // Ten periods of the 1 kHz chain.
             stale_ms: 10.0,
             restart: None,
+            // Twenty periods of the 1 kHz chain: twice the stale limit, so readers hold first.
+            stall_ms: 20.0,
         }
     }
 }
@@ -57,6 +68,31 @@ impl Timing {
             MAX_HOLD_MS,
             " ms",
         )?;
+        let stall = format!("processes.{name}.stall_ms");
+        if !(self.stall_ms.is_finite() && self.stall_ms >= 0.0) {
+            return Err(invalid(
+                stall,
+                self.stall_ms,
+                "must be a number of ms, or 0 (not watched)",
+            ));
+        }
+        if self.stall_ms > MAX_STALL_MS {
+            return Err(invalid(
+                stall,
+                self.stall_ms,
+                format!("must be at most {MAX_STALL_MS} ms"),
+            ));
+        }
+        if self.stall_ms > 0.0 && self.stall_ms * 1e3 <= self.period_us {
+            return Err(invalid(
+                stall,
+                self.stall_ms,
+                format!(
+                    "must exceed the period ({} us), or be 0 (not watched)",
+                    self.period_us
+                ),
+            ));
+        }
         if self.deadline_us > self.period_us {
             return Err(invalid(
                 format!("processes.{name}.deadline_us"),
@@ -69,6 +105,17 @@ impl Timing {
 }
 
 impl Processes {
+    /// The timing of control process `name` (`haptic`, `generator`, `controller`, `plant`).
+    pub fn timing(&self, name: &str) -> Option<&Timing> {
+        match name {
+            "haptic" => Some(&self.haptic),
+            "generator" => Some(&self.generator),
+            "controller" => Some(&self.controller),
+            "plant" => Some(&self.plant),
+            _ => None,
+        }
+    }
+
     /// Whether the launcher restarts process `name` when it dies (realtime).
     pub fn restarts(&self, name: &str) -> bool {
         let (t, default) = match name {
@@ -129,5 +176,35 @@ mod tests {
         p.plant.restart = Some(true);
         let e = p.validate(0.001).unwrap_err();
         assert_eq!(e.field(), Some("processes.plant.restart"));
+    }
+
+    #[test]
+    fn the_stall_watch_is_bounded_and_named_in_errors() {
+        let p = Processes::default();
+        for n in ["haptic", "generator", "controller", "plant"] {
+            assert_eq!(p.timing(n).unwrap().stall_ms, 20.0, "{n}");
+        }
+        assert!(p.timing("monitor").is_none());
+        for (v, ok) in [
+            (0.0, true),
+            (1.5, true),
+            (MAX_STALL_MS, true),
+            (1.0, false),
+            (0.5, false),
+            (-1.0, false),
+            (f64::NAN, false),
+            (MAX_STALL_MS + 1.0, false),
+        ] {
+            let mut q = Processes::default();
+            q.controller.stall_ms = v;
+            match q.validate(0.001) {
+                Ok(()) => assert!(ok, "{v} accepted"),
+                Err(e) => {
+                    assert!(!ok, "{v} refused: {e}");
+                    assert_eq!(e.field(), Some("processes.controller.stall_ms"));
+                    assert!(e.to_string().contains(&v.to_string()), "{e}");
+                }
+            }
+        }
     }
 }

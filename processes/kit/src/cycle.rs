@@ -11,13 +11,20 @@
 //! Every cycle records wake-up lateness, compute time (wake to `finish`), the age of the oldest
 //! input at wake-up and deadline misses (release to `finish` beyond the deadline); a snapshot
 //! goes to the monitor every `stats_interval` and a final one at [`CycleLoop::close`].
+//!
+//! With a heartbeat ([`CycleLoop::heartbeat`], realtime), every `finish` also writes a
+//! [`Heartbeat`] (pid, cycles, end of the cycle) for the launcher's stall watch: one store into
+//! a shared-memory blackboard entry, no event, no allocation.
 
 use crate::KitError;
 use crate::clock::{PeriodicTimer, now_ns};
-use crate::ipc::{InputPort, Output};
+use crate::ipc::{HeartbeatWriter, InputPort, Output};
 use crate::shutdown::Shutdown;
 use crate::stats::CycleRecorder;
-use acts_shm_types::{CycleStats, FLAG_END, FLAG_STALE_INPUT, Header, InputStamp, MAX_INPUTS};
+use acts_shm_types::{
+    CycleStats, FLAG_END, FLAG_STALE_INPUT, HEARTBEAT_LAST, Header, Heartbeat, InputStamp,
+    MAX_INPUTS,
+};
 use std::time::Duration;
 
 pub enum Pacing<'a> {
@@ -70,6 +77,10 @@ pub struct CycleLoop<'a> {
     last_fallback_seq: Option<u64>,
     kicked: bool,
     index: u64,
+    heartbeat: Option<HeartbeatWriter>,
+    pid: u32,
+    /// A heartbeat with [`HEARTBEAT_LAST`] went out.
+    beat_last: bool,
 }
 
 /// How a cycle went, as the process saw it.
@@ -77,6 +88,8 @@ pub struct CycleLoop<'a> {
 pub struct Outcome {
     pub stale_input: bool,
     pub step_error: bool,
+    /// The process's last cycle (its output carried the end of the session).
+    pub last: bool,
 }
 
 impl Outcome {
@@ -84,6 +97,7 @@ impl Outcome {
         Self {
             stale_input,
             step_error,
+            last: false,
         }
     }
 }
@@ -115,7 +129,29 @@ impl<'a> CycleLoop<'a> {
             last_fallback_seq: None,
             kicked: false,
             index: 0,
+            heartbeat: None,
+            pid: std::process::id(),
+            beat_last: false,
         }
+    }
+
+    /// Writes a [`Heartbeat`] to `out` after every cycle (the launcher's stall watch).
+    pub fn heartbeat(mut self, out: HeartbeatWriter) -> Self {
+        self.heartbeat = Some(out);
+        self
+    }
+
+    fn beat(&mut self, at_ns: u64, last: bool) {
+        let Some(out) = &self.heartbeat else {
+            return;
+        };
+        out.beat(Heartbeat {
+            pid: self.pid,
+            flags: if last { HEARTBEAT_LAST } else { 0 },
+            cycles: self.recorder.cycles,
+            last_cycle_ns: at_ns,
+        });
+        self.beat_last |= last;
     }
 
     fn any_end(&self) -> bool {
@@ -250,6 +286,7 @@ impl<'a> CycleLoop<'a> {
         if outcome.step_error {
             self.recorder.step_errors += 1;
         }
+        self.beat(done, outcome.last);
         if done.saturating_sub(self.last_stats_ns) >= self.stats_interval_ns {
             self.last_stats_ns = done;
             self.publish_stats(false);
@@ -269,6 +306,10 @@ impl<'a> CycleLoop<'a> {
 
     /// Publishes the final statistics; call once before the process exits.
     pub fn close(mut self) -> CycleRecorder {
+        if !self.beat_last {
+            // Stopped without a last cycle (a shutdown, an error): no more heartbeats either.
+            self.beat(now_ns(), true);
+        }
         self.publish_stats(true);
         tracing::info!(
             cycles = self.recorder.cycles,

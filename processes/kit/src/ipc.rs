@@ -38,6 +38,48 @@ pub fn session_prefix(session: &str) -> String {
     format!("acts_{session}_")
 }
 
+/// Where iceoryx2 0.10 keeps what a session creates: shared memory under /dev/shm, and the
+/// service and node records (and the event sockets) under /tmp/iceoryx2.
+pub const ICEORYX2_DIRS: [&str; 2] = ["/dev/shm", "/tmp/iceoryx2"];
+
+/// Every entry of `session` under [`ICEORYX2_DIRS`] (any depth), e.g. to list leftovers.
+pub fn session_entries(session: &str) -> Vec<std::path::PathBuf> {
+    fn walk(dir: &std::path::Path, prefix: &str, found: &mut Vec<std::path::PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                found.push(e.path());
+            } else if e.file_type().is_ok_and(|t| t.is_dir()) {
+                walk(&e.path(), prefix, found);
+            }
+        }
+    }
+    let prefix = session_prefix(session);
+    let mut found = Vec::new();
+    for d in ICEORYX2_DIRS {
+        walk(std::path::Path::new(d), &prefix, &mut found);
+    }
+    found
+}
+
+/// Removes every entry of `session` (before and after a session: iceoryx2 keeps a management
+/// segment per prefix that no node owns, and a process killed outright leaves its own);
+/// returns how many were removed. Only while no process of the session runs.
+pub fn remove_session_entries(session: &str) -> usize {
+    session_entries(session)
+        .into_iter()
+        .filter(|p| {
+            if p.is_dir() {
+                std::fs::remove_dir_all(p).is_ok()
+            } else {
+                std::fs::remove_file(p).is_ok()
+            }
+        })
+        .count()
+}
+
 /// Checks a session id: it becomes part of file names.
 pub fn validate_session(session: &str) -> Result<(), KitError> {
     if session.is_empty()
@@ -237,6 +279,132 @@ impl Session {
             expected_subscribers: subscribers,
             seq: 0,
         })
+    }
+}
+
+/// Realtime liveness: one blackboard per process (`acts/heartbeat/<process>`) with one entry,
+/// which the process overwrites after every cycle (a store into shared memory: no loan, no
+/// event, no allocation) and the launcher polls.
+const BEAT_KEY: u64 = 0;
+const BEAT_READERS: usize = 4;
+const BEAT_NODES: usize = 8;
+
+type Board = iceoryx2::service::port_factory::blackboard::PortFactory<ipc::Service, u64>;
+
+impl Session {
+    /// The heartbeat board of `process`: opened, or created when nobody has yet (the launcher
+    /// creates it before it starts the process; without a launcher the process does).
+    fn board(&self, process: &str) -> Result<Board, KitError> {
+        use iceoryx2::service::builder::blackboard::{
+            BlackboardCreateError as C, BlackboardOpenError as O,
+        };
+        let service = format!("{}{process}", acts_shm_types::topology::HEARTBEAT_PREFIX);
+        let name: ServiceName = service
+            .as_str()
+            .try_into()
+            .map_err(|e| KitError::ipc(format!("service name {service:?}"), e))?;
+        let mut last = String::new();
+        // Opener and creator may race (the launcher and a test's process): try again.
+        for _ in 0..100 {
+            match self
+                .node
+                .service_builder(&name)
+                .blackboard_opener::<u64>()
+                .max_readers(BEAT_READERS)
+                .max_nodes(BEAT_NODES)
+                .open()
+            {
+                Ok(b) => return Ok(b),
+                Err(O::DoesNotExist) => {}
+                Err(e @ (O::IsMarkedForDestruction | O::HangsInCreation)) => {
+                    last = format!("{e:?}");
+                    std::thread::sleep(Duration::from_millis(2));
+                    continue;
+                }
+                Err(e) => return Err(KitError::ipc(format!("heartbeat {service}"), e)),
+            }
+            match self
+                .node
+                .service_builder(&name)
+                .blackboard_creator::<u64>()
+                .max_readers(BEAT_READERS)
+                .max_nodes(BEAT_NODES)
+                .add_with_default::<acts_shm_types::Heartbeat>(BEAT_KEY)
+                .create()
+            {
+                Ok(b) => return Ok(b),
+                Err(e @ (C::AlreadyExists | C::IsBeingCreatedByAnotherInstance)) => {
+                    last = format!("{e:?}");
+                }
+                Err(e) => return Err(KitError::ipc(format!("heartbeat {service}"), e)),
+            }
+        }
+        Err(KitError::Ipc {
+            what: format!("heartbeat {service}"),
+            detail: format!("neither opened nor created: {last}"),
+        })
+    }
+
+    /// The heartbeat `process` writes (its cycle loop, realtime).
+    pub fn heartbeat_writer(&self, process: &str) -> Result<HeartbeatWriter, KitError> {
+        let board = self.board(process)?;
+        let writer = board
+            .writer_builder()
+            .create()
+            .map_err(|e| KitError::ipc(format!("heartbeat writer of {process}"), e))?;
+        let entry = writer
+            .entry::<acts_shm_types::Heartbeat>(&BEAT_KEY)
+            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process}"), e))?;
+        Ok(HeartbeatWriter {
+            entry,
+            _writer: writer,
+            _board: board,
+        })
+    }
+
+    /// The heartbeat of `process`, read (the launcher's stall watch).
+    pub fn heartbeat_reader(&self, process: &str) -> Result<HeartbeatReader, KitError> {
+        let board = self.board(process)?;
+        let reader = board
+            .reader_builder()
+            .create()
+            .map_err(|e| KitError::ipc(format!("heartbeat reader of {process}"), e))?;
+        let entry = reader
+            .entry::<acts_shm_types::Heartbeat>(&BEAT_KEY)
+            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process}"), e))?;
+        Ok(HeartbeatReader {
+            entry,
+            _reader: reader,
+            _board: board,
+        })
+    }
+}
+
+/// Writes this process's heartbeat (fields drop in order: the entry before its writer).
+pub struct HeartbeatWriter {
+    entry: iceoryx2::port::writer::EntryHandleMut<ipc::Service, u64, acts_shm_types::Heartbeat>,
+    _writer: iceoryx2::port::writer::Writer<ipc::Service, u64>,
+    _board: Board,
+}
+
+impl HeartbeatWriter {
+    /// Overwrites the heartbeat: a copy into shared memory, no allocation.
+    pub fn beat(&self, beat: acts_shm_types::Heartbeat) {
+        self.entry.update_with_copy(beat);
+    }
+}
+
+/// Reads a process's heartbeat.
+pub struct HeartbeatReader {
+    entry: iceoryx2::port::reader::EntryHandle<ipc::Service, u64, acts_shm_types::Heartbeat>,
+    _reader: iceoryx2::port::reader::Reader<ipc::Service, u64>,
+    _board: Board,
+}
+
+impl HeartbeatReader {
+    /// The newest heartbeat (all zero before the first).
+    pub fn read(&self) -> acts_shm_types::Heartbeat {
+        *self.entry.get()
     }
 }
 

@@ -26,7 +26,7 @@ pub mod task;
 pub use cli::{Args, Mode};
 pub use cycle::{Cycle, CycleLoop, Pacing, Wake};
 pub use error::KitError;
-pub use ipc::{Input, InputPort, Output, Session};
+pub use ipc::{HeartbeatReader, HeartbeatWriter, Input, InputPort, Output, Session};
 pub use task::{Task, run_task};
 
 use std::process::ExitCode;
@@ -116,6 +116,11 @@ impl Process {
             &format!("{}{}", acts_shm_types::topology::STATS_PREFIX, self.name),
             1,
         )
+    }
+
+    /// This process's heartbeat (read by the launcher's stall watch).
+    pub fn heartbeat_output(&self) -> Result<ipc::HeartbeatWriter, KitError> {
+        self.session.heartbeat_writer(&self.name)
     }
 
     /// Ticks of the session: one plant state per plant step.

@@ -314,6 +314,10 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         }
     };
     let mut lp: CycleLoop = p.cycle_loop(pacing, ports.clone(), stats);
+    if mode == Mode::Realtime {
+        // The launcher's stall watch reads it (realtime only: lockstep pauses with a stall).
+        lp = lp.heartbeat(p.heartbeat_output()?);
+    }
     let mut out = Out::<T::Output>::default();
     task.start(&mut out)
         .map_err(|e| KitError::task(spec.name, e))?;
@@ -396,7 +400,13 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         if let Err(e) = output.publish(h, |s| *s = sample) {
             break Err(e);
         }
-        lp.finish(&c, Outcome::new(held, step_error));
+        lp.finish(
+            &c,
+            Outcome {
+                last: out.end,
+                ..Outcome::new(held, step_error)
+            },
+        );
         if out.end {
             break Ok(());
         }

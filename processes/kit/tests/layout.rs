@@ -2,7 +2,7 @@
 //! opens a service of this one, with a message that says so.
 
 use acts_kit::{KitError, Mode, Session};
-use acts_shm_types::HapticCommand;
+use acts_shm_types::{HapticCommand, LAYOUT_VERSION};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// `HapticCommand` as an older revision declared it: the same shape under another version tag.
@@ -41,12 +41,13 @@ fn a_peer_of_another_layout_version_is_refused_at_connection() {
     };
     assert!(matches!(e, KitError::Layout { .. }), "{e:?}");
     let msg = e.to_string();
+    let current = format!("acts::HapticCommand@v{LAYOUT_VERSION}");
     for part in [
         "acts/haptic_command",
         "another acts revision",
         "layout version mismatch",
         "rebuild all processes",
-        "acts::HapticCommand@v1",
+        &current,
         "acts::HapticCommand@v0",
     ] {
         assert!(msg.contains(part), "{part:?} not in: {msg}");
@@ -58,17 +59,6 @@ fn a_peer_of_another_layout_version_is_refused_at_connection() {
             .is_ok()
     );
     drop((_publisher, ours, theirs));
-    remove_session_entries(&acts_kit::ipc::session_prefix(&id));
-}
-
-/// What the launcher does at the end of a session: iceoryx2 keeps a per-prefix management
-/// segment under /dev/shm that no node owns.
-fn remove_session_entries(prefix: &str) {
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
-            if e.file_name().to_string_lossy().starts_with(prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
+    // What the launcher does after a session.
+    acts_kit::ipc::remove_session_entries(&id);
 }

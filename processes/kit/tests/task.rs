@@ -205,6 +205,8 @@ fn lockstep_steps_on_fresh_inputs_and_holds_on_missing_or_invalid_ones() {
     assert_ne!(flags & FLAG_END, 0);
 
     let s = runner.join().unwrap().unwrap();
+    drop(h);
+    acts_kit::ipc::remove_session_entries(&id);
     assert_eq!(s.cycles, 5);
     assert_eq!(s.stale_cycles, 2);
     assert_eq!(s.step_errors, 0);
@@ -227,4 +229,6 @@ fn realtime_holds_while_an_input_is_older_than_its_limit() {
     // Fresh again: back to step, no restart needed.
     assert_eq!(h.cycle(1.0, Some(2.0), FLAG_END).0, 4.0);
     runner.join().unwrap().unwrap();
+    drop(h);
+    acts_kit::ipc::remove_session_entries(&id);
 }

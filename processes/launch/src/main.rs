@@ -10,7 +10,7 @@
 //! the session (prefix `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
 
 use acts_outcome::restarts;
-use acts_shm_types::topology;
+use acts_shm_types::{HEARTBEAT_LAST, topology};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
@@ -108,36 +108,6 @@ fn signal(child: &Child, sig: i32) {
     unsafe {
         libc::kill(child.id() as libc::pid_t, sig);
     }
-}
-
-/// Removes every iceoryx2 entry of the session.
-fn cleanup(prefix: &str) -> usize {
-    fn walk(dir: &Path, prefix: &str, n: &mut usize) {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return;
-        };
-        for e in rd.flatten() {
-            let path = e.path();
-            let name = e.file_name().to_string_lossy().to_string();
-            let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
-            if name.starts_with(prefix) {
-                let ok = if is_dir {
-                    std::fs::remove_dir_all(&path).is_ok()
-                } else {
-                    std::fs::remove_file(&path).is_ok()
-                };
-                if ok {
-                    *n += 1;
-                }
-            } else if is_dir {
-                walk(&path, prefix, n);
-            }
-        }
-    }
-    let mut n = 0;
-    walk(Path::new("/dev/shm"), prefix, &mut n);
-    walk(Path::new("/tmp/iceoryx2"), prefix, &mut n);
-    n
 }
 
 fn main() -> ExitCode {
@@ -279,8 +249,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     let _ = std::fs::remove_file(out.join("report.json"));
     let _ = std::fs::remove_file(out.join(restarts::FILE));
     let restart_log = RestartLog(out.join(restarts::FILE));
-    let prefix = format!("acts_{session}_");
-    cleanup(&prefix);
+    acts_kit::ipc::remove_session_entries(&session);
 
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -297,6 +266,13 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         out.display()
     );
 
+    // Realtime: the heartboards exist before the processes that write them.
+    let realtime = args.mode == "realtime";
+    let watch = if realtime {
+        Some(StallWatch::open(&session, &cfg.processes)?)
+    } else {
+        None
+    };
     let mut procs: Vec<Proc> = Vec::new();
     let progress = Arc::new(AtomicU64::new(0));
     let mut reader = None;
@@ -355,9 +331,15 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                 // Realtime: a process whose policy allows it is started again and rejoins.
                 let policy = cfg.processes.restarts(p.name);
                 let n = restarts.entry(p.name).or_default();
+                // Killed by the stall watch: that is why it died.
+                let stalled = watch.as_ref().and_then(|w| w.take_stall(p.name));
+                let (cause, detail) = match stalled {
+                    Some(ms) => (restarts::Cause::Stalled, format!("no cycle for {ms} ms")),
+                    None => (restarts::Cause::Died, describe(&st)),
+                };
                 if !st.success()
                     && policy
-                    && args.mode == "realtime"
+                    && realtime
                     && !interrupted
                     && failure.is_none()
                     && *n < MAX_RESTARTS
@@ -366,9 +348,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                     say(
                         &bar,
                         &format!(
-                            "acts: process `{}` died ({}); restarting it ({} of {MAX_RESTARTS})",
+                            "acts: process `{}` {} ({detail}); restarting it ({} of {MAX_RESTARTS})",
                             p.name,
-                            describe(&st),
+                            cause.as_str(),
                             *n
                         ),
                     );
@@ -380,14 +362,17 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                     });
                     restart_log.append(&restarts::Restart {
                         process: p.name.to_string(),
-                        cause: restarts::Cause::Died,
-                        detail: describe(&st),
+                        cause,
+                        detail: detail.clone(),
                         count: *n,
                         at_s,
                         at_ns: acts_kit::clock::now_ns(),
                     });
                     match spawn.start(p.name, true) {
                         Ok(c) => {
+                            if let Some(w) = &watch {
+                                w.restarted(p.name, c.id());
+                            }
                             p.child = c;
                             continue;
                         }
@@ -397,9 +382,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                 p.done = Some(st);
                 if !st.success() && failure.is_none() && !interrupted {
                     failure = Some(format!(
-                        "process `{}` died ({}); see {}",
+                        "process `{}` {} ({detail}); see {}",
                         p.name,
-                        describe(&st),
+                        cause.as_str(),
                         logs.join(format!("{}.log", p.name)).display()
                     ));
                 }
@@ -426,7 +411,14 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         if failure.is_some() || interrupted {
             break;
         }
-        std::thread::sleep(Duration::from_millis(10));
+        if let Some(w) = &watch {
+            // Stalled processes are killed here; the death path above restarts them.
+            for line in w.poll(&procs) {
+                say(&bar, &line);
+            }
+        }
+        // Realtime polls often enough for a 20 ms stall watch.
+        std::thread::sleep(Duration::from_millis(if realtime { 2 } else { 10 }));
     }
 
     if failure.is_some() || interrupted {
@@ -480,7 +472,8 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         let _ = r.join();
     }
     bar.finish_and_clear();
-    let removed = cleanup(&prefix);
+    drop(watch);
+    let removed = acts_kit::ipc::remove_session_entries(&session);
     tracing_free_note(removed);
     let wall = started.elapsed().as_secs_f64();
 
@@ -509,6 +502,147 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         out.join("report.json").display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// The realtime stall watch: every control process writes a heartbeat after each cycle
+/// (`acts_kit::ipc::HeartbeatWriter`); one that has written its first, not its last, and ran no
+/// cycle for `processes.<name>.stall_ms` although it had work (its own timer, or a new sample
+/// from a process that paces it) is killed with SIGKILL, and its death is handled as any other
+/// (restart by policy, cause `stalled`). A process waiting on a stalled one is not stalled.
+struct StallWatch {
+    _session: acts_kit::Session,
+    procs: Vec<Watched>,
+}
+
+struct Watched {
+    name: &'static str,
+    beat: acts_kit::HeartbeatReader,
+    /// 0: not watched.
+    stall_ns: u64,
+    /// The processes whose output starts its cycles (none: its own timer).
+    paced_by: Vec<&'static str>,
+    state: std::cell::Cell<WatchState>,
+}
+
+#[derive(Clone, Copy, Default)]
+struct WatchState {
+    /// The newest heartbeat of the current child, once it wrote its first.
+    seen: Option<acts_shm_types::Heartbeat>,
+    /// When it was restarted (to say when it runs again).
+    restarted: Option<(u32, Instant)>,
+    /// Killed by the watch after this many ms without a cycle.
+    stalled_ms: Option<u64>,
+}
+
+impl StallWatch {
+    fn open(session: &str, processes: &acts_config::Processes) -> Result<Self, String> {
+        let s = acts_kit::Session::open(session, "launch", acts_kit::Mode::Realtime)
+            .map_err(|e| format!("stall watch: {e}"))?;
+        let procs = topology::PROCESSES
+            .iter()
+            .map(|p| {
+                let beat = s
+                    .heartbeat_reader(p.name)
+                    .map_err(|e| format!("stall watch: {e}"))?;
+                let stall_ms = processes.timing(p.name).map_or(0.0, |t| t.stall_ms);
+                let mut paced_by = Vec::new();
+                if let topology::Pacing::OnInput(i) = p.realtime {
+                    paced_by.push(p.inputs[i].publisher);
+                }
+                if let Some(f) = p.fallback {
+                    paced_by.push(p.inputs[f].publisher);
+                }
+                Ok(Watched {
+                    name: p.name,
+                    beat,
+                    stall_ns: (stall_ms * 1e6) as u64,
+                    paced_by,
+                    state: Default::default(),
+                })
+            })
+            .collect::<Result<_, String>>()?;
+        Ok(Self { _session: s, procs })
+    }
+
+    fn get(&self, name: &str) -> Option<&Watched> {
+        self.procs.iter().find(|w| w.name == name)
+    }
+
+    /// `name` was killed for a stall: how long it had not cycled (once).
+    fn take_stall(&self, name: &str) -> Option<u64> {
+        let w = self.get(name)?;
+        let mut st = w.state.get();
+        let ms = st.stalled_ms.take();
+        w.state.set(st);
+        ms
+    }
+
+    /// `name` runs again as `pid`: watched once it writes its first heartbeat.
+    fn restarted(&self, name: &str, pid: u32) {
+        if let Some(w) = self.get(name) {
+            w.state.set(WatchState {
+                restarted: Some((pid, Instant::now())),
+                ..WatchState::default()
+            });
+        }
+    }
+
+    /// Reads every heartbeat, kills the stalled processes; returns what to tell the user.
+    fn poll(&self, procs: &[Proc]) -> Vec<String> {
+        let mut lines = Vec::new();
+        for w in &self.procs {
+            let Some(p) = procs.iter().find(|p| p.name == w.name && p.done.is_none()) else {
+                continue;
+            };
+            let pid = p.child.id();
+            let hb = w.beat.read();
+            let mut st = w.state.get();
+            if hb.pid == pid {
+                if st.seen.is_none()
+                    && let Some((rpid, at)) = st.restarted
+                    && rpid == pid
+                {
+                    lines.push(format!(
+                        "acts: process `{}` runs again ({} ms after its restart)",
+                        w.name,
+                        at.elapsed().as_millis()
+                    ));
+                }
+                st.seen = Some(hb);
+            }
+            w.state.set(st);
+        }
+        let now = acts_kit::clock::now_ns();
+        for w in &self.procs {
+            let mut st = w.state.get();
+            let Some(hb) = st.seen else { continue };
+            if w.stall_ns == 0 || st.stalled_ms.is_some() || hb.flags & HEARTBEAT_LAST != 0 {
+                continue;
+            }
+            let Some(p) = procs.iter().find(|p| p.name == w.name && p.done.is_none()) else {
+                continue;
+            };
+            let idle = now.saturating_sub(hb.last_cycle_ns);
+            // Its pacer spoke after its last cycle: it had work it did not do.
+            let owed = w.paced_by.is_empty()
+                || w.paced_by.iter().any(|q| {
+                    self.get(q)
+                        .and_then(|q| q.state.get().seen)
+                        .is_some_and(|qh| qh.last_cycle_ns > hb.last_cycle_ns)
+                });
+            if idle > w.stall_ns && owed && hb.pid == p.child.id() {
+                let ms = idle / 1_000_000;
+                lines.push(format!(
+                    "acts: process `{}` stalled for {ms} ms; killing it",
+                    w.name
+                ));
+                signal(&p.child, libc::SIGKILL);
+                st.stalled_ms = Some(ms);
+                w.state.set(st);
+            }
+        }
+        lines
+    }
 }
 
 /// A line on stderr above the progress bar (also when the bar is hidden: `--quiet`).
