@@ -259,9 +259,9 @@ pub struct CycleStats {
     pub final_: u32,
 }
 
-/// A process's liveness, published after every cycle in realtime on
-/// [`topology::HEARTBEAT_PREFIX`]`<process>` (no event: nobody waits for it). The launcher
-/// polls it and restarts a process whose cycles stopped (`processes.<name>.stall_ms`).
+/// A process's liveness, written after every cycle in realtime into the blackboard
+/// [`topology::HEARTBEAT_PREFIX`]`<process>/<pid>` (no event: nobody waits for it). The
+/// launcher polls it and restarts a process whose cycles stopped (`processes.<name>.stall_ms`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[type_name("acts::Heartbeat@v2")]

@@ -166,8 +166,8 @@ pub fn launch_order() -> impl Iterator<Item = &'static str> {
 /// Prefix of the statistics service of a process (followed by its name); read by the monitor.
 pub const STATS_PREFIX: &str = "acts/stats/";
 
-/// Prefix of the heartbeat service of a process (followed by its name; `Heartbeat`, realtime
-/// only); read by the launcher, which restarts a stalled process.
+/// Prefix of the heartbeat blackboard of a process (followed by `<name>/<pid>`; `Heartbeat`,
+/// realtime only); read by the launcher, which restarts a stalled process.
 pub const HEARTBEAT_PREFIX: &str = "acts/heartbeat/";
 
 /// The control process named `name`.

@@ -282,9 +282,11 @@ impl Session {
     }
 }
 
-/// Realtime liveness: one blackboard per process (`acts/heartbeat/<process>`) with one entry,
-/// which the process overwrites after every cycle (a store into shared memory: no loan, no
-/// event, no allocation) and the launcher polls.
+/// Realtime liveness: one blackboard per process incarnation (`acts/heartbeat/<process>/<pid>`)
+/// with one entry, which the process overwrites after every cycle (a store into shared memory:
+/// no loan, no event, no allocation) and the launcher polls. Per pid, because iceoryx2 0.10
+/// keeps an entry's writer claim in shared memory and does not release it when the writer's
+/// process dies: a restarted process could not write the entry of its predecessor.
 const BEAT_KEY: u64 = 0;
 const BEAT_READERS: usize = 4;
 const BEAT_NODES: usize = 8;
@@ -292,13 +294,16 @@ const BEAT_NODES: usize = 8;
 type Board = iceoryx2::service::port_factory::blackboard::PortFactory<ipc::Service, u64>;
 
 impl Session {
-    /// The heartbeat board of `process`: opened, or created when nobody has yet (the launcher
-    /// creates it before it starts the process; without a launcher the process does).
-    fn board(&self, process: &str) -> Result<Board, KitError> {
+    /// The heartbeat board of `process` running as `pid`: opened, or created by whichever of
+    /// the process and the launcher comes first (without a launcher, the process).
+    fn board(&self, process: &str, pid: u32) -> Result<Board, KitError> {
         use iceoryx2::service::builder::blackboard::{
             BlackboardCreateError as C, BlackboardOpenError as O,
         };
-        let service = format!("{}{process}", acts_shm_types::topology::HEARTBEAT_PREFIX);
+        let service = format!(
+            "{}{process}/{pid}",
+            acts_shm_types::topology::HEARTBEAT_PREFIX
+        );
         let name: ServiceName = service
             .as_str()
             .try_into()
@@ -345,16 +350,17 @@ impl Session {
         })
     }
 
-    /// The heartbeat `process` writes (its cycle loop, realtime).
+    /// The heartbeat this process (`process`) writes (its cycle loop, realtime).
     pub fn heartbeat_writer(&self, process: &str) -> Result<HeartbeatWriter, KitError> {
-        let board = self.board(process)?;
+        let pid = std::process::id();
+        let board = self.board(process, pid)?;
         let writer = board
             .writer_builder()
             .create()
-            .map_err(|e| KitError::ipc(format!("heartbeat writer of {process}"), e))?;
+            .map_err(|e| KitError::ipc(format!("heartbeat writer of {process} ({pid})"), e))?;
         let entry = writer
             .entry::<acts_shm_types::Heartbeat>(&BEAT_KEY)
-            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process}"), e))?;
+            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process} ({pid})"), e))?;
         Ok(HeartbeatWriter {
             entry,
             _writer: writer,
@@ -362,16 +368,16 @@ impl Session {
         })
     }
 
-    /// The heartbeat of `process`, read (the launcher's stall watch).
-    pub fn heartbeat_reader(&self, process: &str) -> Result<HeartbeatReader, KitError> {
-        let board = self.board(process)?;
+    /// The heartbeat of `process` running as `pid`, read (the launcher's stall watch).
+    pub fn heartbeat_reader(&self, process: &str, pid: u32) -> Result<HeartbeatReader, KitError> {
+        let board = self.board(process, pid)?;
         let reader = board
             .reader_builder()
             .create()
             .map_err(|e| KitError::ipc(format!("heartbeat reader of {process}"), e))?;
         let entry = reader
             .entry::<acts_shm_types::Heartbeat>(&BEAT_KEY)
-            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process}"), e))?;
+            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process} ({pid})"), e))?;
         Ok(HeartbeatReader {
             entry,
             _reader: reader,

@@ -78,7 +78,7 @@ fn every_cycle_beats_without_allocating() {
     {
         let s = Session::open(&id, "beat", Mode::Realtime).unwrap();
         // The launcher's side: it creates the board first and polls it.
-        let watch = s.heartbeat_reader("beat").unwrap();
+        let watch = s.heartbeat_reader("beat", std::process::id()).unwrap();
         assert_eq!(watch.read().pid, 0, "nothing written yet");
         let stats = s
             .publish::<CycleStats>(&format!("{STATS_PREFIX}beat"), 0)

@@ -1,13 +1,15 @@
 //! acts-launch: starts every process of one session, shows progress, supervises them and
 //! cleans up. Normally run through `scripts/launch.sh`.
 //!
-//! Supervision: children are polled every 10 ms; if one exits before the session is over (a
-//! crash, a SIGKILL, an error) the others get SIGTERM, then SIGKILL after a grace period, and
-//! the launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the launcher stops the
-//! session the same way (the report is still written). In realtime a haptic, generator or
-//! controller that dies is restarted instead (it rejoins); each restart is one line of
-//! `DIR/restarts.jsonl` (why and when), which the report lists under `faults.restarts`. At the end every shared-memory entry of
-//! the session (prefix `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
+//! Supervision: children are polled every 10 ms (2 ms in realtime); if one exits before the
+//! session is over (a crash, a SIGKILL, an error) the others get SIGTERM, then SIGKILL after a
+//! grace period, and the launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the
+//! launcher stops the session the same way (the report is still written). In realtime a
+//! haptic, generator or controller that dies, or stalls ([`StallWatch`]), is restarted instead
+//! (it rejoins; `processes.<name>.restart`, at most 10 times);
+//! each restart is one line of `DIR/restarts.jsonl` (why and when), which the report lists
+//! under `faults.restarts`. At the end every shared-memory entry of the session (prefix
+//! `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
 
 use acts_outcome::restarts;
 use acts_shm_types::{HEARTBEAT_LAST, topology};
@@ -266,7 +268,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         out.display()
     );
 
-    // Realtime: the heartboards exist before the processes that write them.
+    // Realtime: the stall watch reads each process's heartbeat board.
     let realtime = args.mode == "realtime";
     let watch = if realtime {
         Some(StallWatch::open(&session, &cfg.processes)?)
@@ -288,6 +290,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     };
     for name in topology::launch_order() {
         let mut child = spawn.start(name, false)?;
+        if let Some(w) = &watch {
+            w.started(name, child.id())?;
+        }
         if name == "monitor"
             && let Some(stdout) = child.stdout.take()
         {
@@ -370,10 +375,11 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                     });
                     match spawn.start(p.name, true) {
                         Ok(c) => {
-                            if let Some(w) = &watch {
-                                w.restarted(p.name, c.id());
-                            }
+                            let id = c.id();
                             p.child = c;
+                            if let Some(Err(e)) = watch.as_ref().map(|w| w.restarted(p.name, id)) {
+                                failure = Some(e);
+                            }
                             continue;
                         }
                         Err(e) => failure = Some(e),
@@ -505,18 +511,23 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
 }
 
 /// The realtime stall watch: every control process writes a heartbeat after each cycle
-/// (`acts_kit::ipc::HeartbeatWriter`); one that has written its first, not its last, and ran no
-/// cycle for `processes.<name>.stall_ms` although it had work (its own timer, or a new sample
-/// from a process that paces it) is killed with SIGKILL, and its death is handled as any other
-/// (restart by policy, cause `stalled`). A process waiting on a stalled one is not stalled.
+/// (`acts_kit::ipc::HeartbeatWriter`); one that has written its first (a second ago:
+/// [`STALL_GRACE`]), not its last, and ran no cycle for `processes.<name>.stall_ms` although it
+/// had work (a process that paces it cycled since; for the timer loops, any other process) is
+/// killed with SIGKILL, and its death is handled as any other (restart by policy, cause
+/// `stalled`). A process waiting on a stalled one is not stalled, and a launcher that was
+/// itself kept from running for half the limit judges nobody in that poll.
 struct StallWatch {
-    _session: acts_kit::Session,
+    session: acts_kit::Session,
     procs: Vec<Watched>,
+    /// The previous poll: a launcher that was itself kept from running judges nobody.
+    last_poll: std::cell::Cell<Option<Instant>>,
 }
 
 struct Watched {
     name: &'static str,
-    beat: acts_kit::HeartbeatReader,
+    /// The heartbeat of the current child (one blackboard per pid).
+    beat: std::cell::RefCell<Option<acts_kit::HeartbeatReader>>,
     /// 0: not watched.
     stall_ns: u64,
     /// The processes whose output starts its cycles (none: its own timer).
@@ -532,7 +543,13 @@ struct WatchState {
     restarted: Option<(u32, Instant)>,
     /// Killed by the watch after this many ms without a cycle.
     stalled_ms: Option<u64>,
+    /// When the current child's first heartbeat was seen.
+    first_seen: Option<Instant>,
 }
+
+/// A process is judged from one second after its first heartbeat on: the first cycles of a
+/// process (page faults, caches, the others still starting) are irregular on a loaded machine.
+const STALL_GRACE: Duration = Duration::from_secs(1);
 
 impl StallWatch {
     fn open(session: &str, processes: &acts_config::Processes) -> Result<Self, String> {
@@ -541,9 +558,6 @@ impl StallWatch {
         let procs = topology::PROCESSES
             .iter()
             .map(|p| {
-                let beat = s
-                    .heartbeat_reader(p.name)
-                    .map_err(|e| format!("stall watch: {e}"))?;
                 let stall_ms = processes.timing(p.name).map_or(0.0, |t| t.stall_ms);
                 let mut paced_by = Vec::new();
                 if let topology::Pacing::OnInput(i) = p.realtime {
@@ -554,14 +568,18 @@ impl StallWatch {
                 }
                 Ok(Watched {
                     name: p.name,
-                    beat,
+                    beat: Default::default(),
                     stall_ns: (stall_ms * 1e6) as u64,
                     paced_by,
                     state: Default::default(),
                 })
             })
             .collect::<Result<_, String>>()?;
-        Ok(Self { _session: s, procs })
+        Ok(Self {
+            session: s,
+            procs,
+            last_poll: Default::default(),
+        })
     }
 
     fn get(&self, name: &str) -> Option<&Watched> {
@@ -577,14 +595,30 @@ impl StallWatch {
         ms
     }
 
+    /// `name` was started as `pid`: its heartbeat board (watched once it writes its first).
+    fn started(&self, name: &str, pid: u32) -> Result<(), String> {
+        let Some(w) = self.get(name) else {
+            return Ok(());
+        };
+        // The old board goes with the dead process's node.
+        *w.beat.borrow_mut() = None;
+        *w.beat.borrow_mut() = Some(
+            self.session
+                .heartbeat_reader(name, pid)
+                .map_err(|e| format!("stall watch: {e}"))?,
+        );
+        Ok(())
+    }
+
     /// `name` runs again as `pid`: watched once it writes its first heartbeat.
-    fn restarted(&self, name: &str, pid: u32) {
+    fn restarted(&self, name: &str, pid: u32) -> Result<(), String> {
         if let Some(w) = self.get(name) {
             w.state.set(WatchState {
                 restarted: Some((pid, Instant::now())),
                 ..WatchState::default()
             });
         }
+        self.started(name, pid)
     }
 
     /// Reads every heartbeat, kills the stalled processes; returns what to tell the user.
@@ -595,7 +629,9 @@ impl StallWatch {
                 continue;
             };
             let pid = p.child.id();
-            let hb = w.beat.read();
+            let Some(hb) = w.beat.borrow().as_ref().map(|b| b.read()) else {
+                continue;
+            };
             let mut st = w.state.get();
             if hb.pid == pid {
                 if st.seen.is_none()
@@ -609,27 +645,43 @@ impl StallWatch {
                     ));
                 }
                 st.seen = Some(hb);
+                st.first_seen.get_or_insert_with(Instant::now);
             }
             w.state.set(st);
         }
         let now = acts_kit::clock::now_ns();
+        let gap = self
+            .last_poll
+            .replace(Some(Instant::now()))
+            .map_or(Duration::ZERO, |t| t.elapsed());
         for w in &self.procs {
             let mut st = w.state.get();
             let Some(hb) = st.seen else { continue };
-            if w.stall_ns == 0 || st.stalled_ms.is_some() || hb.flags & HEARTBEAT_LAST != 0 {
+            if w.stall_ns == 0
+                || st.stalled_ms.is_some()
+                || hb.flags & HEARTBEAT_LAST != 0
+                || st.first_seen.is_none_or(|t| t.elapsed() < STALL_GRACE)
+                || gap.as_nanos() as u64 > w.stall_ns / 2
+            {
                 continue;
             }
             let Some(p) = procs.iter().find(|p| p.name == w.name && p.done.is_none()) else {
                 continue;
             };
             let idle = now.saturating_sub(hb.last_cycle_ns);
-            // Its pacer spoke after its last cycle: it had work it did not do.
-            let owed = w.paced_by.is_empty()
-                || w.paced_by.iter().any(|q| {
-                    self.get(q)
-                        .and_then(|q| q.state.get().seen)
-                        .is_some_and(|qh| qh.last_cycle_ns > hb.last_cycle_ns)
-                });
+            // It had work it did not do: a process that paces it (for a timer loop, any other
+            // process: the machine ran) cycled after its last cycle.
+            let after = |q: &Watched| {
+                q.state
+                    .get()
+                    .seen
+                    .is_some_and(|qh| qh.last_cycle_ns > hb.last_cycle_ns)
+            };
+            let owed = if w.paced_by.is_empty() {
+                self.procs.iter().any(|q| q.name != w.name && after(q))
+            } else {
+                w.paced_by.iter().any(|q| self.get(q).is_some_and(after))
+            };
             if idle > w.stall_ns && owed && hb.pid == p.child.id() {
                 let ms = idle / 1_000_000;
                 lines.push(format!(
