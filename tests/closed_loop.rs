@@ -382,3 +382,32 @@ fn a_stalled_generator_is_killed_and_restarted() {
     assert!(down < 2000.0, "generator silent for {down} ms: {x}");
     assert_eq!(r["faults"]["restart_counts"]["generator"], 1);
 }
+
+/// `scripts/restart-soak.sh` with 20 cycles: the generator killed 20 times in one realtime
+/// session, each time after its restart ran again; the session completes, the report counts the
+/// restarts and nothing of the session is left, nor do its entries grow meanwhile (the script
+/// judges all of it; 100 cycles are in measurements.md).
+#[test]
+fn twenty_kill_restart_cycles_leave_nothing_behind() {
+    let _g = serial();
+    let out = out_dir("restart_soak");
+    let o = std::process::Command::new(repo().join("scripts/restart-soak.sh"))
+        .args(["--cycles", "20", "--victim", "generator", "--out"])
+        .arg(&out)
+        .current_dir(repo())
+        .output()
+        .expect("run scripts/restart-soak.sh");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && stdout.contains("soak: pass"),
+        "soak failed ({}):\n{stdout}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r = report(&out);
+    assert_eq!(
+        r["faults"]["restart_counts"]["generator"], 20,
+        "{}",
+        r["faults"]
+    );
+}

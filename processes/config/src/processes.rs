@@ -38,10 +38,15 @@ pub struct Timing {
     /// more than the period, at most [`MAX_STALL_MS`]; 0: not watched). A stalled plant ends
     /// the session. Lockstep pauses with a stalled process: no stall watch there.
     pub stall_ms: f64,
+    /// Realtime: restarts of this process in one session before its next death ends the
+    /// session (a crash loop); at most [`MAX_RESTARTS`].
+    pub max_restarts: u32,
 }
 
 /// Longest stall watch (ms): the launcher's 60 s no-progress guard covers the rest.
 pub const MAX_STALL_MS: f64 = 60_000.0;
+/// Most restarts of one process in one session (`processes.<name>.max_restarts`).
+pub const MAX_RESTARTS: u32 = 1000;
 
 impl Default for Timing {
     fn default() -> Self {
@@ -53,6 +58,7 @@ impl Default for Timing {
             restart: None,
             // Twenty periods of the 1 kHz chain: twice the stale limit, so readers hold first.
             stall_ms: 20.0,
+            max_restarts: 10,
         }
     }
 }
@@ -93,6 +99,13 @@ impl Timing {
                 ),
             ));
         }
+        if self.max_restarts > MAX_RESTARTS {
+            return Err(invalid(
+                format!("processes.{name}.max_restarts"),
+                self.max_restarts,
+                format!("must be at most {MAX_RESTARTS}"),
+            ));
+        }
         if self.deadline_us > self.period_us {
             return Err(invalid(
                 format!("processes.{name}.deadline_us"),
@@ -113,6 +126,15 @@ impl Processes {
             "controller" => Some(&self.controller),
             "plant" => Some(&self.plant),
             _ => None,
+        }
+    }
+
+    /// How often the launcher restarts process `name` in one session (realtime; 0 when it
+    /// does not restart it at all).
+    pub fn max_restarts(&self, name: &str) -> u32 {
+        match self.timing(name) {
+            Some(t) if self.restarts(name) => t.max_restarts,
+            _ => 0,
         }
     }
 
@@ -176,6 +198,21 @@ mod tests {
         p.plant.restart = Some(true);
         let e = p.validate(0.001).unwrap_err();
         assert_eq!(e.field(), Some("processes.plant.restart"));
+    }
+
+    #[test]
+    fn restarts_are_bounded() {
+        let mut p = Processes::default();
+        assert_eq!(p.max_restarts("generator"), 10);
+        assert_eq!(p.max_restarts("plant"), 0);
+        p.haptic.max_restarts = MAX_RESTARTS;
+        assert!(p.validate(0.001).is_ok());
+        p.generator.restart = Some(false);
+        assert_eq!(p.max_restarts("generator"), 0);
+        p.haptic.max_restarts = MAX_RESTARTS + 1;
+        let e = p.validate(0.001).unwrap_err();
+        assert_eq!(e.field(), Some("processes.haptic.max_restarts"));
+        assert!(e.to_string().contains("1001"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,7 @@
 //! grace period, and the launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the
 //! launcher stops the session the same way (the report is still written). In realtime a
 //! haptic, generator or controller that dies, or stalls ([`StallWatch`]), is restarted instead
-//! (it rejoins; `processes.<name>.restart`, at most 10 times);
+//! (it rejoins; `processes.<name>.restart`, at most `processes.<name>.max_restarts` times);
 //! each restart is one line of `DIR/restarts.jsonl` (why and when), which the report lists
 //! under `faults.restarts`. At the end every shared-memory entry of the session (prefix
 //! `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
@@ -23,8 +23,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-/// Restarts of one process in one session before its death ends the session (a crash loop).
-const MAX_RESTARTS: u32 = 10;
 /// Nice value of the monitor (not real-time).
 const MONITOR_NICE: i32 = 10;
 
@@ -334,7 +332,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         for p in procs.iter_mut().filter(|p| p.done.is_none()) {
             if let Ok(Some(st)) = p.child.try_wait() {
                 // Realtime: a process whose policy allows it is started again and rejoins.
-                let policy = cfg.processes.restarts(p.name);
+                let max = cfg.processes.max_restarts(p.name);
                 let n = restarts.entry(p.name).or_default();
                 // Killed by the stall watch: that is why it died.
                 let stalled = watch.as_ref().and_then(|w| w.take_stall(p.name));
@@ -342,18 +340,12 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                     Some(ms) => (restarts::Cause::Stalled, format!("no cycle for {ms} ms")),
                     None => (restarts::Cause::Died, describe(&st)),
                 };
-                if !st.success()
-                    && policy
-                    && realtime
-                    && !interrupted
-                    && failure.is_none()
-                    && *n < MAX_RESTARTS
-                {
+                if !st.success() && realtime && !interrupted && failure.is_none() && *n < max {
                     *n += 1;
                     say(
                         &bar,
                         &format!(
-                            "acts: process `{}` {} ({detail}); restarting it ({} of {MAX_RESTARTS})",
+                            "acts: process `{}` {} ({detail}); restarting it ({} of {max})",
                             p.name,
                             cause.as_str(),
                             *n
