@@ -1,5 +1,6 @@
-//! `[processes.*]`: period and deadline of each process (us), and how old an input may be
-//! before the process holds (ms, realtime).
+//! `[processes.*]`: period and deadline of each process (us), how old an input may be before
+//! the process holds (ms, realtime), and the launcher's policy for it: whether it is restarted
+//! when it dies, and after how long without a cycle it counts as stalled (realtime).
 //!
 //! The deadline counts from the cycle's release (its timer instant, or the publish time of the
 //! input that woke it) and is at most the period. The plant's period is its physics step.
@@ -32,7 +33,20 @@ pub struct Timing {
     /// world: its death ends the session). See [`Processes::restarts`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub restart: Option<bool>,
+    /// Realtime: the launcher kills a process that ran no cycle for this long although it had
+    /// work (its timer, or a new input), and its `restart` policy applies as to a death (ms;
+    /// more than the period, at most [`MAX_STALL_MS`]; 0: not watched). A stalled plant ends
+    /// the session. Lockstep pauses with a stalled process: no stall watch there.
+    pub stall_ms: f64,
+    /// Realtime: restarts of this process in one session before its next death ends the
+    /// session (a crash loop); at most [`MAX_RESTARTS`].
+    pub max_restarts: u32,
 }
+
+/// Longest stall watch (ms): the launcher's 60 s no-progress guard covers the rest.
+pub const MAX_STALL_MS: f64 = 60_000.0;
+/// Most restarts of one process in one session (`processes.<name>.max_restarts`).
+pub const MAX_RESTARTS: u32 = 1000;
 
 impl Default for Timing {
     fn default() -> Self {
@@ -42,6 +56,9 @@ impl Default for Timing {
             // Ten periods of the 1 kHz chain.
             stale_ms: 10.0,
             restart: None,
+            // Twenty periods of the 1 kHz chain: twice the stale limit, so readers hold first.
+            stall_ms: 20.0,
+            max_restarts: 10,
         }
     }
 }
@@ -57,6 +74,38 @@ impl Timing {
             MAX_HOLD_MS,
             " ms",
         )?;
+        let stall = format!("processes.{name}.stall_ms");
+        if !(self.stall_ms.is_finite() && self.stall_ms >= 0.0) {
+            return Err(invalid(
+                stall,
+                self.stall_ms,
+                "must be a number of ms, or 0 (not watched)",
+            ));
+        }
+        if self.stall_ms > MAX_STALL_MS {
+            return Err(invalid(
+                stall,
+                self.stall_ms,
+                format!("must be at most {MAX_STALL_MS} ms"),
+            ));
+        }
+        if self.stall_ms > 0.0 && self.stall_ms * 1e3 <= self.period_us {
+            return Err(invalid(
+                stall,
+                self.stall_ms,
+                format!(
+                    "must exceed the period ({} us), or be 0 (not watched)",
+                    self.period_us
+                ),
+            ));
+        }
+        if self.max_restarts > MAX_RESTARTS {
+            return Err(invalid(
+                format!("processes.{name}.max_restarts"),
+                self.max_restarts,
+                format!("must be at most {MAX_RESTARTS}"),
+            ));
+        }
         if self.deadline_us > self.period_us {
             return Err(invalid(
                 format!("processes.{name}.deadline_us"),
@@ -69,6 +118,26 @@ impl Timing {
 }
 
 impl Processes {
+    /// The timing of control process `name` (`haptic`, `generator`, `controller`, `plant`).
+    pub fn timing(&self, name: &str) -> Option<&Timing> {
+        match name {
+            "haptic" => Some(&self.haptic),
+            "generator" => Some(&self.generator),
+            "controller" => Some(&self.controller),
+            "plant" => Some(&self.plant),
+            _ => None,
+        }
+    }
+
+    /// How often the launcher restarts process `name` in one session (0 when it does not
+    /// restart it at all).
+    pub fn max_restarts(&self, name: &str) -> u32 {
+        match self.timing(name) {
+            Some(t) if self.restarts(name) => t.max_restarts,
+            _ => 0,
+        }
+    }
+
     /// Whether the launcher restarts process `name` when it dies.
     pub fn restarts(&self, name: &str) -> bool {
         let (t, default) = match name {
@@ -129,5 +198,50 @@ mod tests {
         p.plant.restart = Some(true);
         let e = p.validate(0.001).unwrap_err();
         assert_eq!(e.field(), Some("processes.plant.restart"));
+    }
+
+    #[test]
+    fn restarts_are_bounded() {
+        let mut p = Processes::default();
+        assert_eq!(p.max_restarts("generator"), 10);
+        assert_eq!(p.max_restarts("plant"), 0);
+        p.haptic.max_restarts = MAX_RESTARTS;
+        assert!(p.validate(0.001).is_ok());
+        p.generator.restart = Some(false);
+        assert_eq!(p.max_restarts("generator"), 0);
+        p.haptic.max_restarts = MAX_RESTARTS + 1;
+        let e = p.validate(0.001).unwrap_err();
+        assert_eq!(e.field(), Some("processes.haptic.max_restarts"));
+        assert!(e.to_string().contains("1001"), "{e}");
+    }
+
+    #[test]
+    fn the_stall_watch_is_bounded_and_named_in_errors() {
+        let p = Processes::default();
+        for n in ["haptic", "generator", "controller", "plant"] {
+            assert_eq!(p.timing(n).unwrap().stall_ms, 20.0, "{n}");
+        }
+        assert!(p.timing("monitor").is_none());
+        for (v, ok) in [
+            (0.0, true),
+            (1.5, true),
+            (MAX_STALL_MS, true),
+            (1.0, false),
+            (0.5, false),
+            (-1.0, false),
+            (f64::NAN, false),
+            (MAX_STALL_MS + 1.0, false),
+        ] {
+            let mut q = Processes::default();
+            q.controller.stall_ms = v;
+            match q.validate(0.001) {
+                Ok(()) => assert!(ok, "{v} accepted"),
+                Err(e) => {
+                    assert!(!ok, "{v} refused: {e}");
+                    assert_eq!(e.field(), Some("processes.controller.stall_ms"));
+                    assert!(e.to_string().contains(&v.to_string()), "{e}");
+                }
+            }
+        }
     }
 }

@@ -38,6 +38,48 @@ pub fn session_prefix(session: &str) -> String {
     format!("acts_{session}_")
 }
 
+/// Where iceoryx2 0.10 keeps what a session creates: shared memory under /dev/shm, and the
+/// service and node records (and the event sockets) under /tmp/iceoryx2.
+pub const ICEORYX2_DIRS: [&str; 2] = ["/dev/shm", "/tmp/iceoryx2"];
+
+/// Every entry of `session` under [`ICEORYX2_DIRS`] (any depth), e.g. to list leftovers.
+pub fn session_entries(session: &str) -> Vec<std::path::PathBuf> {
+    fn walk(dir: &std::path::Path, prefix: &str, found: &mut Vec<std::path::PathBuf>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                found.push(e.path());
+            } else if e.file_type().is_ok_and(|t| t.is_dir()) {
+                walk(&e.path(), prefix, found);
+            }
+        }
+    }
+    let prefix = session_prefix(session);
+    let mut found = Vec::new();
+    for d in ICEORYX2_DIRS {
+        walk(std::path::Path::new(d), &prefix, &mut found);
+    }
+    found
+}
+
+/// Removes every entry of `session` (before and after a session: iceoryx2 keeps a management
+/// segment per prefix that no node owns, and a process killed outright leaves its own);
+/// returns how many were removed. Only while no process of the session runs.
+pub fn remove_session_entries(session: &str) -> usize {
+    session_entries(session)
+        .into_iter()
+        .filter(|p| {
+            if p.is_dir() {
+                std::fs::remove_dir_all(p).is_ok()
+            } else {
+                std::fs::remove_file(p).is_ok()
+            }
+        })
+        .count()
+}
+
 /// Checks a session id: it becomes part of file names.
 pub fn validate_session(session: &str) -> Result<(), KitError> {
     if session.is_empty()
@@ -122,11 +164,42 @@ impl Session {
                 match e {
                     E::PublishSubscribeOpenError(O::IncompatibleTypes) => KitError::Layout {
                         service: service.to_string(),
-                        detail: format!("{e:?}"),
+                        detail: self.layout_mismatch::<T>(&name),
                     },
                     e => KitError::ipc(format!("service {service}"), e),
                 }
             })
+    }
+
+    /// What the service carries against what this build sends, for [`KitError::Layout`].
+    fn layout_mismatch<T: ZeroCopySend>(&self, name: &ServiceName) -> String {
+        use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Static;
+        let ours = format!(
+            "this build has {} ({} bytes) with header {}",
+            acts_shm_types::type_name_of::<T>(),
+            core::mem::size_of::<T>(),
+            acts_shm_types::type_name_of::<Header>()
+        );
+        let theirs =
+            ipc::Service::details(name, self.node.config(), MessagingPattern::PublishSubscribe)
+                .ok()
+                .flatten()
+                .and_then(|d| match d.static_details.messaging_pattern() {
+                    Static::PublishSubscribe(ps) => {
+                        let t = ps.message_type_details();
+                        Some(format!(
+                            "the service carries {} ({} bytes) with header {}",
+                            t.payload.type_name(),
+                            t.payload.size(),
+                            t.user_header.type_name()
+                        ))
+                    }
+                    _ => None,
+                });
+        match theirs {
+            Some(t) => format!("{t}, {ours}"),
+            None => ours,
+        }
     }
 
     fn event(
@@ -209,6 +282,138 @@ impl Session {
             seq: 0,
             known_subscribers: std::cell::Cell::new(0),
         })
+    }
+}
+
+/// Realtime liveness: one blackboard per process incarnation (`acts/heartbeat/<process>/<pid>`)
+/// with one entry, which the process overwrites after every cycle (a store into shared memory:
+/// no loan, no event, no allocation) and the launcher polls. Per pid, because iceoryx2 0.10
+/// keeps an entry's writer claim in shared memory and does not release it when the writer's
+/// process dies: a restarted process could not write the entry of its predecessor.
+const BEAT_KEY: u64 = 0;
+const BEAT_READERS: usize = 4;
+const BEAT_NODES: usize = 8;
+
+type Board = iceoryx2::service::port_factory::blackboard::PortFactory<ipc::Service, u64>;
+
+impl Session {
+    /// The heartbeat board of `process` running as `pid`: opened, or created by whichever of
+    /// the process and the launcher comes first (without a launcher, the process).
+    fn board(&self, process: &str, pid: u32) -> Result<Board, KitError> {
+        use iceoryx2::service::builder::blackboard::{
+            BlackboardCreateError as C, BlackboardOpenError as O,
+        };
+        let service = format!(
+            "{}{process}/{pid}",
+            acts_shm_types::topology::HEARTBEAT_PREFIX
+        );
+        let name: ServiceName = service
+            .as_str()
+            .try_into()
+            .map_err(|e| KitError::ipc(format!("service name {service:?}"), e))?;
+        let mut last = String::new();
+        // Opener and creator may race (the launcher and a test's process): try again.
+        for _ in 0..100 {
+            match self
+                .node
+                .service_builder(&name)
+                .blackboard_opener::<u64>()
+                .max_readers(BEAT_READERS)
+                .max_nodes(BEAT_NODES)
+                .open()
+            {
+                Ok(b) => return Ok(b),
+                Err(O::DoesNotExist) => {}
+                Err(e @ (O::IsMarkedForDestruction | O::HangsInCreation)) => {
+                    last = format!("{e:?}");
+                    std::thread::sleep(Duration::from_millis(2));
+                    continue;
+                }
+                Err(e) => return Err(KitError::ipc(format!("heartbeat {service}"), e)),
+            }
+            match self
+                .node
+                .service_builder(&name)
+                .blackboard_creator::<u64>()
+                .max_readers(BEAT_READERS)
+                .max_nodes(BEAT_NODES)
+                .add_with_default::<acts_shm_types::Heartbeat>(BEAT_KEY)
+                .create()
+            {
+                Ok(b) => return Ok(b),
+                Err(e @ (C::AlreadyExists | C::IsBeingCreatedByAnotherInstance)) => {
+                    last = format!("{e:?}");
+                }
+                Err(e) => return Err(KitError::ipc(format!("heartbeat {service}"), e)),
+            }
+        }
+        Err(KitError::Ipc {
+            what: format!("heartbeat {service}"),
+            detail: format!("neither opened nor created: {last}"),
+        })
+    }
+
+    /// The heartbeat this process (`process`) writes (its cycle loop, realtime).
+    pub fn heartbeat_writer(&self, process: &str) -> Result<HeartbeatWriter, KitError> {
+        let pid = std::process::id();
+        let board = self.board(process, pid)?;
+        let writer = board
+            .writer_builder()
+            .create()
+            .map_err(|e| KitError::ipc(format!("heartbeat writer of {process} ({pid})"), e))?;
+        let entry = writer
+            .entry::<acts_shm_types::Heartbeat>(&BEAT_KEY)
+            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process} ({pid})"), e))?;
+        Ok(HeartbeatWriter {
+            entry,
+            _writer: writer,
+            _board: board,
+        })
+    }
+
+    /// The heartbeat of `process` running as `pid`, read (the launcher's stall watch).
+    pub fn heartbeat_reader(&self, process: &str, pid: u32) -> Result<HeartbeatReader, KitError> {
+        let board = self.board(process, pid)?;
+        let reader = board
+            .reader_builder()
+            .create()
+            .map_err(|e| KitError::ipc(format!("heartbeat reader of {process}"), e))?;
+        let entry = reader
+            .entry::<acts_shm_types::Heartbeat>(&BEAT_KEY)
+            .map_err(|e| KitError::ipc(format!("heartbeat entry of {process} ({pid})"), e))?;
+        Ok(HeartbeatReader {
+            entry,
+            _reader: reader,
+            _board: board,
+        })
+    }
+}
+
+/// Writes this process's heartbeat (fields drop in order: the entry before its writer).
+pub struct HeartbeatWriter {
+    entry: iceoryx2::port::writer::EntryHandleMut<ipc::Service, u64, acts_shm_types::Heartbeat>,
+    _writer: iceoryx2::port::writer::Writer<ipc::Service, u64>,
+    _board: Board,
+}
+
+impl HeartbeatWriter {
+    /// Overwrites the heartbeat: a copy into shared memory, no allocation.
+    pub fn beat(&self, beat: acts_shm_types::Heartbeat) {
+        self.entry.update_with_copy(beat);
+    }
+}
+
+/// Reads a process's heartbeat.
+pub struct HeartbeatReader {
+    entry: iceoryx2::port::reader::EntryHandle<ipc::Service, u64, acts_shm_types::Heartbeat>,
+    _reader: iceoryx2::port::reader::Reader<ipc::Service, u64>,
+    _board: Board,
+}
+
+impl HeartbeatReader {
+    /// The newest heartbeat (all zero before the first).
+    pub fn read(&self) -> acts_shm_types::Heartbeat {
+        *self.entry.get()
     }
 }
 

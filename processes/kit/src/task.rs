@@ -164,7 +164,7 @@ fn latest_of<'a, T: Sample>(
 }
 
 fn open_input<T: Sample>(session: &Session, spec: &ServiceSpec) -> Result<Input<T>, KitError> {
-    let want = core::any::type_name::<T>();
+    let want = acts_shm_types::type_name_of::<T>();
     if (spec.sample)() != want {
         return Err(KitError::Topology(format!(
             "input {} carries {}, but the task reads {want}",
@@ -332,12 +332,12 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     let out_spec = spec.output.ok_or_else(|| {
         KitError::Topology(format!("process {} has no output to publish", spec.name))
     })?;
-    if (out_spec.sample)() != core::any::type_name::<T::Output>() {
+    let writes = acts_shm_types::type_name_of::<T::Output>();
+    if (out_spec.sample)() != writes {
         return Err(KitError::Topology(format!(
-            "output {} carries {}, but the task writes {}",
+            "output {} carries {}, but the task writes {writes}",
             out_spec.name,
             (out_spec.sample)(),
-            core::any::type_name::<T::Output>()
         )));
     }
     let inputs = T::Inputs::open(&p.session, spec.inputs)?;
@@ -373,6 +373,10 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         }
     };
     let mut lp: CycleLoop = p.cycle_loop(pacing, ports.clone(), stats);
+    if mode == Mode::Realtime {
+        // The launcher's stall watch reads it (realtime only: lockstep pauses with a stall).
+        lp = lp.heartbeat(p.heartbeat_output()?);
+    }
     let mut out = Out::<T::Output>::default();
     task.start(&mut out)
         .map_err(|e| KitError::task(spec.name, e))?;
@@ -469,7 +473,13 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         if let Err(e) = output.publish(h, |s| *s = sample) {
             break Err(e);
         }
-        lp.finish(&c, Outcome::new(held, step_error));
+        lp.finish(
+            &c,
+            Outcome {
+                last: out.end,
+                ..Outcome::new(held, step_error)
+            },
+        );
         if out.end {
             break Ok(());
         }

@@ -1,15 +1,20 @@
 //! acts-launch: starts every process of one session, shows progress, supervises them and
 //! cleans up. Normally run through `scripts/launch.sh`.
 //!
-//! Supervision: children are polled every 10 ms. A haptic, generator or controller process
-//! that dies is started again with `--rejoin` (`processes.<name>.restart`, at most
-//! [`MAX_RESTARTS`] times). If another one exits before the session is over (a crash, a
-//! SIGKILL, an error) the others get SIGTERM, then SIGKILL after a grace period, and the
-//! launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the launcher stops the
-//! session the same way (the report is still written). At the end every shared-memory entry of
-//! the session (prefix `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
+//! Supervision: children are polled every 10 ms (2 ms in realtime); if one exits before the
+//! session is over (a crash, a SIGKILL, an error) the others get SIGTERM, then SIGKILL after a
+//! grace period, and the launcher exits non-zero naming the process. Ctrl-C/SIGTERM to the
+//! launcher stops the session the same way (the report is still written). A haptic,
+//! generator or controller that dies (both clock modes) or stalls (realtime, [`StallWatch`])
+//! is restarted instead (it rejoins; in lockstep the chain waits for it and hands it the
+//! samples it missed as history; `processes.<name>.restart`, at most
+//! `processes.<name>.max_restarts` times);
+//! each restart is one line of `DIR/restarts.jsonl` (why and when), which the report lists
+//! under `faults.restarts`. At the end every shared-memory entry of the session (prefix
+//! `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
 
-use acts_shm_types::topology;
+use acts_outcome::restarts;
+use acts_shm_types::{HEARTBEAT_LAST, topology};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
@@ -20,8 +25,6 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-/// Restarts of one process in one session before its death ends the session (a crash loop).
-const MAX_RESTARTS: u32 = 10;
 /// Nice value of the monitor (not real-time).
 const MONITOR_NICE: i32 = 10;
 
@@ -107,36 +110,6 @@ fn signal(child: &Child, sig: i32) {
     unsafe {
         libc::kill(child.id() as libc::pid_t, sig);
     }
-}
-
-/// Removes every iceoryx2 entry of the session.
-fn cleanup(prefix: &str) -> usize {
-    fn walk(dir: &Path, prefix: &str, n: &mut usize) {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return;
-        };
-        for e in rd.flatten() {
-            let path = e.path();
-            let name = e.file_name().to_string_lossy().to_string();
-            let is_dir = e.file_type().map(|t| t.is_dir()).unwrap_or(false);
-            if name.starts_with(prefix) {
-                let ok = if is_dir {
-                    std::fs::remove_dir_all(&path).is_ok()
-                } else {
-                    std::fs::remove_file(&path).is_ok()
-                };
-                if ok {
-                    *n += 1;
-                }
-            } else if is_dir {
-                walk(&path, prefix, n);
-            }
-        }
-    }
-    let mut n = 0;
-    walk(Path::new("/dev/shm"), prefix, &mut n);
-    walk(Path::new("/tmp/iceoryx2"), prefix, &mut n);
-    n
 }
 
 fn main() -> ExitCode {
@@ -276,8 +249,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     std::fs::create_dir_all(&logs)
         .map_err(|e| format!("--out {}: cannot create: {e}", out.display()))?;
     let _ = std::fs::remove_file(out.join("report.json"));
-    let prefix = format!("acts_{session}_");
-    cleanup(&prefix);
+    let _ = std::fs::remove_file(out.join(restarts::FILE));
+    let restart_log = RestartLog(out.join(restarts::FILE));
+    acts_kit::ipc::remove_session_entries(&session);
 
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -294,6 +268,13 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         out.display()
     );
 
+    // Realtime: the stall watch reads each process's heartbeat board.
+    let realtime = args.mode == "realtime";
+    let watch = if realtime {
+        Some(StallWatch::open(&session, &cfg.processes)?)
+    } else {
+        None
+    };
     let mut procs: Vec<Proc> = Vec::new();
     let progress = Arc::new(AtomicU64::new(0));
     let mut reader = None;
@@ -309,6 +290,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     };
     for name in topology::launch_order() {
         let mut child = spawn.start(name, false)?;
+        if let Some(w) = &watch {
+            w.started(name, child.id())?;
+        }
         if name == "monitor"
             && let Some(stdout) = child.stdout.take()
         {
@@ -351,23 +335,49 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
             if let Ok(Some(st)) = p.child.try_wait() {
                 // A process whose policy allows it is started again and rejoins (in lockstep
                 // the chain waits for it: the samples it missed reach it as history).
-                let policy = cfg.processes.restarts(p.name);
+                let max = cfg.processes.max_restarts(p.name);
                 let n = restarts.entry(p.name).or_default();
-                if !st.success() && policy && !interrupted && failure.is_none() && *n < MAX_RESTARTS
-                {
+                // Killed by the stall watch: that is why it died.
+                let stalled = watch.as_ref().and_then(|w| w.take_stall(p.name));
+                let (cause, detail) = match stalled {
+                    Some(ms) => (restarts::Cause::Stalled, format!("no cycle for {ms} ms")),
+                    None => (restarts::Cause::Died, describe(&st)),
+                };
+                if !st.success() && !interrupted && failure.is_none() && *n < max {
                     *n += 1;
-                    note(
+                    say(
                         &bar,
-                        format!(
-                            "acts: process `{}` died ({}); restarting it ({} of {MAX_RESTARTS})",
+                        &format!(
+                            "acts: process `{}` {} ({detail}); restarting it ({} of {max})",
                             p.name,
-                            describe(&st),
+                            cause.as_str(),
                             *n
                         ),
                     );
+                    // Session time: the monitor's last progress, plus in realtime the wall time
+                    // since (it runs at the wall clock's pace; lockstep waits for the restart).
+                    let since = if realtime {
+                        last_progress.1.elapsed().as_secs_f64()
+                    } else {
+                        0.0
+                    };
+                    let at_s = (last_progress.0 > 0)
+                        .then(|| (last_progress.0 as f64 / 1e3 + since).min(duration));
+                    restart_log.append(&restarts::Restart {
+                        process: p.name.to_string(),
+                        cause,
+                        detail: detail.clone(),
+                        count: *n,
+                        at_s,
+                        at_ns: acts_kit::clock::now_ns(),
+                    });
                     match spawn.start(p.name, true) {
                         Ok(c) => {
+                            let id = c.id();
                             p.child = c;
+                            if let Some(Err(e)) = watch.as_ref().map(|w| w.restarted(p.name, id)) {
+                                failure = Some(e);
+                            }
                             continue;
                         }
                         Err(e) => failure = Some(e),
@@ -376,9 +386,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                 p.done = Some(st);
                 if !st.success() && failure.is_none() && !interrupted {
                     failure = Some(format!(
-                        "process `{}` died ({}); see {}",
+                        "process `{}` {} ({detail}); see {}",
                         p.name,
-                        describe(&st),
+                        cause.as_str(),
                         logs.join(format!("{}.log", p.name)).display()
                     ));
                 }
@@ -395,7 +405,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         }
         if stop.load(Ordering::Relaxed) && !interrupted {
             interrupted = true;
-            note(&bar, "acts: stopping the session (Ctrl-C)".into());
+            say(&bar, "acts: stopping the session (Ctrl-C)");
         }
         // A stalled session: nothing advanced for 60 s (a dead peer in lockstep, a hang).
         if failure.is_none() && !interrupted && last_progress.1.elapsed() > Duration::from_secs(60)
@@ -405,7 +415,14 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         if failure.is_some() || interrupted {
             break;
         }
-        std::thread::sleep(Duration::from_millis(10));
+        if let Some(w) = &watch {
+            // Stalled processes are killed here; the death path above restarts them.
+            for line in w.poll(&procs) {
+                say(&bar, &line);
+            }
+        }
+        // Realtime polls often enough for a 20 ms stall watch.
+        std::thread::sleep(Duration::from_millis(if realtime { 2 } else { 10 }));
     }
 
     if failure.is_some() || interrupted {
@@ -459,7 +476,8 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         let _ = r.join();
     }
     bar.finish_and_clear();
-    let removed = cleanup(&prefix);
+    drop(watch);
+    let removed = acts_kit::ipc::remove_session_entries(&session);
     tracing_free_note(removed);
     let wall = started.elapsed().as_secs_f64();
 
@@ -490,13 +508,215 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A line for the user: above the progress bar, or on stderr when there is none (`--quiet`,
-/// no terminal), where a hidden bar would swallow it.
-fn note(bar: &ProgressBar, line: String) {
-    if bar.is_hidden() {
-        eprintln!("{line}");
-    } else {
-        bar.println(line);
+/// The realtime stall watch: every control process writes a heartbeat after each cycle
+/// (`acts_kit::ipc::HeartbeatWriter`); one that has written its first (a second ago:
+/// [`STALL_GRACE`]), not its last, and ran no cycle for `processes.<name>.stall_ms` although it
+/// had work (a process that paces it cycled since; for the timer loops, any other process) is
+/// killed with SIGKILL, and its death is handled as any other (restart by policy, cause
+/// `stalled`). A process waiting on a stalled one is not stalled, and a launcher that was
+/// itself kept from running for half the limit judges nobody in that poll.
+struct StallWatch {
+    session: acts_kit::Session,
+    procs: Vec<Watched>,
+    /// The previous poll: a launcher that was itself kept from running judges nobody.
+    last_poll: std::cell::Cell<Option<Instant>>,
+}
+
+struct Watched {
+    name: &'static str,
+    /// The heartbeat of the current child (one blackboard per pid).
+    beat: std::cell::RefCell<Option<acts_kit::HeartbeatReader>>,
+    /// 0: not watched.
+    stall_ns: u64,
+    /// The processes whose output starts its cycles (none: its own timer).
+    paced_by: Vec<&'static str>,
+    state: std::cell::Cell<WatchState>,
+}
+
+#[derive(Clone, Copy, Default)]
+struct WatchState {
+    /// The newest heartbeat of the current child, once it wrote its first.
+    seen: Option<acts_shm_types::Heartbeat>,
+    /// When it was restarted (to say when it runs again).
+    restarted: Option<(u32, Instant)>,
+    /// Killed by the watch after this many ms without a cycle.
+    stalled_ms: Option<u64>,
+    /// When the current child's first heartbeat was seen.
+    first_seen: Option<Instant>,
+}
+
+/// A process is judged from one second after its first heartbeat on: the first cycles of a
+/// process (page faults, caches, the others still starting) are irregular on a loaded machine.
+const STALL_GRACE: Duration = Duration::from_secs(1);
+
+impl StallWatch {
+    fn open(session: &str, processes: &acts_config::Processes) -> Result<Self, String> {
+        let s = acts_kit::Session::open(session, "launch", acts_kit::Mode::Realtime)
+            .map_err(|e| format!("stall watch: {e}"))?;
+        let procs = topology::PROCESSES
+            .iter()
+            .map(|p| {
+                let stall_ms = processes.timing(p.name).map_or(0.0, |t| t.stall_ms);
+                let mut paced_by = Vec::new();
+                if let topology::Pacing::OnInput(i) = p.realtime {
+                    paced_by.push(p.inputs[i].publisher);
+                }
+                if let Some(f) = p.fallback {
+                    paced_by.push(p.inputs[f].publisher);
+                }
+                Ok(Watched {
+                    name: p.name,
+                    beat: Default::default(),
+                    stall_ns: (stall_ms * 1e6) as u64,
+                    paced_by,
+                    state: Default::default(),
+                })
+            })
+            .collect::<Result<_, String>>()?;
+        Ok(Self {
+            session: s,
+            procs,
+            last_poll: Default::default(),
+        })
+    }
+
+    fn get(&self, name: &str) -> Option<&Watched> {
+        self.procs.iter().find(|w| w.name == name)
+    }
+
+    /// `name` was killed for a stall: how long it had not cycled (once).
+    fn take_stall(&self, name: &str) -> Option<u64> {
+        let w = self.get(name)?;
+        let mut st = w.state.get();
+        let ms = st.stalled_ms.take();
+        w.state.set(st);
+        ms
+    }
+
+    /// `name` was started as `pid`: its heartbeat board (watched once it writes its first).
+    fn started(&self, name: &str, pid: u32) -> Result<(), String> {
+        let Some(w) = self.get(name) else {
+            return Ok(());
+        };
+        // The old board goes with the dead process's node.
+        *w.beat.borrow_mut() = None;
+        *w.beat.borrow_mut() = Some(
+            self.session
+                .heartbeat_reader(name, pid)
+                .map_err(|e| format!("stall watch: {e}"))?,
+        );
+        Ok(())
+    }
+
+    /// `name` runs again as `pid`: watched once it writes its first heartbeat.
+    fn restarted(&self, name: &str, pid: u32) -> Result<(), String> {
+        if let Some(w) = self.get(name) {
+            w.state.set(WatchState {
+                restarted: Some((pid, Instant::now())),
+                ..WatchState::default()
+            });
+        }
+        self.started(name, pid)
+    }
+
+    /// Reads every heartbeat, kills the stalled processes; returns what to tell the user.
+    fn poll(&self, procs: &[Proc]) -> Vec<String> {
+        let mut lines = Vec::new();
+        for w in &self.procs {
+            let Some(p) = procs.iter().find(|p| p.name == w.name && p.done.is_none()) else {
+                continue;
+            };
+            let pid = p.child.id();
+            let Some(hb) = w.beat.borrow().as_ref().map(|b| b.read()) else {
+                continue;
+            };
+            let mut st = w.state.get();
+            if hb.pid == pid {
+                if st.seen.is_none()
+                    && let Some((rpid, at)) = st.restarted
+                    && rpid == pid
+                {
+                    lines.push(format!(
+                        "acts: process `{}` runs again ({} ms after its restart)",
+                        w.name,
+                        at.elapsed().as_millis()
+                    ));
+                }
+                st.seen = Some(hb);
+                st.first_seen.get_or_insert_with(Instant::now);
+            }
+            w.state.set(st);
+        }
+        let now = acts_kit::clock::now_ns();
+        let gap = self
+            .last_poll
+            .replace(Some(Instant::now()))
+            .map_or(Duration::ZERO, |t| t.elapsed());
+        for w in &self.procs {
+            let mut st = w.state.get();
+            let Some(hb) = st.seen else { continue };
+            if w.stall_ns == 0
+                || st.stalled_ms.is_some()
+                || hb.flags & HEARTBEAT_LAST != 0
+                || st.first_seen.is_none_or(|t| t.elapsed() < STALL_GRACE)
+                || gap.as_nanos() as u64 > w.stall_ns / 2
+            {
+                continue;
+            }
+            let Some(p) = procs.iter().find(|p| p.name == w.name && p.done.is_none()) else {
+                continue;
+            };
+            let idle = now.saturating_sub(hb.last_cycle_ns);
+            // It had work it did not do: a process that paces it (for a timer loop, any other
+            // process: the machine ran) cycled after its last cycle.
+            let after = |q: &Watched| {
+                q.state
+                    .get()
+                    .seen
+                    .is_some_and(|qh| qh.last_cycle_ns > hb.last_cycle_ns)
+            };
+            let owed = if w.paced_by.is_empty() {
+                self.procs.iter().any(|q| q.name != w.name && after(q))
+            } else {
+                w.paced_by.iter().any(|q| self.get(q).is_some_and(after))
+            };
+            if idle > w.stall_ns && owed && hb.pid == p.child.id() {
+                let ms = idle / 1_000_000;
+                lines.push(format!(
+                    "acts: process `{}` stalled for {ms} ms; killing it",
+                    w.name
+                ));
+                signal(&p.child, libc::SIGKILL);
+                st.stalled_ms = Some(ms);
+                w.state.set(st);
+            }
+        }
+        lines
+    }
+}
+
+/// A line on stderr above the progress bar (also when the bar is hidden: `--quiet`).
+fn say(bar: &ProgressBar, line: &str) {
+    bar.suspend(|| eprintln!("{line}"));
+}
+
+/// The session's restart log (`DIR/restarts.jsonl`, read back by the report): one line per
+/// restart, written at once.
+struct RestartLog(PathBuf);
+
+impl RestartLog {
+    fn append(&self, r: &restarts::Restart) {
+        use std::io::Write;
+        let line = r.to_line();
+        // One write of the whole line, unbuffered: a crash right after loses nothing.
+        let written = std::fs::File::options()
+            .create(true)
+            .append(true)
+            .open(&self.0)
+            .and_then(|mut f| f.write_all(line.as_bytes()));
+        if let Err(e) = written {
+            eprintln!("acts: cannot log the restart to {}: {e}", self.0.display());
+        }
     }
 }
 
