@@ -337,7 +337,10 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                 // Killed by the stall watch: that is why it died.
                 let stalled = watch.as_ref().and_then(|w| w.take_stall(p.name));
                 let (cause, detail) = match stalled {
-                    Some(ms) => (restarts::Cause::Stalled, format!("no cycle for {ms} ms")),
+                    Some((ms, how)) => (
+                        restarts::Cause::Stalled,
+                        format!("no cycle for {ms} ms, {how}"),
+                    ),
                     None => (restarts::Cause::Died, describe(&st)),
                 };
                 if !st.success() && realtime && !interrupted && failure.is_none() && *n < max {
@@ -507,8 +510,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
 /// [`STALL_GRACE`]), not its last, and ran no cycle for `processes.<name>.stall_ms` although it
 /// had work (a process that paces it cycled since; for the timer loops, any other process) is
 /// killed with SIGKILL, and its death is handled as any other (restart by policy, cause
-/// `stalled`). A process waiting on a stalled one is not stalled, and a launcher that was
-/// itself kept from running for half the limit judges nobody in that poll.
+/// `stalled`). A process waiting on a stalled one is not stalled, a runnable one (starved of a
+/// CPU) gets [`STARVED_FACTOR`] times the limit, and a launcher that was itself kept from
+/// running for half the limit judges nobody in that poll.
 struct StallWatch {
     session: acts_kit::Session,
     procs: Vec<Watched>,
@@ -533,10 +537,22 @@ struct WatchState {
     seen: Option<acts_shm_types::Heartbeat>,
     /// When it was restarted (to say when it runs again).
     restarted: Option<(u32, Instant)>,
-    /// Killed by the watch after this many ms without a cycle.
+    /// Killed by the watch after this many ms without a cycle, in this state.
     stalled_ms: Option<u64>,
+    stalled_how: &'static str,
     /// When the current child's first heartbeat was seen.
     first_seen: Option<Instant>,
+}
+
+/// A stalled process that is runnable (starved of a CPU, or busy in a loop) is killed only
+/// after this many times its `stall_ms`.
+const STARVED_FACTOR: u64 = 10;
+
+/// The scheduler state of `pid` (`R` runnable, `S` sleeping, `D` blocked, `T` stopped, ...).
+fn proc_state(pid: u32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // `pid (comm) S ...`: comm may hold spaces and parentheses, the state follows the last ')'.
+    stat[stat.rfind(')')? + 1..].trim_start().chars().next()
 }
 
 /// A process is judged from one second after its first heartbeat on: the first cycles of a
@@ -578,13 +594,13 @@ impl StallWatch {
         self.procs.iter().find(|w| w.name == name)
     }
 
-    /// `name` was killed for a stall: how long it had not cycled (once).
-    fn take_stall(&self, name: &str) -> Option<u64> {
+    /// `name` was killed for a stall: how long it had not cycled and in which state (once).
+    fn take_stall(&self, name: &str) -> Option<(u64, &'static str)> {
         let w = self.get(name)?;
         let mut st = w.state.get();
         let ms = st.stalled_ms.take();
         w.state.set(st);
-        ms
+        ms.map(|ms| (ms, st.stalled_how))
     }
 
     /// `name` was started as `pid`: its heartbeat board (watched once it writes its first).
@@ -674,16 +690,36 @@ impl StallWatch {
             } else {
                 w.paced_by.iter().any(|q| self.get(q).is_some_and(after))
             };
-            if idle > w.stall_ns && owed && hb.pid == p.child.id() {
-                let ms = idle / 1_000_000;
-                lines.push(format!(
-                    "acts: process `{}` stalled for {ms} ms; killing it",
-                    w.name
-                ));
-                signal(&p.child, libc::SIGKILL);
-                st.stalled_ms = Some(ms);
-                w.state.set(st);
+            if idle <= w.stall_ns || !owed || hb.pid != p.child.id() {
+                continue;
             }
+            // Runnable (on a CPU or waiting for one) is starved, not hung: on a loaded machine
+            // a process can wait tens of ms for a CPU. It gets STARVED_FACTOR times the limit.
+            let state = proc_state(p.child.id());
+            if state == Some('R') && idle <= w.stall_ns.saturating_mul(STARVED_FACTOR) {
+                continue;
+            }
+            // It may have cycled while we looked.
+            let again = w.beat.borrow().as_ref().map(|b| b.read());
+            if again.is_some_and(|b| b.last_cycle_ns != hb.last_cycle_ns) {
+                continue;
+            }
+            let ms = idle / 1_000_000;
+            let how = match state {
+                Some('T' | 't') => "stopped",
+                Some('S') => "sleeping",
+                Some('D') => "blocked in the kernel",
+                Some('R') => "running",
+                _ => "gone",
+            };
+            lines.push(format!(
+                "acts: process `{}` stalled for {ms} ms ({how}); killing it",
+                w.name
+            ));
+            signal(&p.child, libc::SIGKILL);
+            st.stalled_ms = Some(ms);
+            st.stalled_how = how;
+            w.state.set(st);
         }
         lines
     }
