@@ -3,24 +3,28 @@
 # time after the restarted process runs again, then a check that nothing of the session is left
 # under /dev/shm, /tmp/iceoryx2 or /tmp:
 #   scripts/restart-soak.sh [--cycles N] [--victim haptic|generator|controller]
-#                           [--config FILE] [--out DIR]
-# The session lasts 10 s + 0.5 s per cycle (realtime hover by default), with
+#                           [--signal KILL|STOP] [--config FILE] [--out DIR]
+# --signal STOP stops the victim instead (never resumed): the launcher's stall watch kills it
+# (from 1 s after a process's first heartbeat, so a cycle takes over a second).
+# The session lasts 10 s + 0.5 s (STOP: 1.5 s) per cycle (realtime hover by default), with
 # processes.<victim>.max_restarts = N + 10. During the session the script also counts the
 # session's entries after every restart: they must not grow with the restarts (more than 10
-# over the first count fails; the launcher's final sweep would hide a leak otherwise). Exits 1 if anything is left, the entries grew, a
-# restart did not come back within 10 s, or the session failed (not completed, launcher exit
-# not 0, fewer than N restarts in its report). Defaults: 100 cycles of the generator;
-# DIR defaults to runs/restart-soak-<time>.
+# over the first count fails; the launcher's final sweep would hide a leak otherwise).
+# Exits 1 if anything is left, the entries grew, a restart did not come back within 10 s, or
+# the session failed (not completed, launcher exit not 0, fewer than N restarts in its
+# report). Defaults: 100 SIGKILLs of the generator; DIR defaults to runs/restart-soak-<time>.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bin="${CARGO_TARGET_DIR:-target}/release"
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
-cycles=100 victim=generator config=config/hover.toml out=""
+usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
+cycles=100 victim=generator signal=KILL config=config/hover.toml out=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --cycles) cycles="${2:?--cycles needs a number}"; shift 2 ;;
     --victim) victim="${2:?--victim needs a process}"; shift 2 ;;
+    --signal) signal="${2:?--signal needs KILL or STOP}"; shift 2
+      [[ $signal == KILL || $signal == STOP ]] || { echo "restart-soak.sh: --signal $signal: KILL or STOP" >&2; exit 2; } ;;
     --config) config="${2:?--config needs a file}"; shift 2 ;;
     --out) out="${2:?--out needs a directory}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
@@ -49,7 +53,7 @@ if grep -q "^\[processes\.$victim\]" "$config"; then
 else
   { cat "$config"; printf '\n[processes.%s]\nmax_restarts = %s\n' "$victim" "$max"; } > "$cfg"
 fi
-seconds=$((10 + (cycles + 1) / 2))
+if [[ $signal == KILL ]]; then seconds=$((10 + (cycles + 1) / 2)); else seconds=$((10 + (3 * cycles + 1) / 2)); fi
 session="soak_$$"
 prefix="acts_${session}_"
 # Everything of the session where iceoryx2 0.10 keeps things (and /tmp, for anything else).
@@ -60,7 +64,7 @@ entries() {
 pid_of() { pgrep -f "acts-$1 .*--session $session( |\$)" | head -n 1; }
 back() { grep -c "process \`$victim\` runs again" "$out/launch.txt" 2>/dev/null || true; }
 
-echo "soak: $cycles kills of $victim in a ${seconds} s realtime session ($session) -> $out"
+echo "soak: $cycles SIG$signal of $victim in a ${seconds} s realtime session ($session) -> $out"
 started=$(date +%s%N)
 "$bin"/acts-launch --config "$cfg" --mode realtime --duration "$seconds" --session "$session" \
   --out "$out" --quiet > "$out/launch.txt" 2>&1 </dev/null &
@@ -78,7 +82,7 @@ first="" last="" done_cycles=0
 while [[ $status -eq 0 && $done_cycles -lt $cycles ]]; do
   pid=$(pid_of "$victim" || true)
   if [[ -z $pid ]]; then echo "soak: no $victim to kill at cycle $((done_cycles + 1))"; status=1; break; fi
-  kill -KILL "$pid" 2>/dev/null || true
+  kill -"$signal" "$pid" 2>/dev/null || true
   done_cycles=$((done_cycles + 1))
   t0=$(date +%s%N)
   until [[ $(back) -ge $done_cycles ]]; do
@@ -101,7 +105,7 @@ exit_code=0
 wait "$launcher" || exit_code=$?
 left=$(entries)
 
-echo "soak: $done_cycles kills done $(( (ended_at - started) / 1000000 )) ms after the launch; session entries after the first restart: ${first:-?}, after the last: ${last:-?}"
+echo "soak: $done_cycles SIG$signal done $(( (ended_at - started) / 1000000 )) ms after the launch; session entries after the first restart: ${first:-?}, after the last: ${last:-?}"
 report="$out/report.json"
 ended=$(grep -m 1 -o '^  "ended": *"[a-z]*"' "$report" 2>/dev/null | sed 's/.*"\([a-z]*\)"$/\1/' || true)
 count=$(tr -d ' \n' < "$report" 2>/dev/null | grep -o "\"restart_counts\":{[^}]*}" | grep -o "\"$victim\":[0-9]*" | cut -d: -f2 || true)
