@@ -9,14 +9,12 @@
 # the scenario's own marks pass. Each fault strikes at a time drawn (seeded) from [2, S - 3] s.
 # Prints one table (acts-faults) and exits non-zero if any fault misses a mark. Each session
 # goes to DIR/<victim>-stop-<s>/ or DIR/<victim>-kill/. DIR defaults to runs/faults-<time>.
-# Default: realtime hover, 8 s sessions, seed 1 (~2 min for the twelve faults). In realtime
-# the launcher's stall watch (processes.<name>.stall_ms, 20 ms) kills a stopped victim and
-# restarts it, so a stop longer than that is a restart; the table's restarts column shows it.
+# Default: realtime hover, 8 s sessions, seed 1 (~2 min for the twelve faults).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bin="${CARGO_TARGET_DIR:-target}/release"
-usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 mode=realtime config=config/hover.toml out="" seconds=8 seed=1
 while [[ $# -gt 0 ]]; do
   case "$1" in
