@@ -388,11 +388,17 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
                 }
                 p.done = Some(st);
                 if !st.success() && failure.is_none() && !interrupted {
+                    let log = logs.join(format!("{}.log", p.name));
+                    // The process's own last word, if it gave one (a refused config, a start
+                    // pose in an obstacle): the user should not have to open the log for it.
+                    let said = last_error(&log, p.name)
+                        .map(|e| format!(": {e}"))
+                        .unwrap_or_default();
                     failure = Some(format!(
-                        "process `{}` {} ({detail}); see {}",
+                        "process `{}` {} ({detail}){said}; see {}",
                         p.name,
                         cause.as_str(),
-                        logs.join(format!("{}.log", p.name)).display()
+                        log.display()
                     ));
                 }
             }
@@ -731,6 +737,23 @@ impl StallWatch {
     }
 }
 
+/// The last `acts-<name>: error: ...` line of a process's log (its exit message), if any.
+fn last_error(log: &Path, name: &str) -> Option<String> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(log).ok()?;
+    let len = f.metadata().ok()?.len();
+    // The tail is enough: the message is the process's last line.
+    f.seek(SeekFrom::Start(len.saturating_sub(16 * 1024)))
+        .ok()?;
+    let mut tail = Vec::new();
+    f.read_to_end(&mut tail).ok()?;
+    let prefix = format!("acts-{name}: error: ");
+    String::from_utf8_lossy(&tail)
+        .lines()
+        .rev()
+        .find_map(|l| l.strip_prefix(&prefix).map(str::to_string))
+}
+
 /// A line on stderr above the progress bar (also when the bar is hidden: `--quiet`).
 fn say(bar: &ProgressBar, line: &str) {
     bar.suspend(|| eprintln!("{line}"));
@@ -759,5 +782,30 @@ impl RestartLog {
 fn tracing_free_note(removed: usize) {
     if removed > 0 && std::env::var("ACTS_LOG").is_ok_and(|v| v.contains("debug")) {
         eprintln!("acts: removed {removed} leftover shared-memory entries");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_last_error_of_a_log_is_found() {
+        let dir = std::env::temp_dir().join(format!("acts-launch-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let log = dir.join("plant.log");
+        std::fs::write(
+            &log,
+            "INFO plant started\nacts-plant: error: first\nWARN something\n\
+             acts-plant: error: the start pose puts UAV 3 0.000 m from obstacles[2] (sphere)\n",
+        )
+        .unwrap();
+        assert_eq!(
+            last_error(&log, "plant").as_deref(),
+            Some("the start pose puts UAV 3 0.000 m from obstacles[2] (sphere)")
+        );
+        assert_eq!(last_error(&log, "haptic"), None);
+        assert_eq!(last_error(&dir.join("missing.log"), "plant"), None);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
