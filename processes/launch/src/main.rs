@@ -556,8 +556,11 @@ struct WatchState {
     first_seen: Option<Instant>,
 }
 
-/// A stalled process that is runnable (starved of a CPU, or busy in a loop) is killed only
-/// after this many times its `stall_ms`.
+/// A stalled process that is not stopped (runnable: starved of a CPU or busy in a loop;
+/// sleeping or blocked in the kernel) is killed only after this many times its `stall_ms`.
+/// Healthy processes were seen sleeping 20-50 ms with work pending on the shared 2-core
+/// machine (once per some minutes, cause not found), and killing one mid-manoeuvre costs more
+/// than waiting: its readers hold after 10 ms either way.
 const STARVED_FACTOR: u64 = 10;
 
 /// The scheduler state of `pid` (`R` runnable, `S` sleeping, `D` blocked, `T` stopped, ...).
@@ -705,10 +708,12 @@ impl StallWatch {
             if idle <= w.stall_ns || !owed || hb.pid != p.child.id() {
                 continue;
             }
-            // Runnable (on a CPU or waiting for one) is starved, not hung: on a loaded machine
-            // a process can wait tens of ms for a CPU. It gets STARVED_FACTOR times the limit.
+            // Only a stopped process is hung for sure. Runnable is starved (on a loaded machine
+            // a process can wait tens of ms for a CPU), sleeping or blocked may be a slow wake:
+            // they get STARVED_FACTOR times the limit.
             let state = proc_state(p.child.id());
-            if state == Some('R') && idle <= w.stall_ns.saturating_mul(STARVED_FACTOR) {
+            let stopped = matches!(state, Some('T' | 't'));
+            if !stopped && idle <= w.stall_ns.saturating_mul(STARVED_FACTOR) {
                 continue;
             }
             // It may have cycled while we looked.
