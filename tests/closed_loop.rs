@@ -500,3 +500,44 @@ fn nan_and_garbage_samples_are_refused_counted_and_survived() {
         );
     }
 }
+
+/// Lockstep: a stalled controller stops virtual time with it (the chain waits; every sample is
+/// delivered), so nothing moves while it is stopped and, once it resumes, the session ends with
+/// the outcome of an undisturbed one, to the last bit. (The plant's hold under a stall is
+/// realtime's business: see the test above.)
+#[test]
+fn a_stalled_controller_in_lockstep_pauses_virtual_time_and_changes_nothing() {
+    let _g = serial();
+    let undisturbed = session(&hover(), "lockstep", Some(30.0), &out_dir("lockstep_calm"));
+    let session_id = format!("lockstall{}", std::process::id());
+    let out = out_dir("lockstep_stalled");
+    let config = hover();
+    let child = spawn_launch(
+        &[
+            "--config",
+            config.to_str().unwrap(),
+            "--mode",
+            "lockstep",
+            "--duration",
+            "30",
+            "--quiet",
+            "--session",
+            &session_id,
+        ],
+        &out,
+        true,
+    );
+    let pid = wait_for_pid("controller", &session_id, Duration::from_secs(300));
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: signals to a pid we just looked up.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: as above.
+    unsafe { libc::kill(pid, libc::SIGCONT) };
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stalled = report(&out);
+    assert_eq!(stalled["ended"], "completed");
+    assert_eq!(stalled["outcome"], undisturbed["outcome"]);
+    assert!(leftovers(&session_id).is_empty());
+}
