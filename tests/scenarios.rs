@@ -96,15 +96,23 @@ fn rotation_is_blocked_by_the_columns_squeezes_and_reaches_the_goal_orientation(
     );
 }
 
-/// Lockstep translation with the generator killed (SIGKILL) on the way: the launcher restarts
-/// it, the chain hands it the samples it waits on (service history), it rejoins from the
-/// measured motion, and the scenario still meets every mark.
+/// Lockstep translation with the generator crashing at 50 s, on the cruise between the beam
+/// and the goal (config `[[inject]]` kind `crash`: an abort, at the same tick every run): the
+/// launcher restarts it, the chain hands it the samples it waits on (service history), it
+/// rejoins from the measured motion, and the scenario still meets every mark.
 #[test]
-fn translation_meets_its_marks_with_the_generator_killed_and_restarted_in_lockstep() {
+fn translation_meets_its_marks_with_the_generator_crashed_and_restarted_in_lockstep() {
     let _g = serial();
-    let session = format!("killgen{}", std::process::id());
-    let out = out_dir("translation_killed_generator");
-    let cfg = repo().join("config/translation.toml");
+    let cfg = config_variant("translation.toml", "translation_crash", |c| {
+        c.inject.push(acts_config::Inject {
+            process: "generator".into(),
+            kind: acts_config::InjectKind::Crash,
+            at_s: 50.0,
+            for_s: 1.0,
+        });
+    });
+    let session = format!("crashgen{}", std::process::id());
+    let out = out_dir("translation_crashed_generator");
     let child = spawn_launch(
         &[
             "--config",
@@ -118,11 +126,6 @@ fn translation_meets_its_marks_with_the_generator_killed_and_restarted_in_lockst
         &out,
         true,
     );
-    let pid = wait_for_pid("generator", &session, std::time::Duration::from_secs(300));
-    // Some way into the route (lockstep runs several simulated seconds per wall second).
-    std::thread::sleep(std::time::Duration::from_secs(6));
-    // SAFETY: a signal to a pid we just looked up.
-    unsafe { libc::kill(pid, libc::SIGKILL) };
     let o = child.wait_with_output().expect("launcher");
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "launcher failed: {stderr}");
@@ -134,6 +137,7 @@ fn translation_meets_its_marks_with_the_generator_killed_and_restarted_in_lockst
     assert!(log.contains("rejoined"), "generator log: {log}");
     let r = report(&out);
     assert_eq!(r["ended"], "completed");
+    assert_eq!(r["faults"]["restarts"].as_array().map(Vec::len), Some(1));
     assert_passes(&r);
     assert!(leftovers(&session).is_empty());
 }

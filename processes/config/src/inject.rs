@@ -2,7 +2,8 @@
 //!
 //! Each entry makes one process corrupt its own output for a while, just before publishing:
 //! `nan` puts a NaN into a number its readers need, `garbage` replaces every number and count
-//! with random bits (seeded by `seed`, so a campaign repeats). Readers refuse such samples
+//! with random bits (seeded by `seed`, so a campaign repeats); `crash` makes it abort at `at_s`
+//! (not again after its restart). Readers refuse such samples
 //! (they count as missing) and hold; the session must go on. Times in s of session time
 //! (simulated in lockstep, wall-clock in realtime).
 //!
@@ -29,6 +30,9 @@ choice! {
         Nan = "nan",
         /// Every number and count becomes random bits.
         Garbage = "garbage",
+        /// The process aborts at `at_s` (SIGABRT, as a fatal bug would), once: a restarted
+        /// process does not crash again. Deterministic where a SIGKILL from outside is not.
+        Crash = "crash",
     }
 }
 

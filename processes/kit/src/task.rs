@@ -34,7 +34,9 @@ impl<T: Debug + Copy + Default + ZeroCopySend + Validate + Inject + 'static> Sam
 /// while one is active (tests and fault campaigns). Session time is the tick's simulated time
 /// in lockstep and the wall time since the process's first cycle in realtime.
 struct Injector {
-    windows: Vec<(Injection, f64, f64)>,
+    /// What, from, until; `None`: abort the process (a crash), unless it was restarted.
+    windows: Vec<(Option<Injection>, f64, f64)>,
+    rejoined: bool,
     seed: u64,
     first_wake_ns: Option<u64>,
     dt: f64,
@@ -42,21 +44,23 @@ struct Injector {
 }
 
 impl Injector {
-    fn new(cfg: &Config, name: &str) -> Option<Self> {
+    fn new(cfg: &Config, name: &str, rejoined: bool) -> Option<Self> {
         let windows: Vec<_> = cfg
             .inject
             .iter()
             .filter(|j| j.process == name)
             .map(|j| {
                 let kind = match j.kind {
-                    acts_config::InjectKind::Nan => Injection::Nan,
-                    acts_config::InjectKind::Garbage => Injection::Garbage,
+                    acts_config::InjectKind::Nan => Some(Injection::Nan),
+                    acts_config::InjectKind::Garbage => Some(Injection::Garbage),
+                    acts_config::InjectKind::Crash => None,
                 };
                 (kind, j.at_s, j.at_s + j.for_s)
             })
             .collect();
         (!windows.is_empty()).then(|| Self {
             windows,
+            rejoined,
             seed: cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
             first_wake_ns: None,
             dt: cfg.plant.dt,
@@ -74,6 +78,13 @@ impl Injector {
             }
         };
         if let Some(&(kind, _, _)) = self.windows.iter().find(|(_, a, b)| t >= *a && t < *b) {
+            let Some(kind) = kind else {
+                if !self.rejoined {
+                    tracing::error!(tick, "{name}: crashing on purpose (config [[inject]])");
+                    std::process::abort();
+                }
+                return;
+            };
             sample.inject(kind, &mut self.seed);
             self.injected += 1;
             if self.injected == 1 {
@@ -382,7 +393,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         .map_err(|e| KitError::task(spec.name, e))?;
     let mut last_chain_seq = None;
     let mut faults = 0u64;
-    let mut injector = Injector::new(&p.config, spec.name);
+    let mut injector = Injector::new(&p.config, spec.name, p.args.rejoin);
     let result = loop {
         // Waiting long (lockstep: the chain stopped at a dead process): a restarted reader
         // gets our latest sample.
