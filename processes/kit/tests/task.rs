@@ -124,6 +124,28 @@ struct Harness {
 }
 
 impl Harness {
+    /// Opens the harness's ports and waits for the task; if that fails, says why the task
+    /// did not come (its runner's result).
+    fn open_with(
+        session: &str,
+        mode: Mode,
+        runner: &mut Option<
+            std::thread::JoinHandle<Result<acts_kit::stats::CycleRecorder, acts_kit::KitError>>,
+        >,
+    ) -> Self {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Self::open(session, mode))) {
+            Ok(h) => h,
+            Err(e) => {
+                let why = runner.take().map(|r| r.join().map(|r| r.map(drop)));
+                let e = e
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .unwrap_or_else(|| "(no message)".into());
+                panic!("harness: {e}; the task's runner: {why:?}");
+            }
+        }
+    }
+
     fn open(session: &str, mode: Mode) -> Self {
         let s = Session::open(session, "harness", mode).unwrap();
         let a = s.publish::<Num>(A.name, 1).unwrap();
@@ -193,7 +215,8 @@ fn lockstep_steps_on_fresh_inputs_and_holds_on_missing_or_invalid_ones() {
         let id = id.clone();
         std::thread::spawn(move || run_task_with::<Sum>(args(&id, Mode::Lockstep)))
     };
-    let mut h = Harness::open(&id, Mode::Lockstep);
+    let mut runner = Some(runner);
+    let mut h = Harness::open_with(&id, Mode::Lockstep, &mut runner);
 
     // b never arrived: missing, so hold.
     let (v, flags) = h.cycle(2.0, None, 0);
@@ -212,7 +235,7 @@ fn lockstep_steps_on_fresh_inputs_and_holds_on_missing_or_invalid_ones() {
     assert_eq!(v, 2.5);
     assert_ne!(flags & FLAG_END, 0);
 
-    let s = runner.join().unwrap().unwrap();
+    let s = runner.take().unwrap().join().unwrap().unwrap();
     drop(h);
     acts_kit::ipc::remove_session_entries(&id);
     assert_eq!(s.cycles, 5);
@@ -227,7 +250,8 @@ fn realtime_holds_while_an_input_is_older_than_its_limit() {
         let id = id.clone();
         std::thread::spawn(move || run_task_with::<Sum>(args(&id, Mode::Realtime)))
     };
-    let mut h = Harness::open(&id, Mode::Realtime);
+    let mut runner = Some(runner);
+    let mut h = Harness::open_with(&id, Mode::Realtime, &mut runner);
 
     // b is published just before a: far inside its 100 ms limit.
     assert_eq!(h.cycle(1.0, Some(1.0), 0).0, 3.0);
@@ -236,7 +260,7 @@ fn realtime_holds_while_an_input_is_older_than_its_limit() {
     assert_eq!(h.cycle(1.0, None, 0).0, HELD);
     // Fresh again: back to step, no restart needed.
     assert_eq!(h.cycle(1.0, Some(2.0), FLAG_END).0, 4.0);
-    runner.join().unwrap().unwrap();
+    runner.take().unwrap().join().unwrap().unwrap();
     drop(h);
     acts_kit::ipc::remove_session_entries(&id);
 }
