@@ -4,22 +4,24 @@
 # publish NaN and then garbage samples for 0.2 s (config [[inject]]), one session per fault;
 # then judge every session by the campaign's marks:
 #   scripts/faults.sh [--mode realtime|lockstep] [--config FILE] [--out DIR] [--seconds S]
-#                     [--seed N]
+#                     [--seed N] [--only "NAME ..."]
+# --only runs just the named faults (e.g. "controller-stop-2 haptic-kill plant-nan"); the
+# others keep their seeded times.
 # Marks: the session completes, tensions within [0.1, 10] N, no collision, the payload within
 # 5 cm of where it was while degraded, (realtime) a reader notices a silence within 20 ms, and
 # the scenario's own marks pass. Each fault strikes at a time drawn (seeded) from [2, S - 3] s.
 # Prints one table (acts-faults) and exits non-zero if any fault misses a mark. Each session
 # goes to DIR/<victim>-stop-<s>/, DIR/<victim>-kill/ or DIR/<victim>-<nan|garbage>/. DIR
 # defaults to runs/faults-<time>. Default: realtime hover, 8 s sessions, seed 1 (~3 min for
-# the twenty faults). In lockstep a stall pauses the session and a kill ends it: use
-# --mode lockstep for the injections.
+# the twenty faults). In lockstep a stall pauses virtual time (by design) and a kill or an
+# injection is deterministic.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 # The binaries cargo builds (CARGO_TARGET_DIR when set).
 bin="${CARGO_TARGET_DIR:-$root/target}/release"
-usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
-mode=realtime config=config/hover.toml out="" seconds=8 seed=1
+usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
+mode=realtime config=config/hover.toml out="" seconds=8 seed=1 only=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --mode) mode="${2:?--mode needs realtime or lockstep}"; shift 2
@@ -28,6 +30,7 @@ while [[ $# -gt 0 ]]; do
     --out) out="${2:?--out needs a directory}"; shift 2 ;;
     --seconds) seconds="${2:?--seconds needs a number}"; shift 2 ;;
     --seed) seed="${2:?--seed needs a number}"; shift 2 ;;
+    --only) only="${2:?--only needs fault names}"; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "faults.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -59,10 +62,11 @@ for victim in haptic generator controller plant; do
     esac
     dir="$out/$name"
     session="faults_${name//[.-]/_}_$$"
-    mkdir -p "$dir"
     # When it strikes: seconds after the victim started, in [2, S - 3) with 0.1 s steps.
     at=$(( 20 + RANDOM % ((seconds - 5) * 10) ))
     at="$((at / 10)).$((at % 10))"
+    if [[ -n $only && " $only " != *" $name "* ]]; then continue; fi
+    mkdir -p "$dir"
     echo "$case" > "$dir/case.txt"
     echo "[$case at $at s] $dir"
     run_config="$config"
