@@ -204,7 +204,8 @@ impl Generator {
     /// pose or velocity; the shaping then brakes or follows the operator within its limits.
     /// Payload pose and rates from `x`; each cable's direction N_ref from its measured
     /// attachment point B_i = p + R P_b_i to its UAV's anchor; the shaped elevations of N_des
-    /// from those directions in the payload frame (within the elevation limits), at rest.
+    /// from those directions in the payload frame (within the elevation limits), moving at the
+    /// elevation rates the measured velocities give (a squeeze under way goes on).
     pub fn rejoin(&mut self, x: &SystemState) -> Result<(), StepError> {
         let p = Vector3::from(x.payload_position);
         let [w, i, j, k] = x.payload_orientation;
@@ -221,11 +222,30 @@ impl Generator {
             let [w, i, j, k] = x.uav_orientation[c];
             let q = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
             let anchor = Vector3::from(x.uav_position[c]) + q * self.anchor_offset;
-            n[c] = anchor - (p + rm * self.formation.pb[c]);
+            let arm = rm * self.formation.pb[c];
+            n[c] = anchor - (p + arm);
             let (eta, _) = angles_from_direction(&(rm.transpose() * n[c]));
+            // Elevation rate: the unit direction's rate (anchor velocity minus the attachment
+            // point's) in the payload frame, whose z component is cos(eta) eta_dot.
+            let len = n[c].norm().max(1e-9);
+            let u = n[c] / len;
+            let rel = Vector3::from(x.uav_velocity[c])
+                - (Vector3::from(x.payload_velocity) + omega.cross(&arm));
+            let u_dot = (rel - u * u.dot(&rel)) / len;
+            let u_dot_b = rm.transpose() * (u_dot - omega.cross(&u));
             let e = &mut self.elevation[c];
-            let eta = eta.clamp(e.params().eta_min, e.params().eta_max);
-            e.reset(eta, 0.0).map_err(StepError::Rejoin)?;
+            let (lo, hi, rate) = (e.params().eta_min, e.params().eta_max, e.params().rate_max);
+            let eta = eta.clamp(lo, hi);
+            let eta_dot = (u_dot_b.z / eta.cos().max(1e-3)).clamp(-rate, rate);
+            // At a limit it may only move away from it.
+            let eta_dot = if (eta <= lo && eta_dot < 0.0) || (eta >= hi && eta_dot > 0.0) {
+                0.0
+            } else if eta_dot.is_finite() {
+                eta_dot
+            } else {
+                0.0
+            };
+            e.reset(eta, eta_dot).map_err(StepError::Rejoin)?;
         }
         self.internal.reset(&n[..self.m])?;
         Ok(())

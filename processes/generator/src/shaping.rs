@@ -402,7 +402,9 @@ impl ElevationShaper {
         &self.params
     }
 
-    /// Restarts at `eta` (in range) moving at `eta_dot` (`|.| <= eta_dot_max`), filter at rest.
+    /// Restarts at `eta` (in range) moving at `eta_dot` (`|.| <= eta_dot_max`), the low-pass in
+    /// steady state at `eta_dot`: a rejoin during a squeeze continues it instead of restarting
+    /// the rate from zero.
     pub fn reset(&mut self, eta: f64, eta_dot: f64) -> Result<(), ParamError> {
         let p = &self.params;
         if !(eta >= p.eta_min && eta <= p.eta_max) {
@@ -413,7 +415,7 @@ impl ElevationShaper {
         }
         self.eta = eta;
         self.eta_dot = eta_dot;
-        self.lp.reset(SVector::<f64, 1>::zeros());
+        self.lp.reset(SVector::<f64, 1>::from_element(eta_dot));
         Ok(())
     }
 
