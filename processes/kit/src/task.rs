@@ -34,8 +34,9 @@ impl<T: Debug + Copy + Default + ZeroCopySend + Validate + Inject + 'static> Sam
 /// while one is active (tests and fault campaigns). Session time is the tick's simulated time
 /// in lockstep and the wall time since the process's first cycle in realtime.
 struct Injector {
-    /// What, from, until; `None`: abort the process (a crash), unless it was restarted.
-    windows: Vec<(Option<Injection>, f64, f64)>,
+    /// This process's entries (the config decides when one is active).
+    entries: Vec<acts_config::Inject>,
+    /// Restarted: a `crash` entry does not fire again.
     rejoined: bool,
     seed: u64,
     first_wake_ns: Option<u64>,
@@ -45,21 +46,14 @@ struct Injector {
 
 impl Injector {
     fn new(cfg: &Config, name: &str, rejoined: bool) -> Option<Self> {
-        let windows: Vec<_> = cfg
+        let entries: Vec<_> = cfg
             .inject
             .iter()
             .filter(|j| j.process == name)
-            .map(|j| {
-                let kind = match j.kind {
-                    acts_config::InjectKind::Nan => Some(Injection::Nan),
-                    acts_config::InjectKind::Garbage => Some(Injection::Garbage),
-                    acts_config::InjectKind::Crash => None,
-                };
-                (kind, j.at_s, j.at_s + j.for_s)
-            })
+            .cloned()
             .collect();
-        (!windows.is_empty()).then(|| Self {
-            windows,
+        (!entries.is_empty()).then(|| Self {
+            entries,
             rejoined,
             seed: cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
             first_wake_ns: None,
@@ -77,13 +71,17 @@ impl Injector {
                 c.wake_ns.saturating_sub(t0) as f64 * 1e-9
             }
         };
-        if let Some(&(kind, _, _)) = self.windows.iter().find(|(_, a, b)| t >= *a && t < *b) {
-            let Some(kind) = kind else {
-                if !self.rejoined {
-                    tracing::error!(tick, "{name}: crashing on purpose (config [[inject]])");
-                    std::process::abort();
+        if let Some(j) = self.entries.iter().find(|j| j.active(name, t)) {
+            let kind = match j.kind {
+                acts_config::InjectKind::Nan => Injection::Nan,
+                acts_config::InjectKind::Garbage => Injection::Garbage,
+                acts_config::InjectKind::Crash => {
+                    if !self.rejoined {
+                        tracing::error!(tick, "{name}: crashing on purpose (config [[inject]])");
+                        std::process::abort();
+                    }
+                    return;
                 }
-                return;
             };
             sample.inject(kind, &mut self.seed);
             self.injected += 1;
