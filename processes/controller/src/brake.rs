@@ -1,13 +1,15 @@
 //! Braking hold: what the controller tracks while references are stale. The last valid
-//! reference is brought to rest the way the generator's shaping brakes with no input
-//! (Eqs. 48-49: acceleration bounded by `A`), instead of stopping dead: a payload cruising at
+//! reference is brought to rest within the generator's shaping bounds (Eqs. 48-49:
+//! acceleration bounded by `A`), instead of stopping dead: a payload cruising at
 //! 1 m/s that is told to be at rest where it is gets pulled back with the full task-space
 //! gain, and its cables slacken and snap.
 //!
 //! Conventions: world frame, SI units; roll-pitch-yaw as in the reference. The whole reference
 //! (payload pose, anchors, cable directions) moves as one rigid body from its state at the
-//! last valid reference: translation along v0 decelerating at `a_max` until it stops after
-//! |v0| / a_max s, rotation about omega0 (world) decelerating at `alpha_max`. The formation's
+//! last valid reference: translation along v0 and rotation about omega0 (world), each with
+//! the smooth stop of [`acts_model::braking`] (deceleration rising to `a_max`, `alpha_max` and
+//! back to zero, so neither the hold nor the return of references meets a step in
+//! acceleration); it stops after pi |v0| / (2 a_max) s. The formation's
 //! internal motions (elevation and azimuth rates) stop at once: they are slow and small, and
 //! extrapolating them would leave the cable-length sphere.
 //!
@@ -18,15 +20,11 @@ use acts_model::{rotation_exp, rotation_from_rpy, rpy_from_rotation};
 use acts_shm_types::{MAX_UAVS, Reference};
 use nalgebra::{Matrix3, Vector3};
 
-/// Distance, speed and acceleration along one axis after `t` s of braking from `s0 >= 0` at
-/// `a > 0`: (travelled, speed, signed acceleration along the motion).
+/// Distance, speed and signed acceleration along one axis after `t` s of braking from
+/// `s0 >= 0` at peak deceleration `a > 0` (the smooth stop of [`acts_model::braking`]).
 fn brake_1d(s0: f64, a: f64, t: f64) -> (f64, f64, f64) {
-    let stop = s0 / a;
-    if t >= stop {
-        (s0 * s0 / (2.0 * a), 0.0, 0.0)
-    } else {
-        (s0 * t - 0.5 * a * t * t, s0 - a * t, -a)
-    }
+    let b = acts_model::braking::brake(s0, a, t);
+    (b.travelled, b.speed, b.acceleration)
 }
 
 /// The last valid reference and how it brakes.
@@ -50,7 +48,7 @@ impl BrakingReference {
         }
     }
 
-    /// Where the stop ends: p0 + |v0|^2 / (2 a_max) along v0.
+    /// Where the stop ends: p0 + pi |v0|^2 / (4 a_max) along v0.
     pub fn stopping_point(&self) -> Vector3<f64> {
         self.at(f64::INFINITY).0
     }
@@ -130,10 +128,11 @@ mod tests {
     }
 
     #[test]
-    fn a_cruising_reference_stops_after_v_squared_over_two_a() {
-        // 1 m/s at the default 0.5 m/s^2: stops after 2 s and 1 m.
+    fn a_cruising_reference_stops_smoothly_after_pi_v_squared_over_four_a() {
+        // 1 m/s at the default 0.5 m/s^2: stops after pi s and pi/2 m.
         let b = BrakingReference::engage(&cruising([1.0, 0.0, 0.0], [0.0; 3]), 0.5, 0.3);
-        assert!((b.stopping_point() - Vector3::new(2.0, 2.0, 3.0)).norm() < 1e-12);
+        let stop = 1.0 + std::f64::consts::FRAC_PI_2;
+        assert!((b.stopping_point() - Vector3::new(stop, 2.0, 3.0)).norm() < 1e-12);
         let at0 = b.reference_at(0.0);
         assert_eq!(
             at0.velocity,
@@ -145,14 +144,18 @@ mod tests {
             [1.0, 2.0, 3.0],
             "no position jump at the start"
         );
-        let mid = b.reference_at(1.0);
+        assert_eq!(
+            at0.acceleration, [0.0; 3],
+            "no acceleration step at the start"
+        );
+        // Half-way: half the speed, the full deceleration.
+        let mid = b.reference_at(std::f64::consts::FRAC_PI_2);
         assert!((mid.velocity[0] - 0.5).abs() < 1e-12);
-        assert!((mid.position[0] - 1.75).abs() < 1e-12);
         assert!((mid.acceleration[0] + 0.5).abs() < 1e-12);
         let end = b.reference_at(5.0);
         assert_eq!(end.velocity, [0.0; 3]);
         assert_eq!(end.acceleration, [0.0; 3]);
-        assert!((end.position[0] - 2.0).abs() < 1e-12);
+        assert!((end.position[0] - stop).abs() < 1e-12);
     }
 
     #[test]
@@ -191,9 +194,9 @@ mod tests {
                 assert!((Vector3::from(r.cable_direction[i]).norm() - 1.0).abs() < 1e-12);
             }
         }
-        // Yaw 0.2 rad/s at 0.3 rad/s^2 stops after 2/3 s, 1/15 rad further.
+        // Yaw 0.2 rad/s at 0.3 rad/s^2 stops after pi/3 s, pi/30 rad further.
         let end = b.reference_at(10.0);
-        assert!((end.rpy[2] - (0.3 + 0.2 * 0.2 / 0.6)).abs() < 1e-9);
+        assert!((end.rpy[2] - (0.3 + std::f64::consts::PI / 30.0)).abs() < 1e-9);
         assert_eq!(end.angular_velocity, [0.0; 3]);
     }
 

@@ -1,7 +1,7 @@
 //! Model of the cable-suspended aerial transportation system (paper, section 3), and the pure
 //! geometry and algorithms that several processes share: the desired formation ([`formation`],
-//! section 4.1.1), the obstacle geometry ([`obstacle`]) and the tension distribution
-//! ([`tension`], section 4.3.1).
+//! section 4.1.1), the obstacle geometry ([`obstacle`]), the tension distribution
+//! ([`tension`], section 4.3.1) and the smooth stop every hold brakes along ([`braking`]).
 //!
 //! Pure math, no state, no allocation in the per-cycle functions. Conventions (section 3):
 //! world frame z up, gravity `-GRAVITY * e3`, SI units. The payload pose is `(p, R)` with
@@ -17,6 +17,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod braking;
 mod error;
 pub mod formation;
 pub mod kinematics;

@@ -11,10 +11,10 @@
 //! Times: `from_s` is the simulated time of the plant state when the episode was noticed;
 //! durations and latencies are wall time (publish stamps). Deviation: the payload's largest
 //! distance (ground truth) from its hold path: from where it was when the episode began,
-//! braked at the holds' deceleration ([`FaultTally::with_braking`], the shaping's
-//! `limits.acceleration_max`) along the velocity it had to its stopping point, then there. A
-//! payload at rest holds where it was; one cruising at 0.4 m/s may stop 0.16 m on at
-//! 0.5 m/s^2 without deviating. At most [`MAX_FAULTS`] episodes are kept; the rest are counted.
+//! braked with the holds' smooth stop (`acts_model::braking`, peak deceleration
+//! [`FaultTally::with_braking`], the shaping's `limits.acceleration_max`) along the velocity
+//! it had to its stopping point, then there. A payload at rest holds where it was; one
+//! cruising at 0.4 m/s may stop 0.25 m on at 0.5 m/s^2 without deviating. At most [`MAX_FAULTS`] episodes are kept; the rest are counted.
 //! The launcher's restarts ([`crate::restarts`]) join them in the report, each with the
 //! downtime of the silence around it.
 
@@ -95,14 +95,13 @@ pub struct FaultTally {
     braking: f64,
 }
 
-/// Where a payload at `p0` moving at `v0` is `t` s into a stop at `a` m/s^2.
+/// Where a payload at `p0` moving at `v0` is `t` s into a stop at peak deceleration `a`
+/// (infinite: where it was).
 fn braking_path(p0: &Vector3<f64>, v0: &Vector3<f64>, a: f64, t: f64) -> Vector3<f64> {
-    let speed = v0.norm();
-    if !(speed > 0.0 && a.is_finite()) {
+    if !a.is_finite() {
         return *p0;
     }
-    let t = t.clamp(0.0, speed / a);
-    p0 + v0 / speed * (speed * t - 0.5 * a * t * t)
+    acts_model::braking::brake_along(p0, v0, a, t).0
 }
 
 fn stream_of(name: &str) -> Option<usize> {
@@ -325,7 +324,8 @@ mod tests {
 
     #[test]
     fn a_cruising_payload_is_judged_against_its_braking_path() {
-        // Held from t = 1 s while moving at 0.4 m/s; a 0.5 m/s^2 stop ends 0.16 m on.
+        // Held from t = 1 s while moving at 0.4 m/s; a 0.5 m/s^2 stop ends pi 0.4^2 / 2 =
+        // 0.25 m on, after 0.4 pi s.
         let mut f = FaultTally::new(false).with_braking(0.5);
         for s in ["haptic_command", "actuation", "plant_state"] {
             f.on_sample(s, &header(0, false));
@@ -338,21 +338,23 @@ mod tests {
         };
         f.on_state(&header(1, false), &st(0.0, 0.4, 1.0));
         f.on_sample("reference", &header(2, true));
-        // It stops where the braking says, 0.16 m on: no deviation to speak of.
+        // It stops where the braking says: no deviation to speak of.
+        let big_t = 0.4 * std::f64::consts::PI;
         for k in 0..=20 {
             let t = k as f64 * 0.1;
-            let tb = t.min(0.8);
-            let x = 0.4 * tb - 0.25 * tb * tb;
+            let tb = t.min(big_t);
+            let ph = std::f64::consts::PI * tb / big_t;
+            let x = 0.2 * (tb + big_t / std::f64::consts::PI * ph.sin());
             f.on_state(
                 &header(3 + k, false),
-                &st(x, (0.4 - 0.5 * tb).max(0.0), 1.0 + t),
+                &st(x, 0.2 * (1.0 + ph.cos()), 1.0 + t),
             );
         }
         let d = f.json(&Restarts::default())["episodes"][0]["max_payload_deviation_m"]
             .as_f64()
             .unwrap();
         assert!(d < 1e-9, "deviation {d} m");
-        // Judged as a dead stop, the same motion is 0.16 m off.
+        // Judged as a dead stop, a motion that ends 0.16 m on is 0.16 m off.
         let mut g = FaultTally::new(false);
         for s in ["haptic_command", "actuation", "plant_state"] {
             g.on_sample(s, &header(0, false));

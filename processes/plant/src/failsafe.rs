@@ -5,9 +5,11 @@
 //! Each UAV brakes to a stop and holds there, with its own yaw, on its own state, as a PX4
 //! position hold brakes from the speed it had (stopping dead would jerk the payload the
 //! fleet drags, slacken cables and snap them):
-//! - set-point: from the position p0 and velocity v0 it had when the hold began, it decelerates
-//!   along v0 at `plant.hold_deceleration` (a): p_ref = p0 + (|v0| t - a t^2 / 2) v0/|v0| until
-//!   it stops after |v0| / a s at p0 + |v0|^2 / (2 a) v0/|v0|, then holds that point;
+//! - set-point: from the position p0 and velocity v0 it had when the hold began, it brakes
+//!   along v0 with a deceleration that rises smoothly to `plant.hold_deceleration` (a) and
+//!   falls back to zero (`acts_model::braking`: a half-cosine speed profile, so neither the
+//!   hold nor the controller taking over mid-brake meets a step in acceleration); it stops
+//!   after pi |v0| / (2 a) s at p0 + pi |v0|^2 / (4 a) v0/|v0|, then holds that point;
 //! - outer loop (world frame): F = m_i (kp e + ki int(e) + kd (v_ref - v) + a_ref) +
 //!   m_i g e3 + t_i n_i, with e = p_ref - p and the cable's pull `t_i n_i` frozen at the
 //!   moment the hold begins: what an autopilot's integrator had converged to. (Feeding back
@@ -23,6 +25,7 @@
 //! times faster.
 
 use crate::{Actuation, PlantParams, PlantState};
+use acts_model::braking::brake_along;
 use acts_shm_types::MAX_UAVS;
 use nalgebra::{Matrix3, Vector3};
 
@@ -53,35 +56,6 @@ pub struct OnboardHold {
 
 fn vee(s: &Matrix3<f64>) -> Vector3<f64> {
     Vector3::new(s[(2, 1)], s[(0, 2)], s[(1, 0)])
-}
-
-/// Braking set-point after `t` s from `p0` at `v0`, decelerating at `a`: (p, v, a) of the
-/// reference.
-fn braking_setpoint(
-    p0: &Vector3<f64>,
-    v0: &Vector3<f64>,
-    a: f64,
-    t: f64,
-) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-    let speed = v0.norm();
-    if !(speed > 1e-9 && speed.is_finite()) {
-        return (*p0, Vector3::zeros(), Vector3::zeros());
-    }
-    let dir = v0 / speed;
-    let stop = speed / a;
-    if t >= stop {
-        (
-            p0 + dir * (speed * speed / (2.0 * a)),
-            Vector3::zeros(),
-            Vector3::zeros(),
-        )
-    } else {
-        (
-            p0 + dir * (speed * t - 0.5 * a * t * t),
-            dir * (speed - a * t),
-            -dir * a,
-        )
-    }
 }
 
 impl OnboardHold {
@@ -124,7 +98,7 @@ impl OnboardHold {
         let k_w = j * 2.0 * ATTITUDE_DAMPING * ATTITUDE_RAD_S;
         for i in 0..self.m {
             let u = &s.uav[i];
-            let (p_ref, v_ref, a_ref) = braking_setpoint(
+            let (p_ref, v_ref, a_ref) = brake_along(
                 &self.position[i],
                 &self.velocity[i],
                 self.deceleration,
@@ -158,7 +132,7 @@ impl OnboardHold {
 
     /// Where UAV `i`'s braking ends.
     pub fn stopping_point(&self, i: usize) -> Vector3<f64> {
-        braking_setpoint(
+        brake_along(
             &self.position[i],
             &self.velocity[i],
             self.deceleration,

@@ -84,7 +84,7 @@ fn open_loop_hover_thrust_lets_the_payload_drift() {
 }
 
 /// Runs the hold on a fleet cruising at 1 m/s; returns the payload's distance from where the
-/// braking should stop it (p0 + v^2 / 2a along x, a the hold's deceleration) at the end and the
+/// braking should stop it (p0 + pi v^2 / 4a along x, a the hold's deceleration) at the end and the
 /// tension range.
 fn brake_from_cruise(deceleration: f64, seconds: f64) -> (f64, f64, f64, acts_config::Config) {
     let (mut plant, cfg) = cruising_plant(1.0);
@@ -93,7 +93,8 @@ fn brake_from_cruise(deceleration: f64, seconds: f64) -> (f64, f64, f64, acts_co
     let (_, t_min, t_max) = run(&mut plant, seconds, |p, a| {
         hold.command(p.params(), p.state(), a)
     });
-    let stop = p0 + nalgebra::Vector3::x() * (1.0 / (2.0 * deceleration));
+    let stop =
+        p0 + nalgebra::Vector3::x() * acts_model::braking::stopping_distance(1.0, deceleration);
     let miss = (plant.state().payload.position - stop).norm();
     eprintln!(
         "braking at {deceleration} m/s^2: {miss:.4} m from the stop, tensions {t_min:.2}..{t_max:.2} N"
@@ -103,8 +104,8 @@ fn brake_from_cruise(deceleration: f64, seconds: f64) -> (f64, f64, f64, acts_co
 
 #[test]
 fn a_cruising_fleet_brakes_to_its_stopping_point_with_taut_cables() {
-    // 1 m/s at the default 0.5 m/s^2: 2 s and 1 m of braking, then 2 s of hold.
-    let (miss, t_min, t_max, cfg) = brake_from_cruise(0.5, 4.0);
+    // 1 m/s at the default 0.5 m/s^2: pi s and pi/2 m of braking, then 1.9 s of hold.
+    let (miss, t_min, t_max, cfg) = brake_from_cruise(0.5, 5.0);
     assert!(miss < 0.05, "payload {miss} m from the stopping point");
     assert!(
         t_min >= cfg.limits.tension_min && t_max <= cfg.limits.tension_max,
