@@ -203,10 +203,16 @@ impl Generator {
     /// config's initial state or where the reference stood, so the controller sees no jump in
     /// pose or velocity; the shaping then brakes or follows the operator within its limits.
     /// Payload pose and rates from `x`; each cable's direction N_ref from its measured
-    /// attachment point B_i = p + R P_b_i to its UAV's anchor; the shaped elevations of N_des
-    /// from those directions in the payload frame (within the elevation limits), moving at the
-    /// elevation rates the measured velocities give (a squeeze under way goes on).
-    pub fn rejoin(&mut self, x: &SystemState) -> Result<(), StepError> {
+    /// attachment point B_i = p + R P_b_i to its UAV's anchor.
+    ///
+    /// The shaped elevations of N_des are the operator's squeeze, not the cables' measured
+    /// elevations: those also hold the avoidance's deflection, which N_ref carries and the
+    /// avoidance would add again (a cable deflected by a wall would be pushed twice as far).
+    /// With `restarted` false (our state is intact: the plant held, or a gap) they are kept.
+    /// After a restart they are rebuilt from `x` as the squeeze every cable shares
+    /// ([`common_squeeze`]), moving at the shared elevation rate, so a squeeze under way goes
+    /// on.
+    pub fn rejoin(&mut self, x: &SystemState, restarted: bool) -> Result<(), StepError> {
         let p = Vector3::from(x.payload_position);
         let [w, i, j, k] = x.payload_orientation;
         let r = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
@@ -218,6 +224,8 @@ impl Generator {
         let rpy_rate = rpy_rates_from_world_rates(&rpy, &omega).unwrap_or_else(Vector3::zeros);
         self.attitude.reset(rpy, rpy_rate);
         let mut n = [Vector3::zeros(); MAX_CABLES];
+        let mut squeeze = [0.0; MAX_CABLES];
+        let mut squeeze_rate = [0.0; MAX_CABLES];
         for c in 0..self.m {
             let [w, i, j, k] = x.uav_orientation[c];
             let q = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
@@ -233,19 +241,29 @@ impl Generator {
                 - (Vector3::from(x.payload_velocity) + omega.cross(&arm));
             let u_dot = (rel - u * u.dot(&rel)) / len;
             let u_dot_b = rm.transpose() * (u_dot - omega.cross(&u));
-            let e = &mut self.elevation[c];
-            let (lo, hi, rate) = (e.params().eta_min, e.params().eta_max, e.params().rate_max);
-            let eta = eta.clamp(lo, hi);
-            let eta_dot = (u_dot_b.z / eta.cos().max(1e-3)).clamp(-rate, rate);
-            // At a limit it may only move away from it.
-            let eta_dot = if (eta <= lo && eta_dot < 0.0) || (eta >= hi && eta_dot > 0.0) {
-                0.0
-            } else if eta_dot.is_finite() {
-                eta_dot
-            } else {
-                0.0
-            };
-            e.reset(eta, eta_dot).map_err(StepError::Rejoin)?;
+            squeeze[c] = eta - self.formation.elevation[c];
+            squeeze_rate[c] = u_dot_b.z / eta.cos().max(1e-3);
+        }
+        if restarted {
+            let s = common_squeeze(&mut squeeze[..self.m]);
+            let s_dot = common_squeeze(&mut squeeze_rate[..self.m]);
+            for c in 0..self.m {
+                let e = &mut self.elevation[c];
+                let (lo, hi, rate) = (e.params().eta_min, e.params().eta_max, e.params().rate_max);
+                let eta = (self.formation.elevation[c] + s).clamp(lo, hi);
+                let eta_dot = if s_dot.is_finite() {
+                    s_dot.clamp(-rate, rate)
+                } else {
+                    0.0
+                };
+                // At a limit it may only move away from it.
+                let eta_dot = if (eta <= lo && eta_dot < 0.0) || (eta >= hi && eta_dot > 0.0) {
+                    0.0
+                } else {
+                    eta_dot
+                };
+                e.reset(eta, eta_dot).map_err(StepError::Rejoin)?;
+            }
         }
         self.internal.reset(&n[..self.m])?;
         Ok(())
@@ -366,6 +384,22 @@ impl Generator {
     }
 }
 
+/// The squeeze every cable shares, from each cable's measured elevation offset (or rate) from
+/// its formation's: their median. The operator's squeeze moves all cables alike; the
+/// avoidance deflects the few that face an obstacle, and the median ignores them while they
+/// are fewer than half. Sorts `offsets`; 0 for none, NaN if one is NaN.
+pub fn common_squeeze(offsets: &mut [f64]) -> f64 {
+    if offsets.iter().any(|o| o.is_nan()) {
+        return f64::NAN;
+    }
+    offsets.sort_by(f64::total_cmp);
+    match offsets.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => offsets[n / 2],
+        n => 0.5 * (offsets[n / 2 - 1] + offsets[n / 2]),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -421,7 +455,7 @@ mod tests {
             x.uav_position[i] = [r.anchor[i][0], r.anchor[i][1] + 2.0, r.anchor[i][2]];
             x.uav_orientation[i] = [1.0, 0.0, 0.0, 0.0];
         }
-        g.rejoin(&x).unwrap();
+        g.rejoin(&x, true).unwrap();
         g.step(&cmd([0.0; 3]), &mut r).unwrap();
         assert!((r.position[1] - x.payload_position[1]).abs() < 1e-9);
         assert!((r.velocity[1] - 0.8).abs() < 1e-3, "{:?}", r.velocity);
@@ -436,6 +470,79 @@ mod tests {
         // Braking from 0.8 m/s at 0.5 m/s^2 takes at least 0.64 m.
         let travelled = r.position[1] - x.payload_position[1];
         assert!(travelled > 0.64 && travelled < 1.5, "{travelled} m");
+    }
+
+    /// The measured state of a formation at `p`, every cable at its formation elevation plus
+    /// `offset[i]` (rad).
+    fn formation_at(g: &Generator, p: Vector3<f64>, offset: &[f64]) -> SystemState {
+        let mut x = SystemState {
+            payload_position: p.into(),
+            payload_orientation: [1.0, 0.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        let f = &g.formation;
+        for i in 0..g.m {
+            let n = direction_from_angles(f.elevation[i] + offset[i], f.azimuth[i]);
+            let anchor = p + f.pb[i] + n * f.rho[i];
+            x.uav_position[i] = (anchor - g.anchor_offset).into();
+            x.uav_orientation[i] = [1.0, 0.0, 0.0, 0.0];
+        }
+        x
+    }
+
+    #[test]
+    fn a_restart_takes_the_shared_squeeze_and_not_the_avoidance_deflection() {
+        // Squeezed by 10 deg, and two cables facing a wall deflected 8 deg further: the
+        // restarted generator's desired elevations are the formation's plus 10 deg, so the
+        // avoidance (which put the 8 deg into N_ref) does not deflect them twice.
+        let cfg = Config::default();
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let sq = 10f64.to_radians();
+        let mut off = [sq; 8];
+        off[2] += 8f64.to_radians();
+        off[3] += 8f64.to_radians();
+        let x = formation_at(&g, Vector3::new(0.0, 0.0, 3.0), &off);
+        g.rejoin(&x, true).unwrap();
+        for i in 0..8 {
+            let want = g.formation.elevation[i] + sq;
+            let got = g.elevation[i].elevation();
+            assert!(
+                (got - want).abs() < 1e-9,
+                "cable {i}: {got} rad, want {want}"
+            );
+        }
+        // N_ref is where the cables are, deflection included.
+        let (eta2, _) = angles_from_direction(&g.internal.n_ref()[2]);
+        assert!((eta2 - (g.formation.elevation[2] + off[2])).abs() < 1e-9);
+        assert_eq!(common_squeeze(&mut [3.0, 1.0, 2.0, 100.0]), 2.5);
+        assert_eq!(common_squeeze(&mut []), 0.0);
+        assert!(common_squeeze(&mut [1.0, f64::NAN]).is_nan());
+    }
+
+    #[test]
+    fn a_rejoin_after_a_hold_keeps_the_operators_squeeze() {
+        // Our state is intact after a plant hold: the squeeze the operator shaped stays, the
+        // measured (deflected) elevations only re-seat N_ref.
+        let cfg = Config::default();
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let mut r = Reference::default();
+        let shrink = HapticCommand {
+            elevation_rate: 0.2,
+            ..cmd([0.0; 3])
+        };
+        for _ in 0..3000 {
+            g.step(&shrink, &mut r).unwrap();
+        }
+        let before: Vec<f64> = (0..8).map(|i| g.elevation[i].elevation()).collect();
+        assert!(
+            before[0] > g.formation.elevation[0] + 0.05,
+            "no squeeze: {before:?}"
+        );
+        let x = formation_at(&g, Vector3::from(r.position), &[0.3; 8]);
+        g.rejoin(&x, false).unwrap();
+        for (i, b) in before.iter().enumerate() {
+            assert_eq!(g.elevation[i].elevation(), *b, "cable {i}");
+        }
     }
 
     #[test]

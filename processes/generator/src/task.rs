@@ -82,7 +82,7 @@ impl GeneratorTask {
             && let Some(x) = state.get()
         {
             self.generator
-                .rejoin(&x.measured)
+                .rejoin(&x.measured, cause == Rejoin::Restart)
                 .map_err(|e| Fault::Recoverable(GeneratorError::Step(e)))?;
             self.rejoin = false;
             match cause {
