@@ -453,7 +453,7 @@ fn nan_and_garbage_samples_are_refused_counted_and_survived() {
                 process: process.into(),
                 kind,
                 at_s: 3.0,
-                for_s: 0.2,
+                for_s: (kind != acts_config::InjectKind::Crash).then_some(0.2),
             });
         });
         let r = session(&cfg, "lockstep", None, &out_dir(&name));

@@ -108,7 +108,7 @@ fn translation_meets_its_marks_with_the_generator_crashed_and_restarted_in_locks
             process: "generator".into(),
             kind: acts_config::InjectKind::Crash,
             at_s: 50.0,
-            for_s: 1.0,
+            for_s: None,
         });
     });
     let session = format!("crashgen{}", std::process::id());

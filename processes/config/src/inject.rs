@@ -44,14 +44,20 @@ pub struct Inject {
     pub kind: InjectKind,
     /// When it starts (s).
     pub at_s: f64,
-    /// How long it lasts (s).
-    pub for_s: f64,
+    /// How long it lasts (s); needed by `nan` and `garbage`, not by `crash`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub for_s: Option<f64>,
 }
 
 impl Inject {
-    /// Whether this injection corrupts the output of `process` at session time `t` (s).
+    /// Whether this injection acts on `process` at session time `t` (s); a crash from `at_s`
+    /// on (its process aborts at the first cycle there).
     pub fn active(&self, process: &str, t: f64) -> bool {
-        self.process == process && t >= self.at_s && t < self.at_s + self.for_s
+        let end = match self.kind {
+            InjectKind::Crash => f64::INFINITY,
+            _ => self.at_s + self.for_s.unwrap_or(0.0),
+        };
+        self.process == process && t >= self.at_s && t < end
     }
 }
 
@@ -79,7 +85,25 @@ pub fn validate(list: &[Inject]) -> Check {
                 format!("is after the longest session ({MAX_DURATION_S} s)"),
             ));
         }
-        positive_at_most(&format!("inject[{i}].for_s"), j.for_s, MAX_DURATION_S, " s")?;
+        let field = format!("inject[{i}].for_s");
+        match (j.kind, j.for_s) {
+            (InjectKind::Crash, None) => {}
+            (InjectKind::Crash, Some(d)) => {
+                return Err(invalid(
+                    field,
+                    d,
+                    "means nothing for kind \"crash\"; leave it out",
+                ));
+            }
+            (_, None) => {
+                return Err(invalid(
+                    field,
+                    "missing",
+                    "kinds nan and garbage need a duration",
+                ));
+            }
+            (_, Some(d)) => positive_at_most(&field, d, MAX_DURATION_S, " s")?,
+        }
     }
     Ok(())
 }

@@ -512,6 +512,22 @@ mod tests {
             )),
             "inject[0].for_s"
         );
+        assert_eq!(
+            field_of(&inj("process = \"plant\"\nkind = \"nan\"\nat_s = 1.0")),
+            "inject[0].for_s"
+        );
+        let crash = Config::parse(&inj(
+            "process = \"generator\"\nkind = \"crash\"\nat_s = 2.0",
+        ))
+        .unwrap();
+        assert!(crash.inject[0].active("generator", 50.0));
+        assert!(!crash.inject[0].active("generator", 1.9));
+        assert_eq!(
+            field_of(&inj(
+                "process = \"generator\"\nkind = \"crash\"\nat_s = 2.0\nfor_s = 1.0"
+            )),
+            "inject[0].for_s"
+        );
         let e = field_of(&inj(
             "process = \"plant\"\nkind = \"zeros\"\nat_s = 1.0\nfor_s = 1.0",
         ));
