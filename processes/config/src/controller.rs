@@ -12,6 +12,10 @@ use serde::{Deserialize, Serialize};
 pub struct Controller {
     /// Tension distribution target t_tilde = t_min + alpha (t_max - t_min) (Eq. 39).
     pub alpha: f64,
+    /// The tension distribution keeps every cable this far inside `[limits.tension_min,
+    /// limits.tension_max]` whenever the task allows, and uses the bounds only when it does
+    /// not (N; 0 turns it off; twice it must be below the tension range).
+    pub tension_margin: f64,
     /// Payload task-space gains K2 (stiffness) and K1 (damping), Eq. 35: [x y z roll pitch yaw].
     pub payload_kp: [f64; 6],
     pub payload_kd: [f64; 6],
@@ -31,6 +35,8 @@ impl Default for Controller {
     fn default() -> Self {
         Self {
             alpha: 0.5,
+            // A cable at 0.1 N goes slack at the first centimetre of lag; 0.5 N above it holds.
+            tension_margin: 0.5,
             // 4 rad/s in translation, 8 rad/s in rotation, critically damped (kd = 2 sqrt(kp)).
             // Stiff enough that the 5 N step of D1 moves the payload < 10 cm and < 5 deg.
             payload_kp: [16.0, 16.0, 16.0, 64.0, 64.0, 64.0],
@@ -47,10 +53,31 @@ impl Default for Controller {
 }
 
 impl Controller {
+    /// The margin against `[limits]`: twice it must fit in the tension range.
+    pub fn validate_margin(&self, limits: &crate::Limits) -> Check {
+        let range = limits.tension_max - limits.tension_min;
+        if 2.0 * self.tension_margin >= range {
+            return Err(invalid(
+                "controller.tension_margin",
+                self.tension_margin,
+                format!("twice it must be below the tension range ({range} N)"),
+            ));
+        }
+        Ok(())
+    }
+
     pub fn validate(&self) -> Check {
         finite("controller.alpha", self.alpha)?;
         if !(0.0..=1.0).contains(&self.alpha) {
             return Err(invalid("controller.alpha", self.alpha, "must be in [0, 1]"));
+        }
+        finite("controller.tension_margin", self.tension_margin)?;
+        if self.tension_margin < 0.0 {
+            return Err(invalid(
+                "controller.tension_margin",
+                self.tension_margin,
+                "must be >= 0",
+            ));
         }
         all_positive("controller.payload_kp", &self.payload_kp)?;
         all_positive("controller.payload_kd", &self.payload_kd)?;

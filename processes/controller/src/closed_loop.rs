@@ -90,7 +90,8 @@ impl ClosedLoop {
         let task =
             TaskSpaceController::new(payload, gains).map_err(param("controller.payload gains"))?;
         let mut tp = TensionParams::uniform(m, cfg.limits.tension_min, cfg.limits.tension_max)
-            .with_alpha(c.alpha);
+            .with_alpha(c.alpha)
+            .with_margin(c.tension_margin);
         tp.m = m;
         let tension = TensionDistributor::new(tp)?;
         let mut qp = QuadrotorParams {

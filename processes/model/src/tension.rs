@@ -52,6 +52,8 @@ pub struct TensionParams {
     pub t_max: [f64; MAX_CABLES],
     /// Eq. 39: 0 aims at `t_min`, 1 at `t_max`, 0.5 (paper) stays furthest from both.
     pub alpha: f64,
+    /// Kept from both bounds whenever the task allows (N, `0 <= 2 margin < t_max - t_min`).
+    pub margin: f64,
     /// `A` is rank deficient when a pivot of the QR of `A^T` is below `rank_tol` times the first.
     pub rank_tol: f64,
     /// Accepted bound violation in N.
@@ -69,6 +71,7 @@ impl TensionParams {
             t_min: [t_min; MAX_CABLES],
             t_max: [t_max; MAX_CABLES],
             alpha: 0.5,
+            margin: 0.0,
             rank_tol: 1e-9,
             feas_tol: 1e-9,
             max_iter: 200,
@@ -89,6 +92,12 @@ impl TensionParams {
     /// Same parameters with `alpha`.
     pub fn with_alpha(mut self, alpha: f64) -> Self {
         self.alpha = alpha;
+        self
+    }
+
+    /// Same parameters with `margin` (N).
+    pub fn with_margin(mut self, margin: f64) -> Self {
+        self.margin = margin;
         self
     }
 
@@ -120,6 +129,9 @@ impl TensionParams {
             }
             if !(hi.is_finite() && hi > lo) {
                 return bad("t_max", Some(i), hi, "finite and > t_min");
+            }
+            if !(self.margin >= 0.0 && 2.0 * self.margin < hi - lo) {
+                return bad("margin", None, self.margin, "0 <= 2 margin < t_max - t_min");
             }
         }
         if !(0.0..=1.0).contains(&self.alpha) {
@@ -635,14 +647,7 @@ impl TensionDistributor {
         a: &WrenchMatrix,
         w: &Vector6<f64>,
     ) -> Result<Tensions, TensionError> {
-        let TensionParams {
-            m,
-            n,
-            rank_tol,
-            feas_tol,
-            max_iter,
-            ..
-        } = self.params;
+        let TensionParams { m, n, rank_tol, .. } = self.params;
         self.last_iterations = 0;
         self.ws.tp_valid = false;
         let finite = (0..m).all(|i| (0..n).all(|k| a[(k, i)].is_finite()))
@@ -655,8 +660,28 @@ impl TensionDistributor {
         if rank < n {
             return Err(TensionError::RankDeficient { rank });
         }
+        let margin = self.params.margin;
+        if margin > 0.0
+            && let Ok(t) = self.solve_within(margin)
+        {
+            return Ok(t);
+        }
+        self.solve_within(0.0)
+    }
+
+    /// The projection (Eqs. 54-56) within the bounds narrowed by `margin` on both sides, on
+    /// the factorization of the current `A` and `w`.
+    fn solve_within(&mut self, margin: f64) -> Result<Tensions, TensionError> {
+        let TensionParams {
+            m,
+            n,
+            feas_tol,
+            max_iter,
+            ..
+        } = self.params;
         let d = m - n;
-        let (t_min, t_max) = (&self.params.t_min, &self.params.t_max);
+        let t_min: [f64; MAX_CABLES] = core::array::from_fn(|i| self.params.t_min[i] + margin);
+        let t_max: [f64; MAX_CABLES] = core::array::from_fn(|i| self.params.t_max[i] - margin);
         if d == 0 {
             // Unique solution t = A^-1 w.
             let tp = &self.ws.tp;
@@ -712,7 +737,7 @@ impl TensionDistributor {
                 ws.lambda[0].max(lo).min(hi)
             };
         } else {
-            self.last_iterations = ws.project(m, d, feas_tol, max_iter)?;
+            self.last_iterations += ws.project(m, d, feas_tol, max_iter)?;
         }
         // Eq. 50: t = t_p + Q lambda.
         let mut t = Tensions::zeros();
@@ -856,6 +881,43 @@ mod tests {
             assert!((t[i] - expected[i]).abs() < 1e-12, "t = {t:?}");
         }
         assert!(residual(&a, &t, &w, 3) < 1e-12);
+    }
+
+    #[test]
+    fn tension_margin_keeps_the_cable_off_its_bound_when_the_task_allows() {
+        // The case above with a 0.5 N margin: t_2 >= 0.6 moves along the null vector by 2.7:
+        // t = (8.6, 0.6, 1.4, 1.4), still A t = w.
+        let (c, s) = (40f64.to_radians().cos(), 40f64.to_radians().sin());
+        let a = four_cable_forces();
+        let w = Vector6::new(8.0 * c, 0.0, 12.0 * s, 0.0, 0.0, 0.0);
+        let params = TensionParams::paper(4).with_task_dim(3).with_margin(0.5);
+        let mut dist = TensionDistributor::new(params).unwrap();
+        let t = dist.solve_exact(&a, &w).unwrap();
+        let expected = [8.6, 0.6, 1.4, 1.4];
+        for i in 0..4 {
+            assert!((t[i] - expected[i]).abs() < 1e-12, "t = {t:?}");
+        }
+        assert!(residual(&a, &t, &w, 3) < 1e-12);
+        // Where the margin cannot be kept, the bounds apply: w = (8 c, 0, 9.2 s) gives
+        // t = (t_2 + 8, t_2, 0.6 - t_2, 0.6 - t_2), unbounded optimum t_2 = -1.7; t_2 >= 0.6
+        // and 0.6 - t_2 >= 0.6 cannot both hold, so t_2 in [0.1, 0.5]: t = (8.1, 0.1, 0.5, 0.5).
+        let w = Vector6::new(8.0 * c, 0.0, 9.2 * s, 0.0, 0.0, 0.0);
+        let t = dist.solve_exact(&a, &w).unwrap();
+        let expected = [8.1, 0.1, 0.5, 0.5];
+        for i in 0..4 {
+            assert!((t[i] - expected[i]).abs() < 1e-12, "t = {t:?}");
+        }
+        // Interior solutions are untouched by the margin.
+        let w = Vector6::new(0.0, 0.0, 16.0 * s, 0.0, 0.0, 0.0);
+        let with = dist.solve_exact(&a, &w).unwrap();
+        let mut plain = TensionDistributor::new(TensionParams::paper(4).with_task_dim(3)).unwrap();
+        assert_eq!(with, plain.solve_exact(&a, &w).unwrap());
+        let bad = TensionParams::paper(4)
+            .with_task_dim(3)
+            .with_margin(5.0)
+            .validate()
+            .unwrap_err();
+        assert_eq!(bad.field, "margin");
     }
 
     #[test]
