@@ -9,9 +9,13 @@
 //! last valid reference: translation along v0 and rotation about omega0 (world), each with
 //! the smooth stop of [`acts_model::braking`] (deceleration rising to `a_max`, `alpha_max` and
 //! back to zero, so neither the hold nor the return of references meets a step in
-//! acceleration); it stops after pi |v0| / (2 a_max) s. The formation's
-//! internal motions (elevation and azimuth rates) stop at once: they are slow and small, and
-//! extrapolating them would leave the cable-length sphere.
+//! acceleration); it stops after pi |v0| / (2 a_max) s. The formation's internal motions (each
+//! cable direction turning relative to the payload: the squeeze, the avoidance's deflection)
+//! brake the same way when the cable lengths are given ([`BrakingReference::with_cables`]),
+//! each direction turning on about its axis at t0 (a rotation, so the anchor stays on the
+//! cable-length sphere) at peak `limits.elevation_acceleration_max`. Stopping them at once
+//! steps the anchors' reference velocities: a fleet deflected by a wall at the passage entry
+//! jerks and rolls the payload.
 //!
 //! The hold is a closed-form function of the time since the last valid reference, so it does
 //! not depend on how often the controller runs while it holds.
@@ -34,6 +38,19 @@ pub struct BrakingReference {
     rotation0: Matrix3<f64>,
     a_max: f64,
     alpha_max: f64,
+    /// Cable lengths (m; 0: that cable moves rigidly) and the peak angular deceleration of the
+    /// cable directions (rad/s^2; 0: internal motions stop at once).
+    rho: [f64; MAX_UAVS],
+    cable_alpha_max: f64,
+}
+
+/// One cable's internal motion at t0: attachment arm and direction (world) and the axis and
+/// rate of the direction's turn relative to the payload.
+struct CableMotion {
+    b0: Vector3<f64>,
+    n0: Vector3<f64>,
+    axis: Vector3<f64>,
+    rate: f64,
 }
 
 impl BrakingReference {
@@ -45,7 +62,35 @@ impl BrakingReference {
             rotation0: rotation_from_rpy(&Vector3::from(r.rpy)),
             a_max,
             alpha_max,
+            rho: [0.0; MAX_UAVS],
+            cable_alpha_max: 0.0,
         }
+    }
+
+    /// Brakes the cables' internal motions too: cable `i` is `rho[i]` m long, the directions'
+    /// peak angular deceleration is `alpha` rad/s^2 (> 0).
+    pub fn with_cables(mut self, rho: [f64; MAX_UAVS], alpha: f64) -> Self {
+        self.rho = rho;
+        self.cable_alpha_max = alpha;
+        self
+    }
+
+    /// Cable `i`'s motion at t0, if it is braked (not moved rigidly).
+    fn cable_motion(&self, i: usize) -> Option<CableMotion> {
+        let (s, rho) = (&self.start, self.rho[i]);
+        if !(rho > 0.0 && self.cable_alpha_max > 0.0) {
+            return None;
+        }
+        let p0 = Vector3::from(s.position);
+        let (v0, w0) = (Vector3::from(s.velocity), Vector3::from(s.angular_velocity));
+        let n0 = Vector3::from(s.cable_direction[i]).try_normalize(1e-12)?;
+        let b0 = Vector3::from(s.anchor[i]) - p0 - n0 * rho;
+        // Direction rate from the anchor's velocity relative to the attachment point.
+        let n_dot = (Vector3::from(s.anchor_velocity[i]) - v0 - w0.cross(&b0)) / rho;
+        // Its turn rate, less the payload's own rotation (the part of w0 across n0).
+        let w_int = n0.cross(&n_dot) - (w0 - n0 * n0.dot(&w0));
+        let (axis, rate) = unit_and_norm(&w_int);
+        Some(CableMotion { b0, n0, axis, rate })
     }
 
     /// Where the stop ends: p0 + pi |v0|^2 / (4 a_max) along v0.
@@ -80,11 +125,31 @@ impl BrakingReference {
         r.angular_acceleration = dw.into();
         let m = (s.count as usize).min(MAX_UAVS);
         for i in 0..m {
-            let arm = q * (Vector3::from(s.anchor[i]) - p0);
+            let Some(c) = self.cable_motion(i) else {
+                let arm = q * (Vector3::from(s.anchor[i]) - p0);
+                r.anchor[i] = (p + arm).into();
+                r.anchor_velocity[i] = (v + w.cross(&arm)).into();
+                r.anchor_acceleration[i] = (a + dw.cross(&arm) + w.cross(&w.cross(&arm))).into();
+                r.cable_direction[i] = (q * Vector3::from(s.cable_direction[i])).into();
+                continue;
+            };
+            // n(t) = q R_int(t) n0, the turn's axis carried by the payload (ax = q axis).
+            let turn = brake_1d(c.rate, self.cable_alpha_max, t);
+            let (th, th_dot, th_ddot) = turn;
+            let rho = self.rho[i];
+            let ax = q * c.axis;
+            let n = q * (rotation_exp(&(c.axis * th)) * c.n0);
+            let arm = q * c.b0 + n * rho;
+            let n_dot = w.cross(&n) + ax.cross(&n) * th_dot;
+            let arm_dot = w.cross(&arm) + ax.cross(&n) * (rho * th_dot);
+            let arm_ddot = dw.cross(&arm)
+                + w.cross(&arm_dot)
+                + (ax.cross(&n) * th_ddot + (w.cross(&ax).cross(&n) + ax.cross(&n_dot)) * th_dot)
+                    * rho;
             r.anchor[i] = (p + arm).into();
-            r.anchor_velocity[i] = (v + w.cross(&arm)).into();
-            r.anchor_acceleration[i] = (a + dw.cross(&arm) + w.cross(&w.cross(&arm))).into();
-            r.cable_direction[i] = (q * Vector3::from(s.cable_direction[i])).into();
+            r.anchor_velocity[i] = (v + arm_dot).into();
+            r.anchor_acceleration[i] = (a + arm_ddot).into();
+            r.cable_direction[i] = n.into();
         }
         (p, r)
     }
@@ -198,6 +263,60 @@ mod tests {
         let end = b.reference_at(10.0);
         assert!((end.rpy[2] - (0.3 + std::f64::consts::PI / 30.0)).abs() < 1e-9);
         assert_eq!(end.angular_velocity, [0.0; 3]);
+    }
+
+    #[test]
+    fn a_turning_cable_brakes_its_turn_on_the_cable_length_sphere() {
+        // At rest, cable 0 (2.5 m) squeezing at 0.1 rad/s about -y (its elevation rising):
+        // the anchor keeps its velocity at t0, stays 2.5 m from the attachment, its velocity
+        // and acceleration are the derivatives of its path, and the turn stops pi 0.1^2 /
+        // (4 0.3) rad further on.
+        let mut r0 = cruising([0.0; 3], [0.0; 3]);
+        let rho = 2.5;
+        let (n0, b0) = (Vector3::new(0.6, 0.0, 0.8), Vector3::new(0.3, 0.0, 0.1));
+        let p0 = Vector3::from(r0.position);
+        r0.cable_direction[0] = n0.into();
+        r0.anchor[0] = (p0 + b0 + n0 * rho).into();
+        let axis = Vector3::new(0.0, -1.0, 0.0);
+        r0.anchor_velocity[0] = (axis.cross(&n0) * (0.1 * rho)).into();
+        let mut lengths = [0.0; MAX_UAVS];
+        lengths[0] = rho;
+        let b = BrakingReference::engage(&r0, 0.5, 0.3).with_cables(lengths, 0.3);
+        let at0 = b.reference_at(0.0);
+        for k in 0..3 {
+            assert!((at0.anchor_velocity[0][k] - r0.anchor_velocity[0][k]).abs() < 1e-12);
+            assert!((at0.anchor[0][k] - r0.anchor[0][k]).abs() < 1e-12);
+        }
+        let h = 1e-5;
+        for t in [0.1, 0.4, 0.9] {
+            let (lo, mid, hi) = (
+                b.reference_at(t - h),
+                b.reference_at(t),
+                b.reference_at(t + h),
+            );
+            let a = |r: &Reference| Vector3::from(r.anchor[0]);
+            let av = |r: &Reference| Vector3::from(r.anchor_velocity[0]);
+            assert!(((a(&mid) - p0 - b0).norm() - rho).abs() < 1e-12);
+            assert!(
+                ((a(&hi) - a(&lo)) / (2.0 * h) - av(&mid)).norm() < 1e-6,
+                "t {t}"
+            );
+            let acc = (av(&hi) - av(&lo)) / (2.0 * h);
+            assert!(
+                (acc - Vector3::from(mid.anchor_acceleration[0])).norm() < 1e-5,
+                "t {t}"
+            );
+        }
+        let end = b.reference_at(10.0);
+        assert_eq!(end.anchor_velocity[0], [0.0; 3]);
+        let turned = Vector3::from(end.cable_direction[0]).angle(&n0);
+        let want = std::f64::consts::PI * 0.01 / 1.2;
+        assert!(
+            (turned - want).abs() < 1e-9,
+            "turned {turned} rad, want {want}"
+        );
+        // Cable 1 is not given a length: it moves with the payload.
+        assert_eq!(end.anchor[1], r0.anchor[1]);
     }
 
     #[test]

@@ -44,6 +44,10 @@ pub struct ControllerTask {
     /// Acceleration bounds of the braking (the shaping's, `limits`).
     a_max: f64,
     alpha_max: f64,
+    /// Cable lengths (m) and the cable directions' deceleration bound (rad/s^2): the braking
+    /// of the internal motions.
+    rho: [f64; acts_shm_types::MAX_UAVS],
+    cable_alpha_max: f64,
     /// Plant step (s): converts ticks to time.
     dt: f64,
 }
@@ -86,6 +90,14 @@ impl Task for ControllerTask {
             held: None,
             a_max: cfg.limits.acceleration_max,
             alpha_max: cfg.limits.angular_acceleration_max,
+            rho: core::array::from_fn(|i| {
+                if i < cfg.uavs() {
+                    cfg.system.formation.cable_length_of(i)
+                } else {
+                    0.0
+                }
+            }),
+            cable_alpha_max: cfg.limits.elevation_acceleration_max,
             dt: cfg.plant.dt,
         })
     }
@@ -121,9 +133,11 @@ impl Task for ControllerTask {
         {
             let r_tick = reference.header.map_or(0, |h| h.tick);
             let (a_max, alpha_max) = (self.a_max, self.alpha_max);
-            let (brake, from_tick) = *self
-                .held
-                .get_or_insert_with(|| (BrakingReference::engage(r, a_max, alpha_max), r_tick));
+            let (rho, cable_alpha) = (self.rho, self.cable_alpha_max);
+            let (brake, from_tick) = *self.held.get_or_insert_with(|| {
+                let b = BrakingReference::engage(r, a_max, alpha_max).with_cables(rho, cable_alpha);
+                (b, r_tick)
+            });
             let x_tick = state.header.map_or(from_tick, |h| h.tick);
             let held = brake.reference_at(x_tick.saturating_sub(from_tick) as f64 * self.dt);
             return self.control(c, &held, x, out);
