@@ -44,6 +44,12 @@ pub struct Generator {
     pub k_eta: f64,
     pub k_alpha: f64,
     pub derivative_time_constant_s: f64,
+    /// A stale or invalid operator command is replaced by the last valid one for this long,
+    /// then by none (the shaping brakes the payload to rest): a haptic process restarted after
+    /// a stall is back within it, and the payload neither brakes nor lurches meanwhile (ms, at
+    /// most [`crate::MAX_HOLD_MS`]; 0: no input at once). A device that reports itself not
+    /// valid gives no input at once.
+    pub hold_ms: f64,
 }
 
 impl Default for Generator {
@@ -64,6 +70,7 @@ impl Default for Generator {
             k_eta: 2.0,
             k_alpha: 2.0,
             derivative_time_constant_s: 0.02,
+            hold_ms: 100.0,
         }
     }
 }
@@ -71,6 +78,14 @@ impl Default for Generator {
 impl Generator {
     /// `plant_dt` (s) bounds the shaping gain: the shaper steps once per plant state.
     pub fn validate(&self, plant_dt: f64) -> Check {
+        finite("generator.hold_ms", self.hold_ms)?;
+        if !(0.0..=crate::MAX_HOLD_MS).contains(&self.hold_ms) {
+            return Err(invalid(
+                "generator.hold_ms",
+                self.hold_ms,
+                format!("must be in [0, {}] ms", crate::MAX_HOLD_MS),
+            ));
+        }
         positive("generator.delta_min", self.delta_min)?;
         positive("generator.delta_max", self.delta_max)?;
         if self.delta_min >= self.delta_max {

@@ -1,8 +1,9 @@
 //! The generator process as a task: operator command and plant state in, reference out.
 //!
-//! Safe state: a stale or invalid operator command (or one the device flagged as not valid)
-//! counts as no input, so the generator keeps shaping toward a held payload; a failed step
-//! republishes the last good reference.
+//! Safe state: a stale or invalid operator command is replaced by the last valid one for
+//! `generator.hold_ms` (plant ticks), then counts as no input, so the generator keeps shaping
+//! toward a held payload; one the device flagged as not valid counts as no input at once. A
+//! failed step republishes the last good reference.
 //!
 //! Rejoin: whenever the controller has not been using our references, the reference restarts
 //! from the measured system, pose and velocity ([`Generator::rejoin`]), so that the references
@@ -38,6 +39,10 @@ pub struct GeneratorTask {
     last_wake_ns: Option<u64>,
     /// The last cycle rejoined because the plant held (logged once per episode).
     following_hold: bool,
+    /// The last valid operator command and the plant tick it was used at.
+    last_command: Option<(HapticCommand, u64)>,
+    /// Plant ticks a stale or invalid command is replaced by `last_command`.
+    hold_ticks: u64,
 }
 
 /// Why this cycle rejoins, if it does.
@@ -129,6 +134,8 @@ impl Task for GeneratorTask {
             },
             last_wake_ns: None,
             following_hold: false,
+            last_command: None,
+            hold_ticks: (cfg.generator.hold_ms * 1e-3 / cfg.plant.dt).round() as u64,
         })
     }
 
@@ -153,6 +160,7 @@ impl Task for GeneratorTask {
             Some(c) if c.device_ok != 0 => *c,
             _ => HapticCommand::default(),
         };
+        self.last_command = Some((cmd, out.tick));
         self.advance(c, &cmd, state, out)
     }
 
@@ -164,8 +172,14 @@ impl Task for GeneratorTask {
         cause: HoldCause,
     ) -> Result<(), Fault<Self::Error>> {
         match cause {
-            // No operator input: the payload is held where it is.
-            HoldCause::Inputs => self.advance(c, &HapticCommand::default(), state, out),
+            // The last command for a while, then no operator input: the payload is held.
+            HoldCause::Inputs => {
+                let cmd = match self.last_command {
+                    Some((cmd, tick)) if out.tick.saturating_sub(tick) <= self.hold_ticks => cmd,
+                    _ => HapticCommand::default(),
+                };
+                self.advance(c, &cmd, state, out)
+            }
             HoldCause::StepFailed => Ok(()),
         }
     }
