@@ -50,6 +50,10 @@ pub struct OperatorAction {
     pub hand_force: Vector3<f64>,
     /// Buttons held.
     pub buttons: u32,
+    /// Set once, at the first sight after [`VirtualOperator::resume`]: where the hand holds
+    /// the tip. A person keeps holding the device while its process restarts, so the tip is
+    /// where the push along the leg puts it, not back at the centre.
+    pub tip_held_at: Option<Vector3<f64>>,
 }
 
 /// Parameters of the operator model.
@@ -370,6 +374,7 @@ impl VirtualOperator {
         seen: Option<&SeenPayload>,
     ) -> OperatorAction {
         let dt = self.p.dt;
+        let mut resumed = false;
         if let Some(s) = seen.filter(|s| s.is_finite()) {
             self.last_seen = *s;
             if !self.seen_any {
@@ -379,6 +384,7 @@ impl VirtualOperator {
                 self.seen_any = true;
                 if let Some(start) = self.resume_from.take() {
                     self.waypoint = self.nearest_leg(&start, &c);
+                    resumed = true;
                 }
             }
         }
@@ -515,6 +521,11 @@ impl VirtualOperator {
             .mapping
             .position_for_rate(self.p.mode, &desired)
             .zip_map(&self.p.reach, |q, r| q.clamp(-r, r));
+        if resumed {
+            // Still holding the device: the set-point is where the push had it.
+            self.set = target;
+            self.set_dot = Vector3::zeros();
+        }
         let w = TAU * self.p.bandwidth_hz;
         let set_ddot = (target - self.set) * (w * w) - self.set_dot * (2.0 * w);
         self.set_dot += set_ddot * dt;
@@ -522,8 +533,14 @@ impl VirtualOperator {
         let hand_force = (self.set - hand_position) * self.p.hand_stiffness
             + (self.set_dot - hand_velocity) * self.p.hand_damping;
         OperatorAction {
-            hand_force,
+            // The tip is put at the set-point this step: no spring force to it yet.
+            hand_force: if resumed {
+                Vector3::zeros()
+            } else {
+                hand_force
+            },
             buttons,
+            tip_held_at: resumed.then_some(self.set),
         }
     }
 }
@@ -804,9 +821,23 @@ mod rotation_tests {
         op.step(&z, &z, &z, Some(&seen(Vector3::new(-9.0, 1.8, 3.0))));
         assert_eq!(op.waypoint(), 1);
         // Not resumed: the route starts again from its first waypoint.
-        let mut op = VirtualOperator::new(OperatorParams::translation(wps)).unwrap();
-        op.step(&z, &z, &z, Some(&seen(Vector3::new(-9.0, 1.8, 3.0))));
+        let mut op = VirtualOperator::new(OperatorParams::translation(wps.clone())).unwrap();
+        let a = op.step(&z, &z, &z, Some(&seen(Vector3::new(-9.0, 1.8, 3.0))));
         assert_eq!(op.waypoint(), 0);
+        assert_eq!(a.tip_held_at, None);
+        // Resumed mid-leg, the hand still holds the tip where its cruise push had it (the
+        // target for the cruise rate toward the waypoint), and only once.
+        let mut op = VirtualOperator::new(OperatorParams::translation(wps)).unwrap();
+        op.resume(start);
+        let at = Vector3::new(-3.0, 0.0, 4.0);
+        let a = op.step(&z, &z, &z, Some(&seen(at)));
+        let p = op.params();
+        let cruise = Vector3::new(-p.cruise_rate, 0.0, 0.0);
+        let want = p.mapping.position_for_rate(p.mode, &cruise);
+        let tip = a.tip_held_at.expect("the tip is held on resume");
+        assert!((tip - want).norm() < 1e-12, "tip {tip:?}, want {want:?}");
+        assert_eq!(a.hand_force, z);
+        assert_eq!(op.step(&tip, &z, &z, Some(&seen(at))).tip_held_at, None);
     }
 
     #[test]

@@ -196,6 +196,11 @@ impl SimDevice {
             Some(op) => {
                 let a = op.step(&self.q, &self.q_dot, &tau, self.seen.take().as_ref());
                 self.buttons = a.buttons;
+                if let Some(q) = a.tip_held_at {
+                    // A restart joined a session under way: the hand holds the tip there.
+                    self.q = q;
+                    self.q_dot = Vector3::zeros();
+                }
                 a.hand_force
             }
             None => self.fixed_hand_force,
