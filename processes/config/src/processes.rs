@@ -41,7 +41,18 @@ pub struct Timing {
     /// Realtime: restarts of this process in one session before its next death ends the
     /// session (a crash loop); at most [`MAX_RESTARTS`].
     pub max_restarts: u32,
+    /// Realtime, timed loops (haptic, plant): where in its period the loop's deadlines fall,
+    /// on the machine-wide CLOCK_MONOTONIC grid (us, below the period). Unset: 0 for the
+    /// haptic loop and [`PLANT_PHASE_US`] for the plant, so an operator command reaches the
+    /// plant state the next haptic cycle reads. See [`Processes::phase_us`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase_us: Option<f64>,
 }
+
+/// The plant's default phase after the haptic loop (us): room for the chain in between
+/// (generator and controller compute and three event wake-ups, about 100 us at p50 and under
+/// 250 us at p99 on the reference machine: docs/measurements.md#real-time).
+pub const PLANT_PHASE_US: f64 = 300.0;
 
 /// Longest stall watch (ms): the launcher's 60 s no-progress guard covers the rest.
 pub const MAX_STALL_MS: f64 = 60_000.0;
@@ -59,6 +70,7 @@ impl Default for Timing {
             // Twenty periods of the 1 kHz chain: twice the stale limit, so readers hold first.
             stall_ms: 20.0,
             max_restarts: 10,
+            phase_us: None,
         }
     }
 }
@@ -106,6 +118,15 @@ impl Timing {
                 format!("must be at most {MAX_RESTARTS}"),
             ));
         }
+        if let Some(ph) = self.phase_us
+            && !(ph >= 0.0 && ph < self.period_us)
+        {
+            return Err(invalid(
+                format!("processes.{name}.phase_us"),
+                ph,
+                format!("must be in [0, {}) us (the period)", self.period_us),
+            ));
+        }
         if self.deadline_us > self.period_us {
             return Err(invalid(
                 format!("processes.{name}.deadline_us"),
@@ -126,6 +147,16 @@ impl Processes {
             "controller" => Some(&self.controller),
             "plant" => Some(&self.plant),
             _ => None,
+        }
+    }
+
+    /// Where in its period timed loop `name` releases (us): its `phase_us`, else 0 for the
+    /// haptic loop and [`PLANT_PHASE_US`] for the plant.
+    pub fn phase_us(&self, name: &str) -> f64 {
+        match (name, self.timing(name).and_then(|t| t.phase_us)) {
+            (_, Some(ph)) => ph,
+            ("plant", None) => PLANT_PHASE_US,
+            _ => 0.0,
         }
     }
 
@@ -184,6 +215,19 @@ impl Processes {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_plant_releases_after_the_haptic_loop_unless_told_otherwise() {
+        let mut p = Processes::default();
+        assert_eq!(p.phase_us("haptic"), 0.0);
+        assert_eq!(p.phase_us("plant"), PLANT_PHASE_US);
+        p.plant.phase_us = Some(0.0);
+        assert_eq!(p.phase_us("plant"), 0.0);
+        assert!(p.validate(0.001).is_ok());
+        p.haptic.phase_us = Some(1000.0);
+        let e = p.validate(0.001).unwrap_err();
+        assert_eq!(e.field(), Some("processes.haptic.phase_us"));
+    }
 
     #[test]
     fn control_processes_restart_by_default_and_the_plant_cannot() {

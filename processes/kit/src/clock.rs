@@ -56,6 +56,19 @@ impl PeriodicTimer {
         }
     }
 
+    /// Deadlines on the machine-wide grid `k * period_ns + phase_ns` of CLOCK_MONOTONIC (the
+    /// first at least one period from now), so that loops in different processes with the same
+    /// period keep a fixed phase to each other without exchanging anything.
+    pub fn aligned(period_ns: u64, phase_ns: u64, spin_ns: u64) -> Self {
+        let period_ns = period_ns.max(1);
+        let phase_ns = phase_ns % period_ns;
+        Self {
+            period_ns,
+            spin_ns,
+            next_ns: next_on_grid(now_ns() + period_ns, period_ns, phase_ns),
+        }
+    }
+
     /// Waits for the next deadline and returns it (the cycle's release time). When the loop
     /// has fallen more than a period behind, deadlines are skipped rather than bunched up.
     pub fn wait(&mut self) -> u64 {
@@ -78,9 +91,28 @@ impl PeriodicTimer {
     }
 }
 
+/// The first instant `>= t` of the grid `k * period + phase` (`phase < period`).
+fn next_on_grid(t: u64, period: u64, phase: u64) -> u64 {
+    let k = t.saturating_sub(phase).div_ceil(period);
+    k * period + phase
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn aligned_timers_release_on_their_phase_of_the_common_grid() {
+        assert_eq!(next_on_grid(5_000_000, 1_000_000, 300_000), 5_300_000);
+        assert_eq!(next_on_grid(5_300_000, 1_000_000, 300_000), 5_300_000);
+        assert_eq!(next_on_grid(5_300_001, 1_000_000, 300_000), 6_300_000);
+        let mut haptic = PeriodicTimer::aligned(1_000_000, 0, 0);
+        let mut plant = PeriodicTimer::aligned(1_000_000, 300_000, 0);
+        for _ in 0..3 {
+            assert_eq!(haptic.wait() % 1_000_000, 0);
+            assert_eq!(plant.wait() % 1_000_000, 300_000);
+        }
+    }
 
     #[test]
     fn monotonic_and_sleeps_at_least_to_the_deadline() {

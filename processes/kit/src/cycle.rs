@@ -28,8 +28,11 @@ use acts_shm_types::{
 use std::time::Duration;
 
 pub enum Pacing<'a> {
+    /// Deadlines on the CLOCK_MONOTONIC grid `k * period_ns + phase_ns` (the same grid in
+    /// every process, so timed loops keep their phase to each other).
     Timer {
         period_ns: u64,
+        phase_ns: u64,
         spin_ns: u64,
     },
     /// `kick_first`: run the first cycle at once, without waiting (the plant publishes its
@@ -115,7 +118,11 @@ impl<'a> CycleLoop<'a> {
         stats_interval: Duration,
     ) -> Self {
         let timer = match &pacing {
-            Pacing::Timer { period_ns, spin_ns } => Some(PeriodicTimer::new(*period_ns, *spin_ns)),
+            Pacing::Timer {
+                period_ns,
+                phase_ns,
+                spin_ns,
+            } => Some(PeriodicTimer::aligned(*period_ns, *phase_ns, *spin_ns)),
             Pacing::OnInput { .. } => None,
         };
         Self {

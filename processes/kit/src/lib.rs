@@ -151,6 +151,7 @@ impl Process {
     pub fn timer_pacing<'a>(&self) -> Pacing<'a> {
         Pacing::Timer {
             period_ns: (self.timing().period_us * 1e3) as u64,
+            phase_ns: (self.config.processes.phase_us(&self.name) * 1e3) as u64,
             spin_ns: (self.config.realtime.spin_us * 1e3) as u64,
         }
     }

@@ -87,6 +87,7 @@ fn every_cycle_beats_without_allocating() {
         let mut lp = CycleLoop::new(
             Pacing::Timer {
                 period_ns: 1_000_000,
+                phase_ns: 0,
                 spin_ns: 0,
             },
             Vec::new(),
