@@ -117,6 +117,28 @@ pub struct Latest<'a, T> {
     pub status: Status,
 }
 
+impl<'a, T> Latest<'a, T> {
+    /// A fresh input outside a runner, for tests and tools that drive a task by hand.
+    pub fn fresh_from(sample: Ref<'a, T>, header: Header) -> Self {
+        Self {
+            sample: Some(sample),
+            header: Some(header),
+            age_ns: Some(0),
+            status: Status::Fresh,
+        }
+    }
+
+    /// An input that has not arrived, outside a runner.
+    pub fn missing() -> Self {
+        Self {
+            sample: None,
+            header: None,
+            age_ns: None,
+            status: Status::Missing,
+        }
+    }
+}
+
 impl<T> Latest<'_, T> {
     /// The last valid sample, whatever its status (a hold may still use an old one).
     pub fn get(&self) -> Option<&T> {
