@@ -108,16 +108,17 @@ pub static HAPTIC: ProcessSpec = ProcessSpec {
     chain_on: Some(0),
 };
 
-/// The shared-control generator (4.1.2, 4.2). Realtime: the plant state paces it and the
-/// latest command is used; lockstep: the command of tick k completes the inputs of tick k.
+/// The shared-control generator (4.1.2, 4.2). Both modes: the operator command paces it (the
+/// command of tick k completes the inputs of tick k), so a command reaches the plant within
+/// the period it was issued in. Realtime: while commands stop, the plant state paces it.
 pub static GENERATOR: ProcessSpec = ProcessSpec {
     name: "generator",
     inputs: &[&HAPTIC_COMMAND, &PLANT_STATE],
     output: Some(&REFERENCE),
-    realtime: Pacing::OnInput(1),
+    realtime: Pacing::OnInput(0),
     lockstep: Pacing::OnInput(0),
     kick_first: false,
-    fallback: None,
+    fallback: Some(1),
     origin: Origin::From(0),
     chain_on: None,
 };

@@ -310,7 +310,8 @@ mod tests {
             assert!(e.to_string().contains(field), "{e}");
         }
         // Against the configured period, not a fixed 1 ms.
-        let slow = "[processes.haptic]\nperiod_us = 2000.0\ndeadline_us = 2000.0\n";
+        let slow = "[plant]\ndt = 0.002\n[processes.plant]\nperiod_us = 2000.0\ndeadline_us = 2000.0\n\
+                    [processes.haptic]\nperiod_us = 2000.0\ndeadline_us = 2000.0\n";
         Config::parse(&format!(
             "{slow}[haptic]\nread_budget_ms = 1.5\nwatchdog_ms = 2.5\n"
         ))
@@ -318,6 +319,10 @@ mod tests {
         let e = Config::parse(&format!("{slow}[haptic]\nwatchdog_ms = 1.5\n")).unwrap_err();
         assert_eq!(e.field(), Some("haptic.watchdog_ms"));
         assert!(e.to_string().contains("2 ms"), "{e}");
+        // Each command paces one generator step over one plant step: the periods match.
+        let e = Config::parse("[processes.haptic]\nperiod_us = 2000.0\ndeadline_us = 2000.0\n")
+            .unwrap_err();
+        assert_eq!(e.field(), Some("processes.haptic.period_us"));
     }
 
     #[test]

@@ -198,6 +198,16 @@ impl Processes {
             ));
         }
         let period = self.plant.period_us;
+        if (self.haptic.period_us - period).abs() > 1e-6 {
+            return Err(invalid(
+                "processes.haptic.period_us",
+                self.haptic.period_us,
+                format!(
+                    "must equal the plant's period ({period} us): each operator command paces one \
+                     generator step, shaped over one plant step"
+                ),
+            ));
+        }
         if (period - plant_dt * 1e6).abs() > 1e-6 {
             return Err(invalid(
                 "processes.plant.period_us",
