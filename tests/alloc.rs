@@ -10,63 +10,15 @@ use acts_config::Config;
 use acts_controller::task::ControllerTask;
 use acts_generator::task::GeneratorTask;
 use acts_haptic::task::HapticTask;
+use acts_kit::alloc_count::{CountingAllocator, allocations_during};
 use acts_kit::task::{Context, HoldCause, Latest, Out, Task};
 use acts_kit::{Cycle, Mode};
 use acts_plant::task::PlantTask;
 use acts_shm_types::{Actuation, HapticCommand, Header, PlantState, Reference};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::{Cell, RefCell};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the test thread counts: the harness may allocate concurrently.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards every call to the system allocator unchanged; it only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: the caller's layout, passed on.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: as above.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: a pointer this allocator returned, with its layout.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: as above.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use std::cell::RefCell;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations made by `f` on this thread.
-fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
-    let r = f();
-    COUNTING.with(|c| c.set(false));
-    (r, ALLOCATIONS.load(Ordering::Relaxed) - before)
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// One task with its output, as a runner holds them.
 struct Driven<T: Task> {
@@ -146,14 +98,14 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
     for tick in 0..START_UP + CYCLES {
         let counting = tick >= START_UP;
         let c = cycle(tick);
-        let (r, n) = counted(|| {
+        let (r, n) = allocations_during(|| {
             let inputs = (Latest::fresh_from(state.borrow(), header(tick)),);
             haptic.out.tick = tick;
             haptic.task.step(&c, &inputs, &mut haptic.out)
         });
         r.unwrap_or_else(|e| panic!("haptic at tick {tick}: {e:?}"));
         *command.borrow_mut() = haptic.out.sample;
-        let (r, m) = counted(|| {
+        let (r, m) = allocations_during(|| {
             let inputs = (
                 Latest::fresh_from(command.borrow(), header(tick)),
                 Latest::fresh_from(state.borrow(), header(tick)),
@@ -163,7 +115,7 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
         });
         r.unwrap_or_else(|e| panic!("generator at tick {tick}: {e:?}"));
         *reference.borrow_mut() = generator.out.sample;
-        let (r, k) = counted(|| {
+        let (r, k) = allocations_during(|| {
             let inputs = (
                 Latest::fresh_from(reference.borrow(), header(tick)),
                 Latest::fresh_from(state.borrow(), header(tick)),
@@ -173,7 +125,7 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
         });
         r.unwrap_or_else(|e| panic!("controller at tick {tick}: {e:?}"));
         *actuation.borrow_mut() = controller.out.sample;
-        let (r, p) = counted(|| {
+        let (r, p) = allocations_during(|| {
             let inputs = (Latest::fresh_from(actuation.borrow(), header(tick)),);
             plant.task.step(&cycle(tick + 1), &inputs, &mut plant.out)
         });

@@ -42,10 +42,13 @@ pub struct BrakingReference {
     /// cable directions (rad/s^2; 0: internal motions stop at once).
     rho: [f64; MAX_UAVS],
     cable_alpha_max: f64,
+    /// Each braked cable's motion at t0 (None: it moves rigidly), taken once at engage.
+    cables: [Option<CableMotion>; MAX_UAVS],
 }
 
 /// One cable's internal motion at t0: attachment arm and direction (world) and the axis and
 /// rate of the direction's turn relative to the payload.
+#[derive(Debug, Clone, Copy)]
 struct CableMotion {
     b0: Vector3<f64>,
     n0: Vector3<f64>,
@@ -64,6 +67,7 @@ impl BrakingReference {
             alpha_max,
             rho: [0.0; MAX_UAVS],
             cable_alpha_max: 0.0,
+            cables: [None; MAX_UAVS],
         }
     }
 
@@ -72,6 +76,8 @@ impl BrakingReference {
     pub fn with_cables(mut self, rho: [f64; MAX_UAVS], alpha: f64) -> Self {
         self.rho = rho;
         self.cable_alpha_max = alpha;
+        let m = (self.start.count as usize).min(MAX_UAVS);
+        self.cables = core::array::from_fn(|i| if i < m { self.cable_motion(i) } else { None });
         self
     }
 
@@ -125,7 +131,7 @@ impl BrakingReference {
         r.angular_acceleration = dw.into();
         let m = (s.count as usize).min(MAX_UAVS);
         for i in 0..m {
-            let Some(c) = self.cable_motion(i) else {
+            let Some(c) = self.cables[i] else {
                 let arm = q * (Vector3::from(s.anchor[i]) - p0);
                 r.anchor[i] = (p + arm).into();
                 r.anchor_velocity[i] = (v + w.cross(&arm)).into();

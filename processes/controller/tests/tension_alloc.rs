@@ -3,64 +3,20 @@
 
 mod tension_support;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use acts_controller::tension::{TensionDistributor, TensionParams, WrenchMatrix};
+use acts_kit::alloc_count::{CountingAllocator, allocations_during};
 use nalgebra::Vector6;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the test thread counts: the harness may allocate concurrently.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn tension_solve_does_not_allocate() {
     // The counter works: a Vec allocates.
     assert_eq!(
-        allocations_during(|| drop(std::hint::black_box(vec![1u8; 8]))),
+        allocations_during(|| drop(std::hint::black_box(vec![1u8; 8]))).1,
         1
     );
 
@@ -76,7 +32,7 @@ fn tension_solve_does_not_allocate() {
         let params = TensionParams::paper(m).with_task_dim(n);
         let mut dist = TensionDistributor::new(params).unwrap();
         let mut feasible = 0;
-        let allocations = allocations_during(|| {
+        let (_, allocations) = allocations_during(|| {
             for (a, w) in &problems {
                 feasible += usize::from(dist.solve(a, w).feasible);
             }

@@ -13,6 +13,7 @@
 //! its ports from the topology (`acts_shm_types::topology`), passes the ready barrier and runs
 //! `wait -> step or hold -> publish -> finish` cycles. Statistics, logging and I/O stay here.
 
+pub mod alloc_count;
 pub mod cli;
 pub mod clock;
 pub mod cycle;

@@ -2,60 +2,16 @@
 //! cycle, without a heap allocation (a counting global allocator, in its own test binary); the
 //! last cycle's beat says so, and a reader (the launcher's side) sees the newest one.
 
+use acts_kit::alloc_count::{CountingAllocator, allocations_during};
 use acts_kit::cycle::{Cycle, CycleLoop, Outcome, Pacing};
 use acts_kit::stats::CycleRecorder;
 use acts_kit::{Mode, Session};
 use acts_shm_types::topology::STATS_PREFIX;
 use acts_shm_types::{CycleStats, HEARTBEAT_LAST};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the test thread counts: the harness may allocate concurrently.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.with(Cell::get) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards every call to the system allocator; counting touches only an atomic.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn cycle(index: u64) -> Cycle {
     let now = acts_kit::clock::now_ns();
@@ -71,7 +27,7 @@ fn cycle(index: u64) -> Cycle {
 fn every_cycle_beats_without_allocating() {
     // The counter works: a Vec allocates.
     assert_eq!(
-        allocations_during(|| drop(std::hint::black_box(vec![1u8; 8]))),
+        allocations_during(|| drop(std::hint::black_box(vec![1u8; 8]))).1,
         1
     );
     let id = format!("kit-heartbeat-{}", std::process::id());
@@ -110,7 +66,7 @@ fn every_cycle_beats_without_allocating() {
         assert_eq!(first.flags & HEARTBEAT_LAST, 0);
 
         let mut n = 100;
-        let allocations = allocations_during(|| {
+        let (_, allocations) = allocations_during(|| {
             for _ in 0..5000 {
                 let c = cycle(n);
                 lp.finish(&c, Outcome::new(false, false));

@@ -660,6 +660,10 @@ impl TensionDistributor {
         if rank < n {
             return Err(TensionError::RankDeficient { rank });
         }
+        if m > n {
+            // The null space depends on A alone: once for both bound sets below.
+            self.ws.null_space(m, n);
+        }
         let margin = self.params.margin;
         if margin > 0.0
             && let Ok(t) = self.solve_within(margin)
@@ -670,7 +674,7 @@ impl TensionDistributor {
     }
 
     /// The projection (Eqs. 54-56) within the bounds narrowed by `margin` on both sides, on
-    /// the factorization of the current `A` and `w`.
+    /// the factorization and null space of the current `A` and `w`.
     fn solve_within(&mut self, margin: f64) -> Result<Tensions, TensionError> {
         let TensionParams {
             m,
@@ -691,7 +695,6 @@ impl TensionDistributor {
             }
             return Ok(Tensions::from_fn(|i, _| if i < m { tp[i] } else { 0.0 }));
         }
-        self.ws.null_space(m, n);
         let ws = &mut self.ws;
         // lambda0 = Q^T t~ and the normalised rows of Eqs. 52-53 (Eqs. 55-56).
         for k in 0..d {
