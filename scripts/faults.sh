@@ -68,6 +68,7 @@ for victim in haptic generator controller plant; do
     if [[ -n $only && " $only " != *" $name "* ]]; then continue; fi
     mkdir -p "$dir"
     echo "$case" > "$dir/case.txt"
+    echo "$at" > "$dir/at.txt"
     echo "[$case at $at s] $dir"
     run_config="$config"
     if [[ $fault == nan || $fault == garbage ]]; then

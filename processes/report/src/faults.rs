@@ -24,7 +24,15 @@ pub struct Row {
     pub exit_ok: bool,
     pub report: Option<Value>,
     pub realtime: bool,
+    /// When the fault struck (s of session time, `dir/at.txt`), if known: the episode judged
+    /// is the victim's that began within [`STRIKE_WINDOW_S`] of it, not one a machine-wide
+    /// stall caused elsewhere in the session.
+    pub at_s: Option<f64>,
 }
+
+/// How far from the strike time (s) the fault's episode may begin: the script's clock and
+/// the session's differ by the launch and the detection.
+pub const STRIKE_WINDOW_S: f64 = 1.0;
 
 fn f(v: &Value) -> Option<f64> {
     v.as_f64()
@@ -41,6 +49,7 @@ impl Row {
             exit_ok: read("exit").trim() == "0",
             report,
             realtime,
+            at_s: read("at.txt").trim().parse().ok(),
         }
     }
 
@@ -56,18 +65,23 @@ impl Row {
 
     /// The longest degraded episode the fault caused (the injected one; scheduling can add
     /// short ones), if the report lists any: a silence of the victim's output, or for an
-    /// injection a reader's hold.
+    /// injection a reader's hold; near the strike time where it is known.
     fn silence(&self) -> Option<&Value> {
         let injected = self.injected();
+        let near = |e: &Value| match (self.at_s, f(&e["from_s"])) {
+            (Some(at), Some(from)) => (from - at).abs() <= STRIKE_WINDOW_S,
+            _ => true,
+        };
         self.report.as_ref()?["faults"]["episodes"]
             .as_array()?
             .iter()
             .filter(|e| {
-                if injected {
+                let ours = if injected {
                     e["kind"] == "held" && e["process"] != self.victim()
                 } else {
                     e["kind"] == "silent" && e["process"] == self.victim()
-                }
+                };
+                ours && near(e)
             })
             .max_by(|a, b| {
                 let d = |e: &Value| f(&e["duration_ms"]).unwrap_or(0.0);
@@ -202,6 +216,7 @@ mod tests {
             case: "controller stop 0.5".into(),
             exit_ok: true,
             realtime: true,
+            at_s: None,
             report: Some(json!({
                 "mode": "realtime",
                 "ended": ended,
@@ -269,6 +284,21 @@ mod tests {
         assert_eq!(r.missed(), ["payload moved 1.0 m while degraded"]);
         r.report.as_mut().unwrap()["faults"]["episodes"][0]["max_payload_deviation_m"] =
             0.002.into();
+        assert!(r.missed().is_empty(), "{:?}", r.missed());
+    }
+
+    #[test]
+    fn the_episode_judged_is_the_one_at_the_strike() {
+        // The fault at 61.7 s was detected in 10 ms; a machine-wide stall at 50.5 s silenced
+        // the victim longer and was noticed late. Only the strike's episode is the fault's.
+        let mut r = row("completed", 0.001, 10.4, (1.2, 3.8));
+        let stall = json!({"kind": "silent", "process": "controller", "duration_ms": 900.0,
+            "detection_latency_ms": 32.7, "max_payload_deviation_m": 0.0, "from_s": 50.5});
+        let eps = &mut r.report.as_mut().unwrap()["faults"]["episodes"];
+        eps[1]["from_s"] = 61.5.into();
+        eps.as_array_mut().unwrap().push(stall);
+        assert_eq!(r.missed(), ["detected after 32.7 ms"]);
+        r.at_s = Some(61.7);
         assert!(r.missed().is_empty(), "{:?}", r.missed());
     }
 }
