@@ -109,6 +109,7 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
             let inputs = (
                 Latest::fresh_from(command.borrow(), header(tick)),
                 Latest::fresh_from(state.borrow(), header(tick)),
+                Latest::fresh_from(actuation.borrow(), header(tick.saturating_sub(1))),
             );
             generator.out.tick = tick;
             generator.task.step(&c, &inputs, &mut generator.out)

@@ -95,6 +95,13 @@ impl Inject for crate::Actuation {
             Injection::Garbage => {
                 self.count = word(seed);
                 self.tension_feasible = word(seed);
+                self.holding = word(seed);
+                bits(&mut self.tracked.position, seed);
+                bits(&mut self.tracked.rpy, seed);
+                bits(&mut self.tracked.velocity, seed);
+                bits(&mut self.tracked.angular_velocity, seed);
+                bits(&mut self.tracked.acceleration, seed);
+                bits(&mut self.tracked.angular_acceleration, seed);
                 bits(&mut self.thrust, seed);
                 bits_each(&mut self.torque, seed);
                 bits(&mut self.tension_ref, seed);

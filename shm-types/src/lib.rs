@@ -28,10 +28,10 @@ mod validate;
 pub use inject::{Inject, Injection};
 pub use validate::{Invalid, MAX_MAGNITUDE, Reason, Validate};
 
-/// Version of the sample layouts; part of every type name (`acts::PlantState@v2`). Bump it,
+/// Version of the sample layouts; part of every type name (`acts::PlantState@v3`). Bump it,
 /// every `#[type_name]` and the pinned fingerprint (the `layout` test says so) whenever a
 /// sample's layout changes.
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 
 /// The iceoryx2 type name of `T` (for acts samples `acts::<Type>@v<LAYOUT_VERSION>`): what a
 /// service records and compares when a port opens it.
@@ -51,7 +51,7 @@ pub const MAX_INPUTS: usize = 4;
 /// Stamp of one input sample a sample was computed from.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::InputStamp@v2")]
+#[type_name("acts::InputStamp@v3")]
 pub struct InputStamp {
     pub seq: u64,
     pub tick: u64,
@@ -62,7 +62,7 @@ pub struct InputStamp {
 /// Header of every sample (iceoryx2 user header).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Header@v2")]
+#[type_name("acts::Header@v3")]
 pub struct Header {
     /// Per-publisher sequence number, starting at 0.
     pub seq: u64,
@@ -100,7 +100,7 @@ impl Header {
 /// Operator command from the haptic process (section 4.1.1).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::HapticCommand@v2")]
+#[type_name("acts::HapticCommand@v3")]
 pub struct HapticCommand {
     /// Commanded payload velocity p_dot_hmn (m/s, world).
     pub velocity: [f64; 3],
@@ -124,7 +124,7 @@ pub struct HapticCommand {
 /// Reference trajectory from the generator (section 4.2).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Reference@v2")]
+#[type_name("acts::Reference@v3")]
 pub struct Reference {
     pub count: u32,
     pub _pad: u32,
@@ -148,7 +148,7 @@ pub struct Reference {
 /// Signals of the generator for the paper's plots (Figs. 11, 15).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::GeneratorDiagnostics@v2")]
+#[type_name("acts::GeneratorDiagnostics@v3")]
 pub struct GeneratorDiagnostics {
     pub human_velocity: [f64; 3],
     pub obstacle_velocity: [f64; 3],
@@ -165,14 +165,34 @@ pub struct GeneratorDiagnostics {
     pub azimuth_ref: [f64; MAX_UAVS],
 }
 
+/// The payload part of a reference (world frame; rpy in rad, rates in rad/s): what the
+/// controller tracked in a cycle.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("acts::PayloadReference@v3")]
+pub struct PayloadReference {
+    pub position: [f64; 3],
+    pub rpy: [f64; 3],
+    pub velocity: [f64; 3],
+    pub angular_velocity: [f64; 3],
+    pub acceleration: [f64; 3],
+    pub angular_acceleration: [f64; 3],
+}
+
 /// UAV inputs from the controller (section 4.3).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Actuation@v2")]
+#[type_name("acts::Actuation@v3")]
 pub struct Actuation {
     pub count: u32,
     /// 1 when the tension distribution found a feasible solution this cycle.
     pub tension_feasible: u32,
+    /// 1 while the controller tracks its own braking hold (references stale or invalid).
+    pub holding: u32,
+    pub _pad: u32,
+    /// The payload reference tracked this cycle: the generator's, or the braking hold. A
+    /// generator that restarts or resumes continues from it, so the reference does not jump.
+    pub tracked: PayloadReference,
     /// Collective thrust along body z (N).
     pub thrust: [f64; MAX_UAVS],
     /// Body torque (N m).
@@ -188,7 +208,7 @@ pub struct Actuation {
 /// State of the whole system: payload, UAVs, cables.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::SystemState@v2")]
+#[type_name("acts::SystemState@v3")]
 pub struct SystemState {
     pub payload_position: [f64; 3],
     pub payload_orientation: [f64; 4],
@@ -204,7 +224,7 @@ pub struct SystemState {
 /// What the plant publishes every tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::PlantState@v2")]
+#[type_name("acts::PlantState@v3")]
 pub struct PlantState {
     pub count: u32,
     /// 1 while any body touches an obstacle (ground truth).
@@ -230,7 +250,7 @@ pub struct PlantState {
 /// Percentiles of one per-cycle quantity, in microseconds.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Percentiles@v2")]
+#[type_name("acts::Percentiles@v3")]
 pub struct Percentiles {
     pub p50: f64,
     pub p99: f64,
@@ -242,7 +262,7 @@ pub struct Percentiles {
 /// Cycle statistics of one process, published periodically and once more at exit (`final_`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::CycleStats@v2")]
+#[type_name("acts::CycleStats@v3")]
 pub struct CycleStats {
     /// Process name, NUL padded ASCII.
     pub process: [u8; 16],
@@ -270,7 +290,7 @@ pub struct CycleStats {
 /// launcher polls it and restarts a process whose cycles stopped (`processes.<name>.stall_ms`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Heartbeat@v2")]
+#[type_name("acts::Heartbeat@v3")]
 pub struct Heartbeat {
     /// The publishing process (a restarted process has a new one).
     pub pid: u32,
@@ -432,9 +452,20 @@ mod layout {
                 azimuth_des: [f64; MAX_UAVS],
                 azimuth_ref: [f64; MAX_UAVS],
             }),
+            describe!(PayloadReference {
+                position: [f64; 3],
+                rpy: [f64; 3],
+                velocity: [f64; 3],
+                angular_velocity: [f64; 3],
+                acceleration: [f64; 3],
+                angular_acceleration: [f64; 3],
+            }),
             describe!(Actuation {
                 count: u32,
                 tension_feasible: u32,
+                holding: u32,
+                _pad: u32,
+                tracked: PayloadReference,
                 thrust: [f64; MAX_UAVS],
                 torque: [[f64; 3]; MAX_UAVS],
                 tension_ref: [f64; MAX_UAVS],
@@ -497,7 +528,7 @@ mod layout {
     }
 
     /// The fingerprint of [`LAYOUT_VERSION`]'s layouts.
-    const PINNED_FINGERPRINT: u64 = 0x90f1_f760_777b_99db;
+    const PINNED_FINGERPRINT: u64 = 0x559d_fcc4_a839_dbd5;
 
     /// FNV-1a, 64 bit: stable across toolchains and platforms (unlike `DefaultHasher`).
     fn fnv1a(text: &str) -> u64 {

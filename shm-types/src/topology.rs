@@ -62,6 +62,9 @@ pub struct ProcessSpec {
     pub name: &'static str,
     /// Its inputs, in the order its task's `Inputs` tuple lists them.
     pub inputs: &'static [&'static ServiceSpec],
+    /// The first `required` inputs must be fresh for a step (else the task holds) and make
+    /// its input age; the later ones are read only when the task wants them.
+    pub required: usize,
     /// The one service it publishes (none for the monitor).
     pub output: Option<&'static ServiceSpec>,
     pub realtime: Pacing,
@@ -84,8 +87,11 @@ pub static HAPTIC_COMMAND: ServiceSpec =
     ServiceSpec::of::<HapticCommand>("acts/haptic_command", "haptic", &["generator", MONITOR]);
 pub static REFERENCE: ServiceSpec =
     ServiceSpec::of::<Reference>("acts/reference", "generator", &["controller", MONITOR]);
-pub static ACTUATION: ServiceSpec =
-    ServiceSpec::of::<Actuation>("acts/actuation", "controller", &["plant", MONITOR]);
+pub static ACTUATION: ServiceSpec = ServiceSpec::of::<Actuation>(
+    "acts/actuation",
+    "controller",
+    &["plant", "generator", MONITOR],
+);
 pub static PLANT_STATE: ServiceSpec = ServiceSpec::of::<PlantState>(
     "acts/plant_state",
     "plant",
@@ -99,6 +105,7 @@ pub static SERVICES: [&ServiceSpec; 4] = [&HAPTIC_COMMAND, &REFERENCE, &ACTUATIO
 pub static HAPTIC: ProcessSpec = ProcessSpec {
     name: "haptic",
     inputs: &[&PLANT_STATE],
+    required: 1,
     output: Some(&HAPTIC_COMMAND),
     realtime: Pacing::Timer,
     lockstep: Pacing::OnInput(0),
@@ -110,10 +117,12 @@ pub static HAPTIC: ProcessSpec = ProcessSpec {
 
 /// The shared-control generator (4.1.2, 4.2). Both modes: the operator command paces it (the
 /// command of tick k completes the inputs of tick k), so a command reaches the plant within
-/// the period it was issued in. Realtime: while commands stop, the plant state paces it.
+/// the period it was issued in. Realtime: while commands stop, the plant state paces it. The
+/// actuation is read only to rejoin at the reference the controller tracked.
 pub static GENERATOR: ProcessSpec = ProcessSpec {
     name: "generator",
-    inputs: &[&HAPTIC_COMMAND, &PLANT_STATE],
+    inputs: &[&HAPTIC_COMMAND, &PLANT_STATE, &ACTUATION],
+    required: 2,
     output: Some(&REFERENCE),
     realtime: Pacing::OnInput(0),
     lockstep: Pacing::OnInput(0),
@@ -128,6 +137,7 @@ pub static GENERATOR: ProcessSpec = ProcessSpec {
 pub static CONTROLLER: ProcessSpec = ProcessSpec {
     name: "controller",
     inputs: &[&REFERENCE, &PLANT_STATE],
+    required: 2,
     output: Some(&ACTUATION),
     realtime: Pacing::OnInput(0),
     lockstep: Pacing::OnInput(0),
@@ -141,6 +151,7 @@ pub static CONTROLLER: ProcessSpec = ProcessSpec {
 pub static PLANT: ProcessSpec = ProcessSpec {
     name: "plant",
     inputs: &[&ACTUATION],
+    required: 1,
     output: Some(&PLANT_STATE),
     realtime: Pacing::Timer,
     lockstep: Pacing::OnInput(0),
@@ -215,6 +226,18 @@ mod tests {
             }
             assert!(p.chain_on.is_none_or(|i| i < p.inputs.len()));
             assert!(p.fallback.is_none_or(|i| i < p.inputs.len()));
+            // What paces a process is something it needs.
+            assert!(
+                p.required >= 1 && p.required <= p.inputs.len(),
+                "{}",
+                p.name
+            );
+            for pacing in [p.realtime, p.lockstep] {
+                if let Pacing::OnInput(i) = pacing {
+                    assert!(i < p.required, "{}", p.name);
+                }
+            }
+            assert!(p.fallback.is_none_or(|i| i < p.required), "{}", p.name);
         }
     }
 }

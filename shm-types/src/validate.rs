@@ -151,7 +151,15 @@ impl Validate for Actuation {
             }
         }
         flag("tension_feasible", self.tension_feasible)?;
-        finite_each("torque", &self.torque[..m])
+        flag("holding", self.holding)?;
+        finite_each("torque", &self.torque[..m])?;
+        let t = &self.tracked;
+        finite("tracked.position", &t.position)?;
+        finite("tracked.rpy", &t.rpy)?;
+        finite("tracked.velocity", &t.velocity)?;
+        finite("tracked.angular_velocity", &t.angular_velocity)?;
+        finite("tracked.acceleration", &t.acceleration)?;
+        finite("tracked.angular_acceleration", &t.angular_acceleration)
     }
 }
 

@@ -4,9 +4,9 @@
 //! - references stale or invalid, plant state fresh: the controller keeps controlling, closed
 //!   loop, toward the last valid reference brought to rest within the shaping's acceleration
 //!   bounds ([`BrakingReference`]), timed by the plant ticks since that reference. In realtime
-//!   the plant state paces it while references are silent (the topology's fallback). When
-//!   references return they are used as they come: the generator rejoins from the measured
-//!   system after a gap, so there is no jump.
+//!   the plant state paces it while references are silent (the topology's fallback). Every
+//!   actuation carries the payload reference it tracked (`tracked`, `holding`): a generator
+//!   that resumes or restarts continues from it, so references return without a jump.
 //! - plant state stale (realtime), missing or invalid, or a step failed: the last good
 //!   actuation is held for `controller.hold_ms`; then the controller withholds its output
 //!   (`Out::withhold`: without a state it has nothing to command), so the vehicles fly their
@@ -18,7 +18,7 @@ use crate::closed_loop::{ClosedLoop, StepError};
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Out, Task};
 use acts_kit::{Cycle, Input};
 use acts_shm_types::topology::{self, ProcessSpec};
-use acts_shm_types::{Actuation, PlantState, Reference};
+use acts_shm_types::{Actuation, PayloadReference, PlantState, Reference};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
@@ -58,12 +58,22 @@ impl ControllerTask {
         c: &Cycle,
         r: &Reference,
         x: &PlantState,
+        holding: bool,
         out: &mut Out<Actuation>,
     ) -> Result<(), Fault<ControllerError>> {
         let mut a = Actuation::default();
         self.ctrl
             .step(r, &x.measured, &mut a)
             .map_err(|e| Fault::Recoverable(e.into()))?;
+        a.holding = u32::from(holding);
+        a.tracked = PayloadReference {
+            position: r.position,
+            rpy: r.rpy,
+            velocity: r.velocity,
+            angular_velocity: r.angular_velocity,
+            acceleration: r.acceleration,
+            angular_acceleration: r.angular_acceleration,
+        };
         out.sample = a;
         self.last_ok_cycle = Some(c.index);
         Ok(())
@@ -116,7 +126,7 @@ impl Task for ControllerTask {
             return Err(Fault::Recoverable(ControllerError::MissingInput));
         };
         self.held = None;
-        self.control(c, r, x, out)
+        self.control(c, r, x, false, out)
     }
 
     fn hold(
@@ -140,7 +150,7 @@ impl Task for ControllerTask {
             });
             let x_tick = state.header.map_or(from_tick, |h| h.tick);
             let held = brake.reference_at(x_tick.saturating_sub(from_tick) as f64 * self.dt);
-            return self.control(c, &held, x, out);
+            return self.control(c, &held, x, true, out);
         }
         // The last good actuation, then nothing to command: the on-board hold takes over.
         if self

@@ -24,7 +24,7 @@ use acts_model::{
     world_acceleration_from_rpy, world_rates_from_rpy_rates, wrench_matrix,
 };
 use acts_model::{angles_from_direction, rpy_from_rotation, rpy_rates_from_world_rates};
-use acts_shm_types::{HapticCommand, Reference, SystemState};
+use acts_shm_types::{HapticCommand, PayloadReference, Reference, SystemState};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector6};
 
 pub struct Generator {
@@ -202,8 +202,13 @@ impl Generator {
     /// reference starts where the measured system is and moves as it moves, instead of at the
     /// config's initial state or where the reference stood, so the controller sees no jump in
     /// pose or velocity; the shaping then brakes or follows the operator within its limits.
-    /// Payload pose and rates from `x`; each cable's direction N_ref from its measured
-    /// attachment point B_i = p + R P_b_i to its UAV's anchor.
+    /// Payload pose and rates from `tracked`, the reference the controller tracked last (its
+    /// own braking hold while ours were missing), where there is one: the reference goes on
+    /// from what the vehicles were asked to do, not from the measurement, whose transients and
+    /// noise (a payload swinging out of a brake) would otherwise become the reference's
+    /// motion. From `x` otherwise (the vehicles flew their on-board hold). Each cable's
+    /// direction N_ref from its measured attachment point B_i = p + R P_b_i to its UAV's
+    /// anchor.
     ///
     /// The shaped elevations of N_des are the operator's squeeze, not the cables' measured
     /// elevations: those also hold the avoidance's deflection, which N_ref carries and the
@@ -212,17 +217,36 @@ impl Generator {
     /// After a restart they are rebuilt from `x` as the squeeze every cable shares
     /// ([`common_squeeze`]), moving at the shared elevation rate, so a squeeze under way goes
     /// on.
-    pub fn rejoin(&mut self, x: &SystemState, restarted: bool) -> Result<(), StepError> {
+    pub fn rejoin(
+        &mut self,
+        x: &SystemState,
+        tracked: Option<&PayloadReference>,
+        restarted: bool,
+    ) -> Result<(), StepError> {
         let p = Vector3::from(x.payload_position);
         let [w, i, j, k] = x.payload_orientation;
         let r = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
         let rm = r.to_rotation_matrix().into_inner();
-        let rpy = rpy_from_rotation(&rm);
-        self.position.reset(p, Vector3::from(x.payload_velocity));
         let omega = Vector3::from(x.payload_angular_velocity);
+        let (p_ref, v_ref, rpy_ref, omega_ref) = match tracked {
+            Some(t) => (
+                Vector3::from(t.position),
+                Vector3::from(t.velocity),
+                Vector3::from(t.rpy),
+                Vector3::from(t.angular_velocity),
+            ),
+            None => (
+                p,
+                Vector3::from(x.payload_velocity),
+                rpy_from_rotation(&rm),
+                omega,
+            ),
+        };
+        self.position.reset(p_ref, v_ref);
         // At the roll-pitch-yaw singularity (pitch +-90 deg) there are no rates: at rest.
-        let rpy_rate = rpy_rates_from_world_rates(&rpy, &omega).unwrap_or_else(Vector3::zeros);
-        self.attitude.reset(rpy, rpy_rate);
+        let rpy_rate =
+            rpy_rates_from_world_rates(&rpy_ref, &omega_ref).unwrap_or_else(Vector3::zeros);
+        self.attitude.reset(rpy_ref, rpy_rate);
         let mut n = [Vector3::zeros(); MAX_CABLES];
         let mut squeeze = [0.0; MAX_CABLES];
         let mut squeeze_rate = [0.0; MAX_CABLES];
@@ -455,7 +479,7 @@ mod tests {
             x.uav_position[i] = [r.anchor[i][0], r.anchor[i][1] + 2.0, r.anchor[i][2]];
             x.uav_orientation[i] = [1.0, 0.0, 0.0, 0.0];
         }
-        g.rejoin(&x, true).unwrap();
+        g.rejoin(&x, None, true).unwrap();
         g.step(&cmd([0.0; 3]), &mut r).unwrap();
         assert!((r.position[1] - x.payload_position[1]).abs() < 1e-9);
         assert!((r.velocity[1] - 0.8).abs() < 1e-3, "{:?}", r.velocity);
@@ -502,7 +526,7 @@ mod tests {
         off[2] += 8f64.to_radians();
         off[3] += 8f64.to_radians();
         let x = formation_at(&g, Vector3::new(0.0, 0.0, 3.0), &off);
-        g.rejoin(&x, true).unwrap();
+        g.rejoin(&x, None, true).unwrap();
         for i in 0..8 {
             let want = g.formation.elevation[i] + sq;
             let got = g.elevation[i].elevation();
@@ -539,7 +563,7 @@ mod tests {
             "no squeeze: {before:?}"
         );
         let x = formation_at(&g, Vector3::from(r.position), &[0.3; 8]);
-        g.rejoin(&x, false).unwrap();
+        g.rejoin(&x, None, false).unwrap();
         for (i, b) in before.iter().enumerate() {
             assert_eq!(g.elevation[i].elevation(), *b, "cable {i}");
         }

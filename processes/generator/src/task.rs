@@ -6,19 +6,21 @@
 //! failed step republishes the last good reference.
 //!
 //! Rejoin: whenever the controller has not been using our references, the reference restarts
-//! from the measured system, pose and velocity ([`Generator::rejoin`]), so that the references
-//! it gets again continue what the vehicles do instead of jumping back to where ours stood:
-//! - after a restart (`--rejoin`);
-//! - realtime: after a gap between our cycles longer than the controller's stale limit (we
-//!   were stopped; the controller braked to a hold on its own);
+//! from what the vehicles were last asked to do ([`Generator::rejoin`]), so that the
+//! references the controller gets again continue it instead of jumping back to where ours
+//! stood:
+//! - after a restart (`--rejoin`), and in realtime after a gap between our cycles longer than
+//!   the controller's stale limit (we were stopped; the controller braked to a hold on its
+//!   own): from the payload reference the controller tracked, which the actuation carries,
+//!   when it is fresh; from the measured system otherwise;
 //! - while the plant reports its actuation stale (the controller stopped; the vehicles' own
-//!   on-board hold flies them), every cycle.
+//!   on-board hold flies them), every cycle: from the measured system.
 
 use crate::generator::Generator;
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Latest, Out, Task};
 use acts_kit::{Cycle, Input, Mode};
 use acts_shm_types::topology::{self, ProcessSpec};
-use acts_shm_types::{FLAG_STALE_INPUT, HapticCommand, PlantState, Reference};
+use acts_shm_types::{Actuation, FLAG_STALE_INPUT, HapticCommand, PlantState, Reference};
 
 #[derive(Debug, thiserror::Error)]
 pub enum GeneratorError {
@@ -80,23 +82,33 @@ impl GeneratorTask {
         c: &Cycle,
         cmd: &HapticCommand,
         state: &Latest<'_, PlantState>,
+        actuation: &Latest<'_, Actuation>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<GeneratorError>> {
         let cause = self.rejoin_cause(c, state);
         if let Some(cause) = cause
             && let Some(x) = state.get()
         {
+            let tracked = match cause {
+                Rejoin::Restart | Rejoin::Gap => actuation.fresh().map(|a| &a.tracked),
+                Rejoin::PlantHold => None,
+            };
             self.generator
-                .rejoin(&x.measured, cause == Rejoin::Restart)
+                .rejoin(&x.measured, tracked, cause == Rejoin::Restart)
                 .map_err(|e| Fault::Recoverable(GeneratorError::Step(e)))?;
             self.rejoin = false;
+            let at = if tracked.is_some() {
+                "the controller's reference"
+            } else {
+                "the measured pose"
+            };
             match cause {
                 Rejoin::Restart => {
-                    tracing::info!(tick = out.tick, "rejoined the session at the measured pose")
+                    tracing::info!(tick = out.tick, "rejoined the session at {at}")
                 }
                 Rejoin::Gap => tracing::warn!(
                     tick = out.tick,
-                    "our references went unused (a gap in our cycles): rejoined at the measured pose"
+                    "our references went unused (a gap in our cycles): rejoined at {at}"
                 ),
                 Rejoin::PlantHold if !self.following_hold => tracing::warn!(
                     tick = out.tick,
@@ -117,7 +129,7 @@ impl GeneratorTask {
 
 impl Task for GeneratorTask {
     const SPEC: &'static ProcessSpec = &topology::GENERATOR;
-    type Inputs = (Input<HapticCommand>, Input<PlantState>);
+    type Inputs = (Input<HapticCommand>, Input<PlantState>, Input<Actuation>);
     type Output = Reference;
     type Error = GeneratorError;
 
@@ -147,13 +159,18 @@ impl Task for GeneratorTask {
     }
 
     fn stale_after_ns(&self, input: usize) -> u64 {
-        if input == 0 { self.stale_ns } else { u64::MAX }
+        match input {
+            0 => self.stale_ns,
+            // A controller silent this long tracks nothing: rejoin at the measurement.
+            2 => self.unused_after_ns.unwrap_or(u64::MAX),
+            _ => u64::MAX,
+        }
     }
 
     fn step(
         &mut self,
         c: &Cycle,
-        (command, state): &Inputs<'_, Self>,
+        (command, state, actuation): &Inputs<'_, Self>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<Self::Error>> {
         let cmd = match command.get() {
@@ -161,13 +178,13 @@ impl Task for GeneratorTask {
             _ => HapticCommand::default(),
         };
         self.last_command = Some((cmd, out.tick));
-        self.advance(c, &cmd, state, out)
+        self.advance(c, &cmd, state, actuation, out)
     }
 
     fn hold(
         &mut self,
         c: &Cycle,
-        (_, state): &Inputs<'_, Self>,
+        (_, state, actuation): &Inputs<'_, Self>,
         out: &mut Out<Reference>,
         cause: HoldCause,
     ) -> Result<(), Fault<Self::Error>> {
@@ -178,7 +195,7 @@ impl Task for GeneratorTask {
                     Some((cmd, tick)) if out.tick.saturating_sub(tick) <= self.hold_ticks => cmd,
                     _ => HapticCommand::default(),
                 };
-                self.advance(c, &cmd, state, out)
+                self.advance(c, &cmd, state, actuation, out)
             }
             HoldCause::StepFailed => Ok(()),
         }

@@ -49,6 +49,7 @@ fn a_lost_command_is_held_for_hold_ms_then_the_payload_brakes() {
         let inputs = (
             Latest::fresh_from(push.borrow(), header(tick)),
             Latest::fresh_from(state.borrow(), header(tick)),
+            Latest::missing(),
         );
         g.step(&cycle(tick), &inputs, &mut out).unwrap();
         tick += 1;
@@ -63,6 +64,7 @@ fn a_lost_command_is_held_for_hold_ms_then_the_payload_brakes() {
         let inputs = (
             Latest::missing(),
             Latest::fresh_from(state.borrow(), header(tick)),
+            Latest::missing(),
         );
         g.hold(&cycle(tick), &inputs, &mut out, HoldCause::Inputs)
             .unwrap();

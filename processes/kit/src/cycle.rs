@@ -72,6 +72,8 @@ pub struct CycleLoop<'a> {
     pacing: Pacing<'a>,
     timer: Option<PeriodicTimer>,
     inputs: Vec<&'a dyn InputPort>,
+    /// The first `aged` inputs make the input age (the ones a cycle needs).
+    aged: usize,
     pub recorder: CycleRecorder,
     stats_out: Output<CycleStats>,
     shutdown: Shutdown,
@@ -128,6 +130,7 @@ impl<'a> CycleLoop<'a> {
         Self {
             pacing,
             timer,
+            aged: inputs.len(),
             inputs,
             recorder,
             stats_out,
@@ -143,6 +146,12 @@ impl<'a> CycleLoop<'a> {
             pid: std::process::id(),
             beat_last: false,
         }
+    }
+
+    /// Only the first `n` inputs count in the input age (the others are read on demand).
+    pub fn aged(mut self, n: usize) -> Self {
+        self.aged = n.min(self.inputs.len());
+        self
     }
 
     /// Writes a [`Heartbeat`] to `out` after every cycle (the launcher's stall watch).
@@ -262,9 +271,9 @@ impl<'a> CycleLoop<'a> {
         Ok(Wake::Cycle(c))
     }
 
-    /// Age of the oldest input sample at wake-up (None before any arrived).
+    /// Age of the oldest needed input sample at wake-up (None before any arrived).
     pub fn input_age_ns(&self, c: &Cycle) -> Option<u64> {
-        self.inputs
+        self.inputs[..self.aged]
             .iter()
             .filter_map(|i| i.header())
             .map(|h| c.wake_ns.saturating_sub(h.publish_ns))

@@ -166,7 +166,8 @@ pub trait InputSet: Sized {
     fn ports(&self) -> Vec<&dyn InputPort>;
     /// `stale_ns[i]`: the stale limit of input `i` (ignored in lockstep).
     fn latest<'a>(&'a self, wake_ns: u64, stale_ns: &[u64], mode: Mode) -> Self::Latest<'a>;
-    fn all_fresh(latest: &Self::Latest<'_>) -> bool;
+    /// Whether each of the first `required` inputs is fresh (the later ones never hold).
+    fn all_fresh(latest: &Self::Latest<'_>, required: usize) -> bool;
 }
 
 fn latest_of<'a, T: Sample>(
@@ -230,8 +231,8 @@ macro_rules! input_set {
                 ($(latest_of(&self.$i, wake_ns, stale_ns[$i], mode),)+)
             }
 
-            fn all_fresh(l: &Self::Latest<'_>) -> bool {
-                true $(&& l.$i.is_fresh())+
+            fn all_fresh(l: &Self::Latest<'_>, required: usize) -> bool {
+                true $(&& ($i >= required || l.$i.is_fresh()))+
             }
         }
     };
@@ -403,7 +404,9 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
             )));
         }
     };
-    let mut lp: CycleLoop = p.cycle_loop(pacing, ports.clone(), stats);
+    let mut lp: CycleLoop = p
+        .cycle_loop(pacing, ports.clone(), stats)
+        .aged(spec.required);
     if mode == Mode::Realtime {
         // The launcher's stall watch reads it (realtime only: lockstep pauses with a stall).
         lp = lp.heartbeat(p.heartbeat_output()?);
@@ -445,7 +448,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
             .unwrap_or(0);
         out.end = c.end;
         out.withhold = false;
-        let fresh = T::Inputs::all_fresh(&latest);
+        let fresh = T::Inputs::all_fresh(&latest, spec.required);
         // A first cycle run before any input can exist (the plant's initial state) holds by
         // design: it is start-up, not a stale input.
         let start_up = spec.kick_first && c.index == 0;

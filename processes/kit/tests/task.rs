@@ -39,10 +39,13 @@ impl Validate for Num {
 
 static A: ServiceSpec = ServiceSpec::of::<Num>("test/a", "harness", &["sum"]);
 static B: ServiceSpec = ServiceSpec::of::<Num>("test/b", "harness", &["sum"]);
+/// Read on demand (`required` leaves it out): never published, it must not hold the task.
+static C: ServiceSpec = ServiceSpec::of::<Num>("test/c", "harness", &["sum"]);
 static SUM_OUT: ServiceSpec = ServiceSpec::of::<Num>("test/sum", "sum", &["harness"]);
 static SUM: ProcessSpec = ProcessSpec {
     name: "sum",
-    inputs: &[&A, &B],
+    inputs: &[&A, &B, &C],
+    required: 2,
     output: Some(&SUM_OUT),
     realtime: Pacing::OnInput(0),
     lockstep: Pacing::OnInput(0),
@@ -64,7 +67,7 @@ struct Never;
 
 impl Task for Sum {
     const SPEC: &'static ProcessSpec = &SUM;
-    type Inputs = (Input<Num>, Input<Num>);
+    type Inputs = (Input<Num>, Input<Num>, Input<Num>);
     type Output = Num;
     type Error = Never;
 
@@ -79,9 +82,10 @@ impl Task for Sum {
     fn step(
         &mut self,
         _: &Cycle,
-        (a, b): &Inputs<'_, Self>,
+        (a, b, c): &Inputs<'_, Self>,
         out: &mut Out<Num>,
     ) -> Result<(), Fault<Never>> {
+        assert!(c.get().is_none(), "test/c is never published");
         out.sample.v = 2.0 * a.get().map_or(0.0, |x| x.v) + b.get().map_or(0.0, |x| x.v);
         Ok(())
     }
@@ -89,7 +93,7 @@ impl Task for Sum {
     fn hold(
         &mut self,
         _: &Cycle,
-        (a, b): &Inputs<'_, Self>,
+        (a, b, _): &Inputs<'_, Self>,
         out: &mut Out<Num>,
         cause: HoldCause,
     ) -> Result<(), Fault<Never>> {
@@ -118,6 +122,7 @@ struct Harness {
     _session: Session,
     a: Output<Num>,
     b: Output<Num>,
+    _c: Output<Num>,
     sum: Input<Num>,
     _stats: Input<CycleStats>,
     seen: Option<u64>,
@@ -150,13 +155,14 @@ impl Harness {
         let s = Session::open(session, "harness", mode).unwrap();
         let a = s.publish::<Num>(A.name, 1).unwrap();
         let b = s.publish::<Num>(B.name, 1).unwrap();
+        let c = s.publish::<Num>(C.name, 1).unwrap();
         let sum = s.subscribe::<Num>(SUM_OUT.name, 16).unwrap();
         let stats = s
             .subscribe::<CycleStats>(&format!("{STATS_PREFIX}sum"), 16)
             .unwrap();
         let shutdown = acts_kit::shutdown::Shutdown::manual();
         acts_kit::ipc::ready_barrier(
-            &[&a, &b],
+            &[&a, &b, &c],
             &[&sum, &stats],
             Duration::from_secs(20),
             &shutdown,
@@ -166,6 +172,7 @@ impl Harness {
             _session: s,
             a,
             b,
+            _c: c,
             sum,
             _stats: stats,
             seen: None,

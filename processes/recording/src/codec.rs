@@ -18,7 +18,7 @@
 
 use acts_shm_types::{
     Actuation, CycleStats, GeneratorDiagnostics, HapticCommand, Header, InputStamp, MAX_INPUTS,
-    MAX_UAVS, PlantState, Reference, SystemState,
+    MAX_UAVS, PayloadReference, PlantState, Reference, SystemState,
 };
 
 /// Package name of the message types.
@@ -426,9 +426,21 @@ message!(Reference, "Reference" {
     diag: GeneratorDiagnostics,
 } limits { count <= MAX_UAVS });
 
+message!(PayloadReference, "PayloadReference" {
+    position: [f64; 3],
+    rpy: [f64; 3],
+    velocity: [f64; 3],
+    angular_velocity: [f64; 3],
+    acceleration: [f64; 3],
+    angular_acceleration: [f64; 3],
+});
+
 message!(Actuation, "Actuation" {
     count: u32,
     tension_feasible: u32,
+    holding: u32,
+    _pad as "padding": u32,
+    tracked: PayloadReference,
     thrust: [f64; 16],
     torque: [[f64; 3]; 16],
     tension_ref: [f64; 16],

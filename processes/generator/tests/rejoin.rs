@@ -1,0 +1,132 @@
+//! A restarted generator rejoins at the payload reference the controller tracked (its braking
+//! hold), not at the measurement: a payload still swinging out of the brake must not become
+//! the reference's motion. Without a tracked reference it rejoins at the measured pose.
+
+use acts_config::Config;
+use acts_generator::task::GeneratorTask;
+use acts_kit::task::{Context, Latest, Out, Task};
+use acts_kit::{Cycle, Mode};
+use acts_shm_types::{Actuation, HapticCommand, Header, PayloadReference, PlantState, Reference};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::cell::RefCell;
+
+fn cycle(tick: u64) -> Cycle {
+    Cycle {
+        index: tick,
+        release_ns: tick * 1_000_000,
+        wake_ns: tick * 1_000_000,
+        end: false,
+    }
+}
+
+fn header(tick: u64) -> Header {
+    Header {
+        tick,
+        ..Default::default()
+    }
+}
+
+/// Pitch rate of the swing (rad/s) and pitch (rad) the measurement shows at the restart: what
+/// a payload does right after a brake (a campaign's restart saw 0.04 rad/s).
+const SWING_RATE: f64 = 0.04;
+const SWING_PITCH: f64 = 0.002;
+
+/// The measured system at the restart: where the reference at rest stands, but pitched and
+/// swinging; UAVs at their reference anchors.
+fn swinging(cfg: &Config, at_rest: &Reference) -> PlantState {
+    let mut x = PlantState::default();
+    let s = &mut x.measured;
+    let q = UnitQuaternion::from_euler_angles(0.0, SWING_PITCH, 0.0);
+    s.payload_position = at_rest.position;
+    s.payload_orientation = [q.w, q.i, q.j, q.k];
+    s.payload_angular_velocity = [0.0, SWING_RATE, 0.0];
+    let offset = Vector3::from(cfg.system.uav.anchor_offset);
+    for c in 0..cfg.uavs() {
+        s.uav_position[c] = (Vector3::from(at_rest.anchor[c]) - offset).into();
+        s.uav_orientation[c] = [1.0, 0.0, 0.0, 0.0];
+    }
+    x.count = cfg.uavs() as u32;
+    x.truth = x.measured;
+    x
+}
+
+/// Restarts a generator into the swinging payload, with a fresh actuation whose controller held
+/// the payload level and at rest where `held`, with none otherwise, and runs 1 s without
+/// operator input; returns the largest pitch (deg) and pitch rate (rad/s) of its references.
+fn rejoin_and_rest(held: bool) -> (f64, f64) {
+    let cfg = Config::default();
+    let at_rest = {
+        let ctx = Context {
+            config: &cfg,
+            mode: Mode::Lockstep,
+            ticks: 10_000,
+            rejoin: false,
+        };
+        let mut out = Out::<Reference>::default();
+        GeneratorTask::new(&ctx).unwrap().start(&mut out).unwrap();
+        out.sample
+    };
+    let ctx = Context {
+        config: &cfg,
+        mode: Mode::Lockstep,
+        ticks: 10_000,
+        rejoin: true,
+    };
+    let mut g = GeneratorTask::new(&ctx).unwrap();
+    let mut out = Out::<Reference>::default();
+    g.start(&mut out).unwrap();
+    let state = RefCell::new(swinging(&cfg, &at_rest));
+    let command = RefCell::new(HapticCommand {
+        device_ok: 1,
+        ..Default::default()
+    });
+    let actuation = RefCell::new(Actuation {
+        count: cfg.uavs() as u32,
+        holding: 1,
+        tracked: PayloadReference {
+            position: at_rest.position,
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    let (mut pitch, mut rate) = (0.0f64, 0.0f64);
+    for tick in 5000..6000 {
+        out.tick = tick;
+        let act = if held {
+            Latest::fresh_from(actuation.borrow(), header(tick - 1))
+        } else {
+            Latest::missing()
+        };
+        let inputs = (
+            Latest::fresh_from(command.borrow(), header(tick)),
+            Latest::fresh_from(state.borrow(), header(tick)),
+            act,
+        );
+        g.step(&cycle(tick), &inputs, &mut out).unwrap();
+        pitch = pitch.max(out.sample.rpy[1].abs().to_degrees());
+        rate = rate.max(out.sample.angular_velocity[1].abs());
+    }
+    (pitch, rate)
+}
+
+#[test]
+fn a_restart_rejoins_at_the_controllers_hold_not_at_the_swing() {
+    let (pitch, rate) = rejoin_and_rest(true);
+    assert!(pitch < 1e-9, "the reference pitched to {pitch} deg");
+    assert!(rate < 1e-9, "the reference turned at {rate} rad/s");
+}
+
+#[test]
+fn without_a_tracked_reference_the_restart_rejoins_at_the_measured_pose() {
+    // The swing carries on in the reference and is braked by the shaping: the pitch grows
+    // beyond the measured one before it stops.
+    let (pitch, rate) = rejoin_and_rest(false);
+    assert!(
+        pitch > SWING_PITCH.to_degrees() + 0.05,
+        "the reference stayed at {pitch} deg"
+    );
+    assert!(
+        (rate - SWING_RATE).abs() < 1e-3,
+        "rejoined turning at {rate} rad/s"
+    );
+}
