@@ -189,6 +189,14 @@ impl SafetyMonitor {
         &self.counts
     }
 
+    /// The process was restarted into a running session, with the person still on the
+    /// device: the command goes on at full scale from the first good sample. The generator
+    /// held the person's last command meanwhile; a ramp from zero would brake the payload they
+    /// push and accelerate it again. A device fault still ramps from zero.
+    pub fn continue_session(&mut self) {
+        self.ramp = 1.0;
+    }
+
     pub fn params(&self) -> &SafetyParams {
         &self.p
     }
@@ -408,6 +416,11 @@ impl<D: HapticDriver> HapticLoop<D> {
             mapper: CommandMapper::new(mapping)?,
             feedback: ForceFeedback::new(feedback)?,
         })
+    }
+
+    /// See [`SafetyMonitor::continue_session`].
+    pub fn continue_session(&mut self) {
+        self.safety.continue_session();
     }
 
     pub fn driver(&self) -> &D {
@@ -775,6 +788,30 @@ mod device_checks {
         let faults: Vec<_> = (0..12).map(|_| fault(&mut m, stamped(7))).collect();
         assert!(faults[..11].iter().all(Option::is_none), "{faults:?}");
         assert_eq!(faults[11], Some(Fault::Frozen));
+    }
+
+    #[test]
+    fn a_restart_into_a_session_goes_on_at_full_scale_a_reconnect_ramps() {
+        // First start: the command ramps from zero over resume_ramp_s (0.5 s at 1 kHz).
+        let mut m = monitor(SafetyParams::default());
+        let v = m.check_device(stamped(MS), &DeviceStatus::OK, &FAST);
+        assert!(
+            (v.command_scale - 0.002).abs() < 1e-12,
+            "{}",
+            v.command_scale
+        );
+        // Restarted into a running session: the person's push goes on at once.
+        let mut m = monitor(SafetyParams::default());
+        m.continue_session();
+        let v = m.check_device(stamped(MS), &DeviceStatus::OK, &FAST);
+        assert_eq!(v.command_scale, 1.0);
+        // A device fault afterwards still ramps from zero.
+        assert_eq!(
+            fault(&mut m, Err(DriverError::Disconnected)),
+            Some(Fault::Disconnected)
+        );
+        let v = m.check_device(stamped(2 * MS), &DeviceStatus::OK, &FAST);
+        assert!(v.command_scale < 0.01, "{}", v.command_scale);
     }
 
     #[test]

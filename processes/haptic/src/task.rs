@@ -133,6 +133,9 @@ impl Task for HapticTask {
                     feedback(cfg),
                     safety(cfg, realtime),
                 )?;
+                if ctx.rejoin {
+                    l.continue_session();
+                }
                 if realtime {
                     let can_cut = l.start_watchdog(watchdog(cfg))?;
                     tracing::info!(
