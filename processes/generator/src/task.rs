@@ -11,8 +11,9 @@
 //! stood:
 //! - after a restart (`--rejoin`), and in realtime after a gap between our cycles longer than
 //!   the controller's stale limit (we were stopped; the controller braked to a hold on its
-//!   own): from the payload reference the controller tracked, which the actuation carries,
-//!   when it is fresh; from the measured system otherwise;
+//!   own): from the payload reference the controller tracked, which the latest actuation
+//!   carries (however old: a machine-wide stall delays the controller too), unless the plant
+//!   holds on its own; from the measured system otherwise;
 //! - while the plant reports its actuation stale (the controller stopped; the vehicles' own
 //!   on-board hold flies them), every cycle: from the measured system.
 
@@ -56,15 +57,12 @@ enum Rejoin {
 }
 
 impl GeneratorTask {
-    fn rejoin_cause(&mut self, c: &Cycle, state: &Latest<'_, PlantState>) -> Option<Rejoin> {
+    fn rejoin_cause(&mut self, c: &Cycle, plant_held: bool) -> Option<Rejoin> {
         let gap = match (self.unused_after_ns, self.last_wake_ns) {
             (Some(limit), Some(t)) => c.wake_ns.saturating_sub(t) > limit,
             _ => false,
         };
         self.last_wake_ns = Some(c.wake_ns);
-        let plant_held = state
-            .header
-            .is_some_and(|h| h.flags & FLAG_STALE_INPUT != 0);
         if self.rejoin {
             Some(Rejoin::Restart)
         } else if plant_held {
@@ -85,13 +83,19 @@ impl GeneratorTask {
         actuation: &Latest<'_, Actuation>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<GeneratorError>> {
-        let cause = self.rejoin_cause(c, state);
+        let plant_held = state
+            .header
+            .is_some_and(|h| h.flags & FLAG_STALE_INPUT != 0);
+        let cause = self.rejoin_cause(c, plant_held);
         if let Some(cause) = cause
             && let Some(x) = state.get()
         {
+            // While the plant takes actuation, the latest is what the vehicles fly, however
+            // old (a machine-wide stall delays the controller too); once the plant holds on
+            // its own, only the measurement is.
             let tracked = match cause {
-                Rejoin::Restart | Rejoin::Gap => actuation.fresh().map(|a| &a.tracked),
-                Rejoin::PlantHold => None,
+                Rejoin::Restart | Rejoin::Gap if !plant_held => actuation.get().map(|a| &a.tracked),
+                _ => None,
             };
             self.generator
                 .rejoin(&x.measured, tracked, cause == Rejoin::Restart)
@@ -159,12 +163,7 @@ impl Task for GeneratorTask {
     }
 
     fn stale_after_ns(&self, input: usize) -> u64 {
-        match input {
-            0 => self.stale_ns,
-            // A controller silent this long tracks nothing: rejoin at the measurement.
-            2 => self.unused_after_ns.unwrap_or(u64::MAX),
-            _ => u64::MAX,
-        }
+        if input == 0 { self.stale_ns } else { u64::MAX }
     }
 
     fn step(
