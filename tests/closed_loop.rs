@@ -39,6 +39,15 @@ fn hover_lockstep_holds_the_pose_and_is_deterministic() {
             a["processes"][p]
         );
     }
+    // The pace: one tick runs the four processes one after the other, so it takes at least
+    // about their summed compute (p50s, so not exactly), and it is reported.
+    let pace = &a["lockstep_pace"];
+    let (wall, sum) = (num(pace, "tick_wall_us"), num(pace, "compute_sum_p50_us"));
+    assert!(wall > 0.0 && sum > 0.0, "{pace}");
+    assert!(
+        wall >= 0.5 * sum,
+        "a tick of {wall} us against {sum} us of compute"
+    );
     // Same seed, same outcome: lockstep is deterministic to the last bit.
     let b = session(&hover(), "lockstep", Some(secs), &out_dir("hover_b"));
     assert_eq!(a["outcome"], b["outcome"]);
@@ -81,6 +90,7 @@ fn disturbances_are_rejected_and_the_payload_recovers() {
 fn realtime_session_reports_every_contract_field() {
     let _g = serial();
     let r = session(&hover(), "realtime", Some(2.0), &out_dir("realtime"));
+    let probe = acts_kit::rt::probe();
     for k in ["scenario", "mode", "duration_s", "uavs"] {
         assert!(!r[k].is_null(), "missing {k}");
     }
@@ -98,6 +108,19 @@ fn realtime_session_reports_every_contract_field() {
         // 2 s at 1 kHz: wide margins, this machine is shared.
         let cycles = s["cycles"].as_u64().unwrap();
         assert!(cycles > 1000, "{p}: {cycles} cycles in 2 s");
+        // The real-time options are on by default: the ones this machine permits are in force.
+        let in_force: Vec<&str> = s["rt_options"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{p}.rt_options: {s}"))
+            .iter()
+            .filter_map(|v| v.as_str())
+            .collect();
+        if probe.sched_fifo.is_ok() {
+            assert!(in_force.contains(&"sched_fifo"), "{p}: {in_force:?}");
+        }
+        if probe.mlockall.is_ok() {
+            assert!(in_force.contains(&"mlockall"), "{p}: {in_force:?}");
+        }
     }
     for k in ["chain_latency_us", "machine_floor_us"] {
         for q in ["p50", "p99", "p999", "max"] {

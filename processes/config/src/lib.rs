@@ -44,7 +44,9 @@ pub use marks::Marks;
 pub use monitor::Monitor;
 pub use obstacles::{MAX_MESH_TRIANGLES, MAX_MESH_VERTICES, MAX_OBSTACLES, Obstacle};
 pub use plant::{Failsafe, MAX_DT, MAX_SOLVER_ITERATIONS, MAX_SUBSTEPS, Noise, Plant};
-pub use processes::{MAX_RESTARTS, MAX_STALL_MS, PLANT_PHASE_US, Processes, Timing};
+pub use processes::{
+    HAPTIC_PHASE_US, MAX_RESTARTS, MAX_STALL_MS, PLANT_PHASE_US, Processes, Timing,
+};
 pub use realtime::Realtime;
 pub use system::{Formation, MIN_UAVS, Payload, System, Uav};
 

@@ -42,14 +42,21 @@ pub struct Timing {
     /// session (a crash loop); at most [`MAX_RESTARTS`].
     pub max_restarts: u32,
     /// Realtime, timed loops (haptic, plant): where in its period the loop's deadlines fall,
-    /// on the machine-wide CLOCK_MONOTONIC grid (us, below the period). Unset: 0 for the
-    /// haptic loop and [`PLANT_PHASE_US`] for the plant, so an operator command reaches the
-    /// plant state the next haptic cycle reads. See [`Processes::phase_us`].
+    /// on the machine-wide CLOCK_MONOTONIC grid (us, below the period). Unset:
+    /// [`HAPTIC_PHASE_US`] for the haptic loop and [`PLANT_PHASE_US`] after it for the plant,
+    /// so an operator command reaches the plant state the next haptic cycle reads. See
+    /// [`Processes::phase_us`].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub phase_us: Option<f64>,
 }
 
-/// The plant's default phase after the haptic loop (us): room for the chain in between
+/// The haptic loop's default phase (us): off the whole milliseconds of CLOCK_MONOTONIC, where
+/// the kernel's scheduler tick interrupts. A loop released on the tick waits behind its work:
+/// haptic lateness p99 38-46 us at phase 0 against 3.6 us at phase 100 in the same set-up
+/// (docs/measurements.md#real-time).
+pub const HAPTIC_PHASE_US: f64 = 100.0;
+
+/// The plant's default phase after the haptic loop's (us): room for the chain in between
 /// (generator and controller compute and three event wake-ups, about 100 us at p50 and under
 /// 250 us at p99 on the reference machine: docs/measurements.md#real-time).
 pub const PLANT_PHASE_US: f64 = 300.0;
@@ -150,13 +157,14 @@ impl Processes {
         }
     }
 
-    /// Where in its period timed loop `name` releases (us): its `phase_us`, else 0 for the
-    /// haptic loop and [`PLANT_PHASE_US`] for the plant.
+    /// Where in its period timed loop `name` releases (us): its `phase_us`, else
+    /// [`HAPTIC_PHASE_US`] for the haptic loop and the haptic loop's phase plus
+    /// [`PLANT_PHASE_US`] for the plant.
     pub fn phase_us(&self, name: &str) -> f64 {
         match (name, self.timing(name).and_then(|t| t.phase_us)) {
             (_, Some(ph)) => ph,
-            ("plant", None) => PLANT_PHASE_US,
-            _ => 0.0,
+            ("plant", None) => (self.phase_us("haptic") + PLANT_PHASE_US) % self.plant.period_us,
+            _ => HAPTIC_PHASE_US,
         }
     }
 
@@ -229,8 +237,12 @@ mod tests {
     #[test]
     fn the_plant_releases_after_the_haptic_loop_unless_told_otherwise() {
         let mut p = Processes::default();
-        assert_eq!(p.phase_us("haptic"), 0.0);
-        assert_eq!(p.phase_us("plant"), PLANT_PHASE_US);
+        assert_eq!(p.phase_us("haptic"), HAPTIC_PHASE_US);
+        assert_eq!(p.phase_us("plant"), HAPTIC_PHASE_US + PLANT_PHASE_US);
+        // The plant follows a haptic loop moved elsewhere, within its period.
+        p.haptic.phase_us = Some(800.0);
+        assert_eq!(p.phase_us("plant"), 100.0);
+        p.haptic.phase_us = None;
         p.plant.phase_us = Some(0.0);
         assert_eq!(p.phase_us("plant"), 0.0);
         assert!(p.validate(0.001).is_ok());

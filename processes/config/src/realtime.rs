@@ -1,5 +1,5 @@
-//! `[realtime]`: scheduling options of the timed loops, applied when asked and permitted; the
-//! report says which were in force.
+//! `[realtime]`: scheduling options of the processes, on by default and applied where
+//! permitted; the report says which were in force.
 //!
 //! Slack in ns, spin time in us; `cpu = -1` and `fifo_priority = 0` leave the defaults alone.
 
@@ -22,15 +22,17 @@ pub struct Realtime {
     pub spin_us: f64,
 }
 
+/// On by default: each option is applied where the machine permits it and left out (with an
+/// info line) where not; set one to 0 / false / -1 to turn it off.
 impl Default for Realtime {
     fn default() -> Self {
         Self {
-            fifo_priority: 0,
-            mlockall: false,
+            fifo_priority: 80,
+            mlockall: true,
             cpu: -1,
             timer_slack_ns: 1,
-            cpu_dma_latency: false,
-            spin_us: 0.0,
+            cpu_dma_latency: true,
+            spin_us: 50.0,
         }
     }
 }

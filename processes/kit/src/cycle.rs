@@ -190,14 +190,10 @@ impl<'a> CycleLoop<'a> {
         if self.shutdown.requested() {
             return Ok(Wake::Shutdown);
         }
+        // Wake-up: when the timer returned or the trigger's sample was seen, before the other
+        // inputs are taken (their cost is the cycle's, not the wake-up's lateness).
         let release_ns = match &self.pacing {
-            Pacing::Timer { .. } => {
-                let t = self.timer.as_mut().map(|t| t.wait()).unwrap_or_else(now_ns);
-                for i in &self.inputs {
-                    i.refresh()?;
-                }
-                t
-            }
+            Pacing::Timer { .. } => self.timer.as_mut().map(|t| t.wait()).unwrap_or_else(now_ns),
             Pacing::OnInput {
                 trigger,
                 kick_first,
@@ -255,11 +251,9 @@ impl<'a> CycleLoop<'a> {
             }
         };
         let wake_ns = now_ns();
-        if let Pacing::OnInput { .. } = &self.pacing {
-            // The trigger is drained already; refreshing it again takes nothing new.
-            for i in &self.inputs {
-                i.refresh()?;
-            }
+        // The trigger is drained already; refreshing it again takes nothing new.
+        for i in &self.inputs {
+            i.refresh()?;
         }
         let c = Cycle {
             index: self.index,

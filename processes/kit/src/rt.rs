@@ -31,7 +31,10 @@ pub fn apply(rt: &Realtime, timed: bool) -> RtGuard {
         if rc == 0 {
             g.flags |= shm::RT_MLOCKALL;
         } else {
-            tracing::warn!("mlockall refused: {}", std::io::Error::last_os_error());
+            tracing::info!(
+                "mlockall not permitted here ({}): running without it",
+                std::io::Error::last_os_error()
+            );
         }
     }
     if rt.fifo_priority > 0 {
@@ -48,8 +51,8 @@ pub fn apply(rt: &Realtime, timed: bool) -> RtGuard {
         if rc == 0 {
             g.flags |= shm::RT_SCHED_FIFO;
         } else {
-            tracing::warn!(
-                "SCHED_FIFO {prio} refused: {}",
+            tracing::info!(
+                "SCHED_FIFO {prio} not permitted here ({}): running without it",
                 std::io::Error::last_os_error()
             );
         }
@@ -74,24 +77,32 @@ pub fn apply(rt: &Realtime, timed: bool) -> RtGuard {
         }
     }
     if timed && rt.cpu_dma_latency {
-        use std::io::Write;
-        match std::fs::OpenOptions::new()
-            .write(true)
-            .open("/dev/cpu_dma_latency")
-        {
-            Ok(mut f) => {
-                if f.write_all(&0i32.to_ne_bytes()).is_ok() {
-                    g.flags |= shm::RT_CPU_DMA_LATENCY;
-                    g._dma = Some(f);
-                }
+        match hold_cpu_dma_latency() {
+            Ok(f) => {
+                g._dma = Some(f);
+                g.flags |= shm::RT_CPU_DMA_LATENCY;
             }
-            Err(e) => tracing::warn!("/dev/cpu_dma_latency: {e}"),
+            Err(e) => tracing::info!("{e}: running without it"),
         }
     }
     if timed && rt.spin_us > 0.0 {
         g.flags |= shm::RT_SPIN;
     }
     g
+}
+
+/// Asks the kernel to keep every CPU out of idle states with an exit latency above 0 for as
+/// long as the returned file stays open (PM QoS, machine-wide: what cyclictest does). An
+/// event wake-up then costs ~6 us instead of ~35 us on this kind of VM.
+pub fn hold_cpu_dma_latency() -> Result<std::fs::File, String> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
+    f.write_all(&0i32.to_ne_bytes())
+        .map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
+    Ok(f)
 }
 
 /// Names of the options in `flags`, for reports.
@@ -108,4 +119,173 @@ pub fn describe(flags: u32) -> Vec<&'static str> {
     .filter(|(b, _)| flags & b != 0)
     .map(|(_, n)| n)
     .collect()
+}
+
+/// What this machine permits of the real-time options (`scripts/rt-check.sh`), found by
+/// trying each on a scratch thread and undoing it.
+#[derive(Debug, Clone)]
+pub struct Probe {
+    /// The kernel's preemption model, as the kernel states it.
+    pub preemption: String,
+    /// SCHED_FIFO: Ok(highest priority) or why not.
+    pub sched_fifo: Result<i32, String>,
+    /// RT throttling: runtime and period (us) of `/proc/sys/kernel/sched_rt_*`, if readable.
+    pub rt_throttling: Option<(i64, i64)>,
+    pub mlockall: Result<(), String>,
+    /// CPU affinity: Ok(CPUs this process may run on) or why not.
+    pub affinity: Result<usize, String>,
+    pub cpu_dma_latency: Result<(), String>,
+}
+
+impl Probe {
+    /// Whether every option the launcher applies by default is permitted.
+    pub fn all_permitted(&self) -> bool {
+        self.sched_fifo.is_ok()
+            && self.mlockall.is_ok()
+            && self.affinity.is_ok()
+            && self.cpu_dma_latency.is_ok()
+    }
+}
+
+fn last_error() -> String {
+    std::io::Error::last_os_error().to_string()
+}
+
+/// The preemption model: `/sys/kernel/realtime` (PREEMPT_RT), the dynamic model in force
+/// (`/sys/kernel/debug/sched/preempt`, the bracketed entry), else the kernel's version string.
+fn preemption() -> String {
+    if std::fs::read_to_string("/sys/kernel/realtime").is_ok_and(|s| s.trim() == "1") {
+        return "PREEMPT_RT (fully preemptible)".into();
+    }
+    let read = |f: &str| {
+        std::fs::read_to_string(format!("/proc/sys/kernel/{f}"))
+            .map(|s| s.trim().to_string())
+            .unwrap_or_default()
+    };
+    let version = format!("{} {}", read("osrelease"), read("version"));
+    if let Ok(s) = std::fs::read_to_string("/sys/kernel/debug/sched/preempt")
+        && let Some(model) = s
+            .split_whitespace()
+            .find(|w| w.starts_with('('))
+            .map(|w| w.trim_matches(|c| c == '(' || c == ')').to_string())
+    {
+        return format!("{model} (dynamic; kernel {version})");
+    }
+    match ["PREEMPT_RT", "PREEMPT_DYNAMIC", "PREEMPT_LAZY", "PREEMPT"]
+        .into_iter()
+        .find(|m| version.contains(m))
+    {
+        Some("PREEMPT_DYNAMIC") => format!(
+            "PREEMPT_DYNAMIC, the model in force not readable (mount debugfs for \
+             /sys/kernel/debug/sched/preempt); kernel {version}"
+        ),
+        Some(m) => format!("{m} (kernel {version})"),
+        None => format!("none stated (voluntary or none; kernel {version})"),
+    }
+}
+
+fn rt_throttling() -> Option<(i64, i64)> {
+    let read = |f: &str| {
+        std::fs::read_to_string(format!("/proc/sys/kernel/{f}"))
+            .ok()?
+            .trim()
+            .parse::<i64>()
+            .ok()
+    };
+    Some((read("sched_rt_runtime_us")?, read("sched_rt_period_us")?))
+}
+
+/// Tries SCHED_FIFO at the highest priority and an affinity to one CPU on a scratch thread
+/// (the policy is per thread, so this process keeps its own).
+fn try_on_thread() -> (Result<i32, String>, Result<usize, String>) {
+    std::thread::spawn(|| {
+        // SAFETY: plain queries and settings of the calling thread; `param` and `set` live
+        // across the calls that read them.
+        unsafe {
+            let max = libc::sched_get_priority_max(libc::SCHED_FIFO);
+            let param = libc::sched_param {
+                sched_priority: max,
+            };
+            let fifo = if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 {
+                Ok(max)
+            } else {
+                Err(last_error())
+            };
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            let affinity = if libc::sched_getaffinity(
+                0,
+                std::mem::size_of::<libc::cpu_set_t>(),
+                &mut set,
+            ) != 0
+            {
+                Err(last_error())
+            } else {
+                let n = libc::CPU_COUNT(&set) as usize;
+                let first = (0..libc::CPU_SETSIZE as usize)
+                    .find(|&c| libc::CPU_ISSET(c, &set))
+                    .unwrap_or(0);
+                let mut one: libc::cpu_set_t = std::mem::zeroed();
+                libc::CPU_SET(first, &mut one);
+                if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &one) == 0 {
+                    Ok(n)
+                } else {
+                    Err(last_error())
+                }
+            };
+            (fifo, affinity)
+        }
+    })
+    .join()
+    .unwrap_or_else(|_| {
+        (
+            Err("probe thread failed".into()),
+            Err("probe thread failed".into()),
+        )
+    })
+}
+
+/// Finds out which real-time options this machine permits.
+pub fn probe() -> Probe {
+    let (sched_fifo, affinity) = try_on_thread();
+    // SAFETY: mlockall and munlockall take flags only.
+    let mlockall = if unsafe { libc::mlockall(libc::MCL_CURRENT) } == 0 {
+        // SAFETY: as above.
+        unsafe { libc::munlockall() };
+        Ok(())
+    } else {
+        Err(last_error())
+    };
+    let cpu_dma_latency = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .map(drop)
+        .map_err(|e| e.to_string());
+    Probe {
+        preemption: preemption(),
+        sched_fifo,
+        rt_throttling: rt_throttling(),
+        mlockall,
+        affinity,
+        cpu_dma_latency,
+    }
+}
+
+/// Lateness (wake-up minus deadline) of a bare 1 kHz absolute-deadline timer on the
+/// machine-wide grid for `cycles` periods, with `rt`'s options for a timed loop in force on
+/// this thread: the floor a timed loop of this machine can reach. Returns it with the flags of
+/// the options that were in force.
+pub fn timer_floor(rt: &Realtime, cycles: u64) -> (crate::stats::Hist, u32) {
+    let rt = rt.clone();
+    std::thread::spawn(move || {
+        let g = apply(&rt, true);
+        let mut h = crate::stats::Hist::new();
+        let mut t = crate::clock::PeriodicTimer::aligned(1_000_000, 0, (rt.spin_us * 1e3) as u64);
+        for _ in 0..cycles {
+            let release = t.wait();
+            h.record_ns(crate::clock::now_ns().saturating_sub(release));
+        }
+        (h, g.flags)
+    })
+    .join()
+    .unwrap_or_default()
 }

@@ -252,6 +252,19 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     let _ = std::fs::remove_file(out.join(restarts::FILE));
     let restart_log = RestartLog(out.join(restarts::FILE));
     acts_kit::ipc::remove_session_entries(&session);
+    // Machine-wide and for the whole session, both clock modes: every event wake-up of the
+    // chain gets cheaper (lockstep's pace is four of them per tick).
+    let _cpu_dma_latency = if cfg.realtime.cpu_dma_latency {
+        match acts_kit::rt::hold_cpu_dma_latency() {
+            Ok(f) => Some(f),
+            Err(e) => {
+                eprintln!("acts: {e}; running without it (event wake-ups cost more)");
+                None
+            }
+        }
+    } else {
+        None
+    };
 
     let stop = Arc::new(AtomicBool::new(false));
     {

@@ -134,7 +134,8 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
         None
     };
 
-    // The machine floor: a bare 1 kHz absolute-deadline timer with the timed loops' options.
+    // The machine floor: a bare 1 kHz absolute-deadline timer with the timed loops' options,
+    // on the machine-wide grid half a period from the haptic loop (no loop wakes there).
     // Its samples go to the recording through a channel (the thread never touches a file).
     let floor_stop = Arc::new(AtomicBool::new(false));
     let (floor_tx, floor_rx) = mpsc::channel::<FloorSample>();
@@ -148,7 +149,7 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
             .spawn(move || {
                 let _g = realtime.then(|| acts_kit::rt::apply(&rt, true));
                 let mut h = Hist::new();
-                let mut t = PeriodicTimer::new(1_000_000, (rt.spin_us * 1e3) as u64);
+                let mut t = PeriodicTimer::aligned(1_000_000, 500_000, (rt.spin_us * 1e3) as u64);
                 let mut seq = 0;
                 while !stop.load(Ordering::Relaxed) {
                     let release = t.wait();
@@ -286,6 +287,7 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
         faults: tally
             .faults
             .json(&acts_outcome::restarts::Restarts::read(&out_dir)),
+        tick_wall_us: tally.tick_wall_us(),
     };
     let json = report::to_json(&input);
     let text = report::to_text(&json);

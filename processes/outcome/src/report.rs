@@ -24,6 +24,30 @@ pub struct ReportInput<'a> {
     pub recording: Value,
     /// The `faults` object ([`crate::faults::FaultTally::json`]).
     pub faults: Value,
+    /// Wall time per plant tick (us), [`crate::session::SessionTally::tick_wall_us`].
+    pub tick_wall_us: Option<f64>,
+}
+
+/// Lockstep: the chain's pace against its compute. Each tick runs the four processes one after
+/// the other, so the summed compute p50 is its floor; the rest is wake-ups and the monitor.
+fn lockstep_pace(r: &ReportInput) -> Value {
+    let Some(wall) = r.tick_wall_us.filter(|_| r.mode == "lockstep") else {
+        return Value::Null;
+    };
+    let names = acts_shm_types::topology::process_names();
+    let computes: Option<Vec<f64>> = names
+        .iter()
+        .map(|n| r.stats.get(*n).map(|s| s.compute.p50))
+        .collect();
+    let Some(computes) = computes else {
+        return Value::Null;
+    };
+    let sum: f64 = computes.iter().sum();
+    json!({
+        "tick_wall_us": wall,
+        "compute_sum_p50_us": sum,
+        "ratio": if sum > 0.0 { json!(wall / sum) } else { Value::Null },
+    })
 }
 
 fn pct(p: &Percentiles) -> Value {
@@ -94,6 +118,7 @@ pub fn to_json(r: &ReportInput) -> Value {
         "chain_latency_us": pct(&chain),
         "chain_latency_samples": chain.count,
         "machine_floor_us": pct(&r.machine_floor),
+        "lockstep_pace": lockstep_pace(r),
         "outcome": {
             "goal_reached": goal_reached,
             "time_to_goal_s": o.time_to_goal_s,
@@ -292,12 +317,22 @@ pub fn to_text(j: &Value) -> String {
     ));
     let cl = &j["chain_latency_us"];
     s.push_str(&format!(
-        "chain latency (operator command -> plant state at the haptic loop): p50 {} p99 {} p99.9 {} max {} us\n\n",
+        "chain latency (operator command -> plant state at the haptic loop): p50 {} p99 {} p99.9 {} max {} us\n",
         f(&cl["p50"]),
         f(&cl["p99"]),
         f(&cl["p999"]),
         f(&cl["max"])
     ));
+    let lp = &j["lockstep_pace"];
+    if !lp.is_null() {
+        s.push_str(&format!(
+            "lockstep pace: {} us of wall time per tick against {} us of summed compute p50 ({}x)\n",
+            f(&lp["tick_wall_us"]),
+            f(&lp["compute_sum_p50_us"]),
+            f(&lp["ratio"])
+        ));
+    }
+    s.push('\n');
     if let Some(eps) = j["faults"]["episodes"].as_array()
         && !eps.is_empty()
     {

@@ -46,6 +46,8 @@ pub struct SessionTally {
     /// Simulated time of the latest plant state (s).
     pub sim_time: f64,
     pub faults: FaultTally,
+    /// Publish stamps (ns) of the first and the latest valid plant state, and how many.
+    states_ns: Option<(u64, u64, u64)>,
 }
 
 impl SessionTally {
@@ -59,7 +61,15 @@ impl SessionTally {
             infeasible: 0,
             sim_time: 0.0,
             faults: FaultTally::new(realtime).with_braking(cfg.limits.acceleration_max),
+            states_ns: None,
         }
+    }
+
+    /// Wall time per plant tick (us): from the first plant state's publish stamp to the
+    /// latest's, over the ticks between. In lockstep the pace of the whole chain.
+    pub fn tick_wall_us(&self) -> Option<f64> {
+        let (first, last, n) = self.states_ns?;
+        (n > 1).then(|| last.saturating_sub(first) as f64 / (n - 1) as f64 / 1e3)
     }
 
     /// Counts a sample of `stream`; whether it is valid (an invalid one is counted, and its
@@ -78,6 +88,8 @@ impl SessionTally {
         if self.see("plant_state", h, st.validate().is_ok()) {
             self.outcome.on_state(h.tick, st);
             self.sim_time = st.time_s;
+            let (first, _, n) = self.states_ns.unwrap_or((h.publish_ns, 0, 0));
+            self.states_ns = Some((first, h.publish_ns, n + 1));
             self.faults.on_state(h, st);
         }
     }

@@ -358,6 +358,7 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
         faults: tally.faults.json(&acts_outcome::restarts::Restarts::read(
             path.parent().unwrap_or(Path::new(".")),
         )),
+        tick_wall_us: tally.tick_wall_us(),
     });
     Ok(Loaded {
         count: m,
