@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Check this machine's real-time set-up before a hardware-in-the-loop session:
+#   scripts/rt-check.sh [--seconds N] [--config FILE] [--compare]
+# Prints the kernel's preemption model, whether SCHED_FIFO, mlockall, CPU affinity and
+# /dev/cpu_dma_latency are permitted, RT throttling, and the lateness percentiles of a bare
+# 1 kHz timer for N s (default 10) with the [realtime] options a session applies (acts's
+# defaults, or FILE's); --compare also measures it with every option off. Run it on an idle
+# machine: it is the floor the report's timed loops are judged against.
+# Builds acts-rt-check (release) when needed.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if ! cargo build --release --quiet -p acts-launch --bin acts-rt-check --manifest-path "$root/Cargo.toml"; then
+  echo "rt-check.sh: build failed" >&2
+  exit 1
+fi
+exec "${CARGO_TARGET_DIR:-$root/target}/release/acts-rt-check" "$@"
