@@ -40,6 +40,7 @@ fn reader(session: &str, n: u64) {
         .unwrap_or_else(|e| fail(&format!("subscribe: {e}")));
     let mut h = Hist::new();
     let mut seen = None;
+    // The writer waits for this reader at its ready barrier.
     let mut quiet_since = Instant::now();
     while h.len() < n && quiet_since.elapsed() < Duration::from_secs(5) {
         let _ = input.wait_notified(Duration::from_millis(100));
@@ -67,24 +68,28 @@ fn bare_hop(n: u64) -> Vec<f64> {
         .stdout(Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| fail(&format!("reader process: {e}")));
-    let _rt = acts_kit::rt::apply(&Realtime::default(), true);
-    let s = Session::open(&session, "hop-writer", Mode::Realtime)
-        .unwrap_or_else(|e| fail(&format!("writer session: {e}")));
-    let mut out = s
-        .publish::<PlantState>(SERVICE, 1)
-        .unwrap_or_else(|e| fail(&format!("publish: {e}")));
-    let shutdown = acts_kit::shutdown::Shutdown::manual();
-    acts_kit::ipc::ready_barrier(&[&out], &[], Duration::from_secs(20), &shutdown)
-        .unwrap_or_else(|e| fail(&format!("ready barrier: {e}")));
-    let mut timer = PeriodicTimer::aligned(1_000_000, 0, 0);
-    for _ in 0..n {
-        timer.wait();
-        out.publish(Header::default(), |x| x.count = 8)
+    let done = {
+        let _rt = acts_kit::rt::apply(&Realtime::default(), true);
+        let s = Session::open(&session, "hop-writer", Mode::Realtime)
+            .unwrap_or_else(|e| fail(&format!("writer session: {e}")));
+        let mut out = s
+            .publish::<PlantState>(SERVICE, 1)
             .unwrap_or_else(|e| fail(&format!("publish: {e}")));
-    }
-    let done = child
-        .wait_with_output()
-        .unwrap_or_else(|e| fail(&format!("reader: {e}")));
+        let shutdown = acts_kit::shutdown::Shutdown::manual();
+        acts_kit::ipc::ready_barrier(&[&out], &[], Duration::from_secs(20), &shutdown)
+            .unwrap_or_else(|e| fail(&format!("ready barrier: {e}")));
+        // Off the kernel tick, as the session's loops.
+        let mut timer = PeriodicTimer::aligned(1_000_000, 100_000, 0);
+        for _ in 0..n {
+            timer.wait();
+            out.publish(Header::default(), |x| x.count = 8)
+                .unwrap_or_else(|e| fail(&format!("publish: {e}")));
+        }
+        child
+            .wait_with_output()
+            .unwrap_or_else(|e| fail(&format!("reader: {e}")))
+    };
+    // Every port is closed now: what is left of the session can go.
     acts_kit::ipc::remove_session_entries(&session);
     String::from_utf8_lossy(&done.stdout)
         .split_whitespace()
