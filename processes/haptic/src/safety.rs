@@ -14,6 +14,8 @@
 //!   `resume_ramp_s` and the mapper's button history is reset. After a watchdog trip alone the
 //!   device itself was fine (a late wake-up is the usual cause on a shared machine): the one
 //!   refused cycle writes zero force, and the next one goes on at the command scale it had.
+//!   A process restarted into a running session starts at full scale
+//!   ([`SafetyMonitor::continue_session`]): the person still holds the device.
 //! - Stale plant state (none for more than `stale_s`, or never any): the feedback force fades
 //!   to zero over `fade_s`, and back up over the same time when fresh states return.
 //!
@@ -82,7 +84,7 @@ pub struct SafetyParams {
     pub workspace_margin: f64,
     /// Highest plausible tip speed (m/s).
     pub max_speed: f64,
-    /// Command ramp after a recovery and at start (s).
+    /// Command ramp after a recovery and at a first start (s).
     pub resume_ramp_s: f64,
     /// A plant state older than this is stale (s) (config `haptic.stale_ms`).
     pub stale_s: f64,

@@ -122,7 +122,8 @@ pub fn describe(flags: u32) -> Vec<&'static str> {
 }
 
 /// What this machine permits of the real-time options (`scripts/rt-check.sh`), found by
-/// trying each on a scratch thread and undoing it.
+/// trying each: SCHED_FIFO and the affinity on a scratch thread, mlockall on the process and
+/// undone at once (so call it before locking anything else).
 #[derive(Debug, Clone)]
 pub struct Probe {
     /// The kernel's preemption model, as the kernel states it.
@@ -270,19 +271,28 @@ pub fn probe() -> Probe {
     }
 }
 
+/// Phase of the bare timers that measure the machine floor (ns): half a period from the
+/// haptic loop, off the kernel's tick like the session's loops.
+pub const FLOOR_PHASE_NS: u64 = 500_000;
+
 /// Lateness (wake-up minus deadline) of a bare 1 kHz absolute-deadline timer on the
 /// machine-wide grid for `cycles` periods, with `rt`'s options for a timed loop in force on
 /// this thread: the floor a timed loop of this machine can reach. Returns it with the flags of
-/// the options that were in force.
+/// the options that were in force; the process-wide mlockall is undone afterwards.
 pub fn timer_floor(rt: &Realtime, cycles: u64) -> (crate::stats::Hist, u32) {
     let rt = rt.clone();
     std::thread::spawn(move || {
         let g = apply(&rt, true);
+        let spin_ns = (rt.spin_us * 1e3) as u64;
         let mut h = crate::stats::Hist::new();
-        let mut t = crate::clock::PeriodicTimer::aligned(1_000_000, 0, (rt.spin_us * 1e3) as u64);
+        let mut t = crate::clock::PeriodicTimer::aligned(1_000_000, FLOOR_PHASE_NS, spin_ns);
         for _ in 0..cycles {
             let release = t.wait();
             h.record_ns(crate::clock::now_ns().saturating_sub(release));
+        }
+        if g.flags & shm::RT_MLOCKALL != 0 {
+            // SAFETY: munlockall takes no arguments.
+            unsafe { libc::munlockall() };
         }
         (h, g.flags)
     })

@@ -149,7 +149,9 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
             .spawn(move || {
                 let _g = realtime.then(|| acts_kit::rt::apply(&rt, true));
                 let mut h = Hist::new();
-                let mut t = PeriodicTimer::aligned(1_000_000, 500_000, (rt.spin_us * 1e3) as u64);
+                let spin_ns = (rt.spin_us * 1e3) as u64;
+                let mut t =
+                    PeriodicTimer::aligned(1_000_000, acts_kit::rt::FLOOR_PHASE_NS, spin_ns);
                 let mut seq = 0;
                 while !stop.load(Ordering::Relaxed) {
                     let release = t.wait();
