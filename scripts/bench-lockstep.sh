@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Lockstep pace against compute at several cable counts:
+#   scripts/bench-lockstep.sh [--seconds S] [--cables "6 8 12 16"] [--out DIR]
+# For each M: the hover (config/hover.toml) with a formation from `acts-formation make
+# --cables M` (2 m cables; 2.3 m for 14 and 16, where 2 m has no layout), S s (default 20) in
+# lockstep, then one row: wall time per plant tick, the four processes' compute p50 summed, their
+# ratio (report.json `lockstep_pace`) and simulated s per wall s. DIR defaults to
+# runs/bench-lockstep-<time>. Run it on an idle machine.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+bin="${CARGO_TARGET_DIR:-target}/release"
+usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; }
+seconds=20 cables="6 8 12 16" out=""
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --seconds) seconds="${2:?--seconds needs a number}"; shift 2 ;;
+    --cables) cables="${2:?--cables needs a list}"; shift 2 ;;
+    --out) out="${2:?--out needs a directory}"; shift 2 ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "bench-lockstep.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
+  esac
+done
+[[ $seconds =~ ^[0-9]+$ && $seconds -ge 1 && $seconds -le 600 ]] \
+  || { echo "bench-lockstep.sh: --seconds $seconds: a whole number in 1..600" >&2; exit 2; }
+out="${out:-runs/bench-lockstep-$(date +%Y%m%d-%H%M%S)}"
+mkdir -p "$out"
+if ! cargo build --release --quiet --workspace --bins; then
+  echo "bench-lockstep.sh: build failed" >&2
+  exit 1
+fi
+export ACTS_GIT_REV="${ACTS_GIT_REV:-$(git rev-parse --short HEAD 2>/dev/null || echo unknown)}"
+printf '%-6s %14s %16s %7s %16s\n' cables "tick wall (us)" "compute p50 (us)" ratio "sim s per wall s"
+for m in $cables; do
+  [[ $m =~ ^[0-9]+$ && $m -ge 6 && $m -le 16 ]] || { echo "bench-lockstep.sh: --cables: $m is not in 6..16" >&2; exit 2; }
+  length=2.0; (( m >= 14 )) && length=2.3
+  cfg="$out/hover-$m.toml"
+  block=$("$bin"/acts-formation make --cables "$m" --length "$length")
+  # The hover with its [system.formation] section replaced by the one made for M cables.
+  awk -v block="$block" '
+    /^\[system\.formation\]/ { print block; skip = 1; next }
+    skip && /^\[/ { skip = 0 }
+    !skip { print }' config/hover.toml > "$cfg"
+  dir="$out/m$m"
+  "$bin"/acts-launch --config "$cfg" --mode lockstep --duration "$seconds" --out "$dir" --quiet \
+    > "$dir.txt" 2>&1 </dev/null || { echo "bench-lockstep.sh: m = $m failed; see $dir.txt" >&2; exit 1; }
+  python3 - "$dir/report.json" "$m" "$seconds" "$dir.txt" <<'PY'
+import json, re, sys
+r = json.load(open(sys.argv[1]))
+p = r["lockstep_pace"]
+wall = re.search(r"done in ([0-9.]+) s wall", open(sys.argv[4]).read())
+speed = float(sys.argv[3]) / float(wall.group(1)) if wall else float("nan")
+print(f"{sys.argv[2]:<6} {p['tick_wall_us']:14.1f} {p['compute_sum_p50_us']:16.1f} {p['ratio']:7.2f} {speed:16.2f}")
+PY
+done
