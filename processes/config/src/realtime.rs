@@ -20,6 +20,9 @@ pub struct Realtime {
     pub cpu_dma_latency: bool,
     /// Sleep until this long before the deadline, then spin (us); 0 disables.
     pub spin_us: f64,
+    /// Lockstep: the chain's processes on one CPU, the monitor on the others (with two CPUs
+    /// or more).
+    pub lockstep_pin: bool,
 }
 
 /// On by default: each option is applied where the machine permits it and left out (with an
@@ -33,6 +36,7 @@ impl Default for Realtime {
             timer_slack_ns: 1,
             cpu_dma_latency: true,
             spin_us: 50.0,
+            lockstep_pin: true,
         }
     }
 }

@@ -80,10 +80,13 @@ impl Process {
         let shutdown = shutdown::Shutdown::install()?;
         let config = args.load_config()?;
         let session = Session::open(&args.session, name, args.mode)?;
-        let rt = if args.mode == Mode::Realtime {
-            rt::apply(&config.realtime, timed)
-        } else {
-            rt::RtGuard::default()
+        let rt = match args.mode {
+            Mode::Realtime => rt::apply(&config.realtime, timed),
+            // The chain's processes share one CPU, the monitor gets the others.
+            Mode::Lockstep if config.realtime.lockstep_pin => {
+                rt::pin_for_lockstep(name != acts_shm_types::topology::MONITOR)
+            }
+            Mode::Lockstep => rt::RtGuard::default(),
         };
         tracing::info!(
             session = %args.session,

@@ -105,6 +105,41 @@ pub fn hold_cpu_dma_latency() -> Result<std::fs::File, String> {
     Ok(f)
 }
 
+/// Lockstep: pins the chain's processes (`chain`) to the last CPU this process may use and
+/// anything else (the monitor) to the others. Only one process of the chain works at a time,
+/// so on one CPU each hand-off is a local wake-up onto a CPU whose caches hold the samples, and
+/// the monitor's recording no longer takes that CPU from the chain. With fewer than two CPUs
+/// nothing is pinned.
+pub fn pin_for_lockstep(chain: bool) -> RtGuard {
+    let mut g = RtGuard::default();
+    // SAFETY: cpu_set_t is plain data; the CPU_* macros read and write only the sets passed,
+    // and sched_{get,set}affinity read or write the set for the calling thread.
+    let pinned = unsafe {
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        let mut allowed: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, size, &mut allowed) != 0 || libc::CPU_COUNT(&allowed) < 2 {
+            false
+        } else {
+            let last = (0..libc::CPU_SETSIZE as usize)
+                .rev()
+                .find(|&c| libc::CPU_ISSET(c, &allowed))
+                .unwrap_or(0);
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            if chain {
+                libc::CPU_SET(last, &mut set);
+            } else {
+                set = allowed;
+                libc::CPU_CLR(last, &mut set);
+            }
+            libc::sched_setaffinity(0, size, &set) == 0
+        }
+    };
+    if pinned {
+        g.flags |= shm::RT_AFFINITY;
+    }
+    g
+}
+
 /// Names of the options in `flags`, for reports.
 pub fn describe(flags: u32) -> Vec<&'static str> {
     [

@@ -123,6 +123,7 @@ fn main() -> ExitCode {
             timer_slack_ns: 0,
             cpu_dma_latency: false,
             spin_us: 0.0,
+            lockstep_pin: false,
         };
         floor_line("default scheduling", &off, cycles);
     }
