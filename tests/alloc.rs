@@ -14,7 +14,7 @@ use acts_kit::alloc_count::{CountingAllocator, allocations_during};
 use acts_kit::task::{Context, HoldCause, Latest, Out, Task};
 use acts_kit::{Cycle, Mode};
 use acts_plant::task::PlantTask;
-use acts_shm_types::{Actuation, HapticCommand, Header, PlantState, Reference};
+use acts_shm_types::{Actuation, HapticCommand, PlantState, Reference};
 use std::cell::RefCell;
 
 #[global_allocator]
@@ -45,23 +45,6 @@ where
     }
 }
 
-fn header(tick: u64) -> Header {
-    Header {
-        tick,
-        publish_ns: tick * 1_000_000,
-        ..Default::default()
-    }
-}
-
-fn cycle(tick: u64) -> Cycle {
-    Cycle {
-        index: tick,
-        release_ns: tick * 1_000_000,
-        wake_ns: tick * 1_000_000,
-        end: false,
-    }
-}
-
 const START_UP: u64 = 1_000;
 const CYCLES: u64 = 10_000;
 
@@ -88,7 +71,7 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
     plant
         .task
         .hold(
-            &cycle(0),
+            &Cycle::at_tick(0),
             &(Latest::missing(),),
             &mut plant.out,
             HoldCause::Inputs,
@@ -97,9 +80,9 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
     *state.borrow_mut() = plant.out.sample;
     for tick in 0..START_UP + CYCLES {
         let counting = tick >= START_UP;
-        let c = cycle(tick);
+        let c = Cycle::at_tick(tick);
         let (r, n) = allocations_during(|| {
-            let inputs = (Latest::fresh_from(state.borrow(), header(tick)),);
+            let inputs = (Latest::fresh_at(state.borrow(), tick),);
             haptic.out.tick = tick;
             haptic.task.step(&c, &inputs, &mut haptic.out)
         });
@@ -107,9 +90,9 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
         *command.borrow_mut() = haptic.out.sample;
         let (r, m) = allocations_during(|| {
             let inputs = (
-                Latest::fresh_from(command.borrow(), header(tick)),
-                Latest::fresh_from(state.borrow(), header(tick)),
-                Latest::fresh_from(actuation.borrow(), header(tick.saturating_sub(1))),
+                Latest::fresh_at(command.borrow(), tick),
+                Latest::fresh_at(state.borrow(), tick),
+                Latest::fresh_at(actuation.borrow(), tick.saturating_sub(1)),
             );
             generator.out.tick = tick;
             generator.task.step(&c, &inputs, &mut generator.out)
@@ -118,8 +101,8 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
         *reference.borrow_mut() = generator.out.sample;
         let (r, k) = allocations_during(|| {
             let inputs = (
-                Latest::fresh_from(reference.borrow(), header(tick)),
-                Latest::fresh_from(state.borrow(), header(tick)),
+                Latest::fresh_at(reference.borrow(), tick),
+                Latest::fresh_at(state.borrow(), tick),
             );
             controller.out.tick = tick;
             controller.task.step(&c, &inputs, &mut controller.out)
@@ -127,8 +110,10 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
         r.unwrap_or_else(|e| panic!("controller at tick {tick}: {e:?}"));
         *actuation.borrow_mut() = controller.out.sample;
         let (r, p) = allocations_during(|| {
-            let inputs = (Latest::fresh_from(actuation.borrow(), header(tick)),);
-            plant.task.step(&cycle(tick + 1), &inputs, &mut plant.out)
+            let inputs = (Latest::fresh_at(actuation.borrow(), tick),);
+            plant
+                .task
+                .step(&Cycle::at_tick(tick + 1), &inputs, &mut plant.out)
         });
         r.unwrap_or_else(|e| panic!("plant at tick {tick}: {e:?}"));
         *state.borrow_mut() = plant.out.sample;

@@ -5,24 +5,8 @@ use acts_config::Config;
 use acts_generator::task::GeneratorTask;
 use acts_kit::task::{Context, HoldCause, Latest, Out, Task};
 use acts_kit::{Cycle, Mode};
-use acts_shm_types::{HapticCommand, Header, PlantState, Reference};
+use acts_shm_types::{HapticCommand, PlantState, Reference};
 use std::cell::RefCell;
-
-fn cycle(tick: u64) -> Cycle {
-    Cycle {
-        index: tick,
-        release_ns: tick * 1_000_000,
-        wake_ns: tick * 1_000_000,
-        end: false,
-    }
-}
-
-fn header(tick: u64) -> Header {
-    Header {
-        tick,
-        ..Default::default()
-    }
-}
 
 #[test]
 fn a_lost_command_is_held_for_hold_ms_then_the_payload_brakes() {
@@ -47,11 +31,11 @@ fn a_lost_command_is_held_for_hold_ms_then_the_payload_brakes() {
     while tick < 3000 {
         out.tick = tick;
         let inputs = (
-            Latest::fresh_from(push.borrow(), header(tick)),
-            Latest::fresh_from(state.borrow(), header(tick)),
+            Latest::fresh_at(push.borrow(), tick),
+            Latest::fresh_at(state.borrow(), tick),
             Latest::missing(),
         );
-        g.step(&cycle(tick), &inputs, &mut out).unwrap();
+        g.step(&Cycle::at_tick(tick), &inputs, &mut out).unwrap();
         tick += 1;
     }
     let cruise = out.sample.velocity[0];
@@ -63,10 +47,10 @@ fn a_lost_command_is_held_for_hold_ms_then_the_payload_brakes() {
         out.tick = tick;
         let inputs = (
             Latest::missing(),
-            Latest::fresh_from(state.borrow(), header(tick)),
+            Latest::fresh_at(state.borrow(), tick),
             Latest::missing(),
         );
-        g.hold(&cycle(tick), &inputs, &mut out, HoldCause::Inputs)
+        g.hold(&Cycle::at_tick(tick), &inputs, &mut out, HoldCause::Inputs)
             .unwrap();
         speeds.push(out.sample.velocity[0]);
         tick += 1;

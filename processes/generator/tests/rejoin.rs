@@ -6,25 +6,9 @@ use acts_config::Config;
 use acts_generator::task::GeneratorTask;
 use acts_kit::task::{Context, Latest, Out, Task};
 use acts_kit::{Cycle, Mode};
-use acts_shm_types::{Actuation, HapticCommand, Header, PayloadReference, PlantState, Reference};
+use acts_shm_types::{Actuation, HapticCommand, PayloadReference, PlantState, Reference};
 use nalgebra::{UnitQuaternion, Vector3};
 use std::cell::RefCell;
-
-fn cycle(tick: u64) -> Cycle {
-    Cycle {
-        index: tick,
-        release_ns: tick * 1_000_000,
-        wake_ns: tick * 1_000_000,
-        end: false,
-    }
-}
-
-fn header(tick: u64) -> Header {
-    Header {
-        tick,
-        ..Default::default()
-    }
-}
 
 /// Pitch rate of the swing (rad/s) and pitch (rad) the measurement shows at the restart: what
 /// a payload does right after a brake (a campaign's restart saw 0.04 rad/s).
@@ -93,16 +77,16 @@ fn rejoin_and_rest(held: bool) -> (f64, f64) {
     for tick in 5000..6000 {
         out.tick = tick;
         let act = if held {
-            Latest::fresh_from(actuation.borrow(), header(tick - 1))
+            Latest::fresh_at(actuation.borrow(), tick - 1)
         } else {
             Latest::missing()
         };
         let inputs = (
-            Latest::fresh_from(command.borrow(), header(tick)),
-            Latest::fresh_from(state.borrow(), header(tick)),
+            Latest::fresh_at(command.borrow(), tick),
+            Latest::fresh_at(state.borrow(), tick),
             act,
         );
-        g.step(&cycle(tick), &inputs, &mut out).unwrap();
+        g.step(&Cycle::at_tick(tick), &inputs, &mut out).unwrap();
         pitch = pitch.max(out.sample.rpy[1].abs().to_degrees());
         rate = rate.max(out.sample.angular_velocity[1].abs());
     }

@@ -60,6 +60,19 @@ pub struct Cycle {
     pub end: bool,
 }
 
+impl Cycle {
+    /// Cycle `tick` of a 1 kHz loop, released and woken on time: for tests and tools that
+    /// drive a task by hand.
+    pub fn at_tick(tick: u64) -> Self {
+        Self {
+            index: tick,
+            release_ns: tick * 1_000_000,
+            wake_ns: tick * 1_000_000,
+            end: false,
+        }
+    }
+}
+
 pub enum Wake {
     Cycle(Cycle),
     Shutdown,

@@ -128,6 +128,17 @@ impl<'a, T> Latest<'a, T> {
         }
     }
 
+    /// A fresh input of plant tick `tick`, stamped as a 1 kHz loop on time would, outside a
+    /// runner.
+    pub fn fresh_at(sample: Ref<'a, T>, tick: u64) -> Self {
+        let header = Header {
+            tick,
+            publish_ns: tick * 1_000_000,
+            ..Default::default()
+        };
+        Self::fresh_from(sample, header)
+    }
+
     /// An input that has not arrived, outside a runner.
     pub fn missing() -> Self {
         Self {
