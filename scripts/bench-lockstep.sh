@@ -3,14 +3,15 @@
 #   scripts/bench-lockstep.sh [--seconds S] [--cables "6 8 12 16"] [--out DIR]
 # For each M: the hover (config/hover.toml) with a formation from `acts-formation make
 # --cables M` (2 m cables; 2.3 m for 14 and 16, where 2 m has no layout), S s (default 20) in
-# lockstep, then one row: wall time per plant tick, the four processes' compute p50 summed, their
-# ratio (report.json `lockstep_pace`) and simulated s per wall s. DIR defaults to
-# runs/bench-lockstep-<time>. Run it on an idle machine.
+# lockstep, then one row: wall time per plant tick, the four processes' compute p50 summed as CPU
+# time and as wall time, the tick against the CPU sum (report.json `lockstep_pace`), the whole
+# cycles' CPU time summed (step plus waiting and waking) and simulated s per wall s.
+# DIR defaults to runs/bench-lockstep-<time>. Run it on an idle machine.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bin="${CARGO_TARGET_DIR:-target}/release"
-usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; }
 seconds=20 cables="6 8 12 16" out=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -30,7 +31,7 @@ if ! cargo build --release --quiet --workspace --bins; then
   exit 1
 fi
 export ACTS_GIT_REV="${ACTS_GIT_REV:-$(git rev-parse --short HEAD 2>/dev/null || echo unknown)}"
-printf '%-6s %14s %16s %7s %16s\n' cables "tick wall (us)" "compute p50 (us)" ratio "sim s per wall s"
+printf '%-6s %14s %13s %14s %7s %15s %16s\n' cables "tick wall (us)" "CPU p50 (us)" "wall p50 (us)" ratio "cycle CPU (us)" "sim s per wall s"
 for m in $cables; do
   [[ $m =~ ^[0-9]+$ && $m -ge 6 && $m -le 16 ]] || { echo "bench-lockstep.sh: --cables: $m is not in 6..16" >&2; exit 2; }
   length=2.0; (( m >= 14 )) && length=2.3
@@ -50,6 +51,6 @@ r = json.load(open(sys.argv[1]))
 p = r["lockstep_pace"]
 wall = re.search(r"done in ([0-9.]+) s wall", open(sys.argv[4]).read())
 speed = float(sys.argv[3]) / float(wall.group(1)) if wall else float("nan")
-print(f"{sys.argv[2]:<6} {p['tick_wall_us']:14.1f} {p['compute_sum_p50_us']:16.1f} {p['ratio']:7.2f} {speed:16.2f}")
+print(f"{sys.argv[2]:<6} {p['tick_wall_us']:14.1f} {p['compute_cpu_sum_p50_us']:13.1f} {p['compute_sum_p50_us']:14.1f} {p['ratio']:7.2f} {p['cycle_cpu_sum_p50_us']:15.1f} {speed:16.2f}")
 PY
 done

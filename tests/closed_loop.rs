@@ -40,13 +40,16 @@ fn hover_lockstep_holds_the_pose_and_is_deterministic() {
         );
     }
     // The pace: one tick runs the four processes one after the other, so it takes at least
-    // about their summed compute (p50s, so not exactly), and it is reported.
+    // about their summed CPU time (p50s, so not exactly), and it is reported.
     let pace = &a["lockstep_pace"];
-    let (wall, sum) = (num(pace, "tick_wall_us"), num(pace, "compute_sum_p50_us"));
-    assert!(wall > 0.0 && sum > 0.0, "{pace}");
+    let (wall, cpu) = (
+        num(pace, "tick_wall_us"),
+        num(pace, "compute_cpu_sum_p50_us"),
+    );
+    assert!(wall > 0.0 && cpu > 0.0, "{pace}");
     assert!(
-        wall >= 0.5 * sum,
-        "a tick of {wall} us against {sum} us of compute"
+        wall >= 0.8 * cpu,
+        "a tick of {wall} us against {cpu} us of sequential CPU time"
     );
     // Same seed, same outcome: lockstep is deterministic to the last bit.
     let b = session(&hover(), "lockstep", Some(secs), &out_dir("hover_b"));

@@ -28,10 +28,10 @@ mod validate;
 pub use inject::{Inject, Injection};
 pub use validate::{Invalid, MAX_MAGNITUDE, Reason, Validate};
 
-/// Version of the sample layouts; part of every type name (`acts::PlantState@v3`). Bump it,
+/// Version of the sample layouts; part of every type name (`acts::PlantState@v4`). Bump it,
 /// every `#[type_name]` and the pinned fingerprint (the `layout` test says so) whenever a
 /// sample's layout changes.
-pub const LAYOUT_VERSION: u32 = 3;
+pub const LAYOUT_VERSION: u32 = 4;
 
 /// The iceoryx2 type name of `T` (for acts samples `acts::<Type>@v<LAYOUT_VERSION>`): what a
 /// service records and compares when a port opens it.
@@ -51,7 +51,7 @@ pub const MAX_INPUTS: usize = 4;
 /// Stamp of one input sample a sample was computed from.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::InputStamp@v3")]
+#[type_name("acts::InputStamp@v4")]
 pub struct InputStamp {
     pub seq: u64,
     pub tick: u64,
@@ -62,7 +62,7 @@ pub struct InputStamp {
 /// Header of every sample (iceoryx2 user header).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Header@v3")]
+#[type_name("acts::Header@v4")]
 pub struct Header {
     /// Per-publisher sequence number, starting at 0.
     pub seq: u64,
@@ -100,7 +100,7 @@ impl Header {
 /// Operator command from the haptic process (section 4.1.1).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::HapticCommand@v3")]
+#[type_name("acts::HapticCommand@v4")]
 pub struct HapticCommand {
     /// Commanded payload velocity p_dot_hmn (m/s, world).
     pub velocity: [f64; 3],
@@ -124,7 +124,7 @@ pub struct HapticCommand {
 /// Reference trajectory from the generator (section 4.2).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Reference@v3")]
+#[type_name("acts::Reference@v4")]
 pub struct Reference {
     pub count: u32,
     pub _pad: u32,
@@ -148,7 +148,7 @@ pub struct Reference {
 /// Signals of the generator for the paper's plots (Figs. 11, 15).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::GeneratorDiagnostics@v3")]
+#[type_name("acts::GeneratorDiagnostics@v4")]
 pub struct GeneratorDiagnostics {
     pub human_velocity: [f64; 3],
     pub obstacle_velocity: [f64; 3],
@@ -169,7 +169,7 @@ pub struct GeneratorDiagnostics {
 /// controller tracked in a cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::PayloadReference@v3")]
+#[type_name("acts::PayloadReference@v4")]
 pub struct PayloadReference {
     pub position: [f64; 3],
     pub rpy: [f64; 3],
@@ -182,7 +182,7 @@ pub struct PayloadReference {
 /// UAV inputs from the controller (section 4.3).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Actuation@v3")]
+#[type_name("acts::Actuation@v4")]
 pub struct Actuation {
     pub count: u32,
     /// 1 when the tension distribution found a feasible solution this cycle.
@@ -208,7 +208,7 @@ pub struct Actuation {
 /// State of the whole system: payload, UAVs, cables.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::SystemState@v3")]
+#[type_name("acts::SystemState@v4")]
 pub struct SystemState {
     pub payload_position: [f64; 3],
     pub payload_orientation: [f64; 4],
@@ -224,7 +224,7 @@ pub struct SystemState {
 /// What the plant publishes every tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::PlantState@v3")]
+#[type_name("acts::PlantState@v4")]
 pub struct PlantState {
     pub count: u32,
     /// 1 while any body touches an obstacle (ground truth).
@@ -250,7 +250,7 @@ pub struct PlantState {
 /// Percentiles of one per-cycle quantity, in microseconds.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Percentiles@v3")]
+#[type_name("acts::Percentiles@v4")]
 pub struct Percentiles {
     pub p50: f64,
     pub p99: f64,
@@ -262,7 +262,7 @@ pub struct Percentiles {
 /// Cycle statistics of one process, published periodically and once more at exit (`final_`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::CycleStats@v3")]
+#[type_name("acts::CycleStats@v4")]
 pub struct CycleStats {
     /// Process name, NUL padded ASCII.
     pub process: [u8; 16],
@@ -275,7 +275,13 @@ pub struct CycleStats {
     pub period_us: f64,
     pub deadline_us: f64,
     pub wake_lateness: Percentiles,
+    /// Wake to finish, wall time.
     pub compute: Percentiles,
+    /// Wake to finish, the thread's CPU time (what the cycle itself used).
+    pub compute_cpu: Percentiles,
+    /// The thread's CPU time from one wake-up to the next: the step plus the loop's own work
+    /// (waiting, waking, statistics).
+    pub cycle_cpu: Percentiles,
     pub input_age: Percentiles,
     /// Operator command to the plant state that includes its effect (haptic only).
     pub chain_latency: Percentiles,
@@ -290,7 +296,7 @@ pub struct CycleStats {
 /// launcher polls it and restarts a process whose cycles stopped (`processes.<name>.stall_ms`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Heartbeat@v3")]
+#[type_name("acts::Heartbeat@v4")]
 pub struct Heartbeat {
     /// The publishing process (a restarted process has a new one).
     pub pid: u32,
@@ -513,6 +519,8 @@ mod layout {
                 deadline_us: f64,
                 wake_lateness: Percentiles,
                 compute: Percentiles,
+                compute_cpu: Percentiles,
+                cycle_cpu: Percentiles,
                 input_age: Percentiles,
                 chain_latency: Percentiles,
                 rt_flags: u32,
@@ -528,7 +536,7 @@ mod layout {
     }
 
     /// The fingerprint of [`LAYOUT_VERSION`]'s layouts.
-    const PINNED_FINGERPRINT: u64 = 0x559d_fcc4_a839_dbd5;
+    const PINNED_FINGERPRINT: u64 = 0x3383_08ce_daba_b2db;
 
     /// FNV-1a, 64 bit: stable across toolchains and platforms (unlike `DefaultHasher`).
     fn fnv1a(text: &str) -> u64 {

@@ -15,6 +15,20 @@ pub fn now_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// CPU time this thread has used, in nanoseconds (a system call, ~0.3 us here). A cycle's CPU
+/// time is its compute without the time other threads ran in between: on a shared CPU (lockstep
+/// pinning) the wall time from wake to finish also counts the successor that preempted it.
+pub fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we own; the calling thread's CPU clock
+    // always exists.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
 /// Sleeps until the absolute CLOCK_MONOTONIC instant `deadline_ns` (retries on EINTR).
 pub fn sleep_until_ns(deadline_ns: u64) {
     let ts = libc::timespec {
@@ -100,6 +114,21 @@ fn next_on_grid(t: u64, period: u64, phase: u64) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_thread_cpu_clock_counts_work_not_sleep() {
+        let (c0, t0) = (thread_cpu_ns(), now_ns());
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        let slept = thread_cpu_ns() - c0;
+        assert!(slept < 10_000_000, "30 ms asleep used {slept} ns of CPU");
+        let c1 = thread_cpu_ns();
+        while now_ns() - t0 < 60_000_000 {
+            std::hint::spin_loop();
+        }
+        let spun = thread_cpu_ns() - c1;
+        // 30 ms of spinning; only a machine that ran us for under a sixth of it would fail.
+        assert!(spun > 5_000_000, "30 ms of spinning used {spun} ns of CPU");
+    }
 
     #[test]
     fn aligned_timers_release_on_their_phase_of_the_common_grid() {

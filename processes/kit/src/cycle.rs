@@ -8,7 +8,8 @@
 //!   a trigger silent for longer than its timeout hands the pacing to the fallback input until
 //!   it speaks again (the controller keeps controlling on the plant state when references stop).
 //!
-//! Every cycle records wake-up lateness, compute time (wake to `finish`), the age of the oldest
+//! Every cycle records wake-up lateness, compute time (wake to `finish`, wall and the thread's CPU time), the thread's CPU time from one
+//! wake-up to the next (the step plus the loop's own waiting, waking and statistics), the age of the oldest
 //! input at wake-up and deadline misses (release to `finish` beyond the deadline); a snapshot
 //! goes to the monitor every `stats_interval` and a final one at [`CycleLoop::close`].
 //!
@@ -17,7 +18,7 @@
 //! a shared-memory blackboard entry, no event, no allocation.
 
 use crate::KitError;
-use crate::clock::{PeriodicTimer, now_ns};
+use crate::clock::{PeriodicTimer, now_ns, thread_cpu_ns};
 use crate::ipc::{HeartbeatWriter, InputPort, Output};
 use crate::shutdown::Shutdown;
 use crate::stats::CycleRecorder;
@@ -56,6 +57,8 @@ pub struct Cycle {
     pub index: u64,
     pub release_ns: u64,
     pub wake_ns: u64,
+    /// The thread's CPU clock at wake ([`crate::clock::thread_cpu_ns`]).
+    pub wake_cpu_ns: u64,
     /// Some input carries the end-of-session flag: run this cycle, then stop.
     pub end: bool,
 }
@@ -68,6 +71,7 @@ impl Cycle {
             index: tick,
             release_ns: tick * 1_000_000,
             wake_ns: tick * 1_000_000,
+            wake_cpu_ns: 0,
             end: false,
         }
     }
@@ -98,6 +102,8 @@ pub struct CycleLoop<'a> {
     last_fallback_seq: Option<u64>,
     kicked: bool,
     index: u64,
+    /// The thread's CPU clock at the previous wake-up (for the whole cycle's CPU time).
+    last_wake_cpu_ns: Option<u64>,
     heartbeat: Option<HeartbeatWriter>,
     pid: u32,
     /// A heartbeat with [`HEARTBEAT_LAST`] went out.
@@ -155,6 +161,7 @@ impl<'a> CycleLoop<'a> {
             last_fallback_seq: None,
             kicked: false,
             index: 0,
+            last_wake_cpu_ns: None,
             heartbeat: None,
             pid: std::process::id(),
             beat_last: false,
@@ -264,6 +271,12 @@ impl<'a> CycleLoop<'a> {
             }
         };
         let wake_ns = now_ns();
+        let wake_cpu_ns = thread_cpu_ns();
+        if let Some(prev) = self.last_wake_cpu_ns.replace(wake_cpu_ns) {
+            self.recorder
+                .cycle_cpu
+                .record_ns(wake_cpu_ns.saturating_sub(prev));
+        }
         // The trigger is drained already; refreshing it again takes nothing new.
         for i in &self.inputs {
             i.refresh()?;
@@ -272,6 +285,7 @@ impl<'a> CycleLoop<'a> {
             index: self.index,
             release_ns,
             wake_ns,
+            wake_cpu_ns,
             end: self.any_end(),
         };
         self.index += 1;
@@ -316,8 +330,10 @@ impl<'a> CycleLoop<'a> {
     /// Closes a cycle: records its figures and publishes a snapshot when one is due.
     pub fn finish(&mut self, c: &Cycle, outcome: Outcome) {
         let done = now_ns();
+        let cpu = thread_cpu_ns().saturating_sub(c.wake_cpu_ns);
         let age = self.input_age_ns(c);
-        self.recorder.record(c.release_ns, c.wake_ns, done, age);
+        self.recorder
+            .record(c.release_ns, c.wake_ns, done, cpu, age);
         if outcome.stale_input {
             self.recorder.stale_cycles += 1;
         }

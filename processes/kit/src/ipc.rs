@@ -33,6 +33,9 @@ const MAX_BUFFER: usize = 1024;
 /// Buffer of a control process's subscriber: it only ever needs the latest sample.
 pub const CONTROL_BUFFER: usize = 4;
 
+/// Largest event id of an event service: every notification uses the default id 0.
+const EVENT_ID_MAX: usize = 1;
+
 /// The iceoryx2 prefix of a session.
 pub fn session_prefix(session: &str) -> String {
     format!("acts_{session}_")
@@ -215,6 +218,9 @@ impl Session {
             .max_nodes(16)
             .max_listeners(8)
             .max_notifiers(4)
+            // Only the default id is ever sent; a listener's wake drains the counters of every
+            // id up to this bound (iceoryx2's default is 255).
+            .event_id_max_value(EVENT_ID_MAX)
             .open_or_create()
             .map_err(|e| KitError::ipc(format!("event service {service}"), e))
     }

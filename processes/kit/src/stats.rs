@@ -64,6 +64,9 @@ pub struct CycleRecorder {
     pub step_errors: u64,
     pub lateness: Hist,
     pub compute: Hist,
+    pub compute_cpu: Hist,
+    /// CPU time from one wake-up to the next (the loop records it, not [`Self::record`]).
+    pub cycle_cpu: Hist,
     pub input_age: Hist,
     pub chain: Hist,
     pub rt_flags: u32,
@@ -81,6 +84,8 @@ impl CycleRecorder {
             step_errors: 0,
             lateness: Hist::new(),
             compute: Hist::new(),
+            compute_cpu: Hist::new(),
+            cycle_cpu: Hist::new(),
             input_age: Hist::new(),
             chain: Hist::new(),
             rt_flags: 0,
@@ -88,17 +93,20 @@ impl CycleRecorder {
     }
 
     /// One finished cycle: `release_ns` is when it was due (timer instant or the publish time
-    /// of its trigger), `wake_ns` when it started, `done_ns` when its output was sent.
+    /// of its trigger), `wake_ns` when it started, `done_ns` when its output was sent;
+    /// `cpu_ns` the thread's CPU time between wake and done.
     pub fn record(
         &mut self,
         release_ns: u64,
         wake_ns: u64,
         done_ns: u64,
+        cpu_ns: u64,
         input_age_ns: Option<u64>,
     ) {
         self.cycles += 1;
         self.lateness.record_ns(wake_ns.saturating_sub(release_ns));
         self.compute.record_ns(done_ns.saturating_sub(wake_ns));
+        self.compute_cpu.record_ns(cpu_ns);
         if let Some(a) = input_age_ns {
             self.input_age.record_ns(a);
         }
@@ -117,6 +125,8 @@ impl CycleRecorder {
             deadline_us: self.deadline_us,
             wake_lateness: self.lateness.percentiles_us(),
             compute: self.compute.percentiles_us(),
+            compute_cpu: self.compute_cpu.percentiles_us(),
+            cycle_cpu: self.cycle_cpu.percentiles_us(),
             input_age: self.input_age.percentiles_us(),
             chain_latency: self.chain.percentiles_us(),
             rt_flags: self.rt_flags,
@@ -148,13 +158,20 @@ mod tests {
     #[test]
     fn deadline_misses_count_from_release() {
         let mut r = CycleRecorder::new("t", 1000.0, 500.0);
-        r.record(0, 100_000, 400_000, None); // done 400 us after release: on time
-        r.record(0, 450_000, 600_000, Some(10)); // 600 us: miss
+        r.record(0, 100_000, 400_000, 250_000, None); // done 400 us after release: on time
+        r.record(0, 450_000, 600_000, 150_000, Some(10)); // 600 us: miss
         assert_eq!(r.cycles, 2);
         assert_eq!(r.deadline_misses, 1);
         let s = r.snapshot(true);
         assert_eq!(s.final_, 1);
         assert_eq!(s.process_name(), "t");
         assert_eq!(s.input_age.count, 1);
+        // Wall compute 300 and 150 us; CPU time 250 and 150 us.
+        assert!((s.compute.max - 300.0).abs() < 1.0, "{:?}", s.compute);
+        assert!(
+            (s.compute_cpu.max - 250.0).abs() < 1.0,
+            "{:?}",
+            s.compute_cpu
+        );
     }
 }

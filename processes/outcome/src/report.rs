@@ -29,24 +29,29 @@ pub struct ReportInput<'a> {
 }
 
 /// Lockstep: the chain's pace against its compute. Each tick runs the four processes one after
-/// the other, so the summed compute p50 is its floor; the rest is wake-ups and the monitor.
+/// the other, so their summed compute is its floor; the rest is wake-ups and the monitor. The
+/// ratio is taken against the CPU time: with the chain on one CPU a cycle's wall time also
+/// counts the successor that preempted it, and unpinned it counts the other CPU's noise. The
+/// whole cycles' CPU (step plus waiting and waking) says how much of the tick is CPU work at
+/// all: near the tick, the chain's CPU is never idle and the rest is the hops' system calls.
 fn lockstep_pace(r: &ReportInput) -> Value {
     let Some(wall) = r.tick_wall_us.filter(|_| r.mode == "lockstep") else {
         return Value::Null;
     };
     let names = acts_shm_types::topology::process_names();
-    let computes: Option<Vec<f64>> = names
-        .iter()
-        .map(|n| r.stats.get(*n).map(|s| s.compute.p50))
-        .collect();
-    let Some(computes) = computes else {
+    let stats: Option<Vec<&CycleStats>> = names.iter().map(|n| r.stats.get(*n)).collect();
+    let Some(stats) = stats else {
         return Value::Null;
     };
-    let sum: f64 = computes.iter().sum();
+    let sum: f64 = stats.iter().map(|s| s.compute.p50).sum();
+    let cpu: f64 = stats.iter().map(|s| s.compute_cpu.p50).sum();
+    let cycle: f64 = stats.iter().map(|s| s.cycle_cpu.p50).sum();
     json!({
         "tick_wall_us": wall,
         "compute_sum_p50_us": sum,
-        "ratio": if sum > 0.0 { json!(wall / sum) } else { Value::Null },
+        "compute_cpu_sum_p50_us": cpu,
+        "cycle_cpu_sum_p50_us": cycle,
+        "ratio": if cpu > 0.0 { json!(wall / cpu) } else { Value::Null },
     })
 }
 
@@ -75,6 +80,8 @@ pub fn to_json(r: &ReportInput) -> Value {
                 "step_errors": s.step_errors,
                 "wake_lateness_us": pct(&s.wake_lateness),
                 "compute_us": pct(&s.compute),
+                "compute_cpu_us": pct(&s.compute_cpu),
+                "cycle_cpu_us": pct(&s.cycle_cpu),
                 "input_age_us": pct(&s.input_age),
                 "rt_options": acts_kit::rt::describe(s.rt_flags),
                 "final": s.final_ != 0,
@@ -326,10 +333,11 @@ pub fn to_text(j: &Value) -> String {
     let lp = &j["lockstep_pace"];
     if !lp.is_null() {
         s.push_str(&format!(
-            "lockstep pace: {} us of wall time per tick against {} us of summed compute p50 ({}x)\n",
+            "lockstep pace: {} us of wall time per tick against {} us of summed compute CPU time p50 ({}x); whole cycles {} us of CPU\n",
             f(&lp["tick_wall_us"]),
-            f(&lp["compute_sum_p50_us"]),
-            f(&lp["ratio"])
+            f(&lp["compute_cpu_sum_p50_us"]),
+            f(&lp["ratio"]),
+            f(&lp["cycle_cpu_sum_p50_us"])
         ));
     }
     s.push('\n');

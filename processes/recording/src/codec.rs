@@ -492,6 +492,8 @@ message!(CycleStats, "CycleStats" {
     deadline_us: f64,
     wake_lateness: acts_shm_types::Percentiles,
     compute: acts_shm_types::Percentiles,
+    compute_cpu: acts_shm_types::Percentiles,
+    cycle_cpu: acts_shm_types::Percentiles,
     input_age: acts_shm_types::Percentiles,
     chain_latency: acts_shm_types::Percentiles,
     rt_flags: u32,
