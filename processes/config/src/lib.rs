@@ -30,7 +30,10 @@ mod system;
 
 pub use acts_shm_types::MAX_UAVS;
 pub use controller::Controller;
-pub use disturbances::{DisturbancePreset, Disturbances};
+pub use disturbances::{
+    DisturbanceEvent, DisturbancePreset, DisturbanceProfile, DisturbanceQuantity,
+    DisturbanceTarget, Disturbances,
+};
 pub use error::ConfigError;
 pub use generator::{DibMetric, Generator, MAX_CABLE_SPHERES};
 pub use goal::Goal;
@@ -167,7 +170,7 @@ impl Config {
         self.controller.validate_margin(&self.limits)?;
         self.plant.validate()?;
         obstacles::validate(&self.obstacles)?;
-        self.disturbances.validate()?;
+        self.disturbances.validate(self.uavs())?;
         self.haptic.validate()?;
         self.marks.validate(&self.goal, &self.disturbances)?;
         self.processes.validate(dt)?;
@@ -241,6 +244,61 @@ mod tests {
         );
         assert_eq!(field_of("[controller]\nalpha = 1.5\n"), "controller.alpha");
         assert_eq!(field_of("[plant]\ndt = 0.0\n"), "plant.dt");
+    }
+
+    #[test]
+    fn disturbance_events_are_read_and_checked_field_by_field() {
+        let ev = |body: &str| format!("[[disturbances.events]]\n{body}\n");
+        let ok = ev(
+            "target = \"uav\"\nuav = 7\nquantity = \"torque\"\nvector = [0.0, 0.0, 0.2]\n\
+             profile = \"ramp\"\nrise_s = 1.0\nstart_s = 2.0\nduration_s = 3.0",
+        );
+        let c = Config::parse(&ok).unwrap();
+        assert_eq!(c.disturbances.events.len(), 1);
+        assert_eq!(c.disturbances.end_s(), 5.0);
+        assert!(c.disturbances.any());
+        let base = "vector = [5.0, 0.0, 0.0]\nstart_s = 1.0\nduration_s = 2.0";
+        for (body, field) in [
+            (
+                format!("target = \"uav\"\nuav = 8\n{base}"),
+                "disturbances.events[0].uav",
+            ),
+            (
+                format!("target = \"uav\"\n{base}"),
+                "disturbances.events[0].uav",
+            ),
+            (
+                format!("target = \"payload\"\nuav = 1\n{base}"),
+                "disturbances.events[0].uav",
+            ),
+            (
+                format!("target = \"payload\"\nprofile = \"ramp\"\n{base}"),
+                "disturbances.events[0].rise_s",
+            ),
+            (
+                format!("target = \"payload\"\nprofile = \"sinusoid\"\n{base}"),
+                "disturbances.events[0].omega",
+            ),
+            (
+                format!("target = \"payload\"\nomega = 1.0\n{base}"),
+                "disturbances.events[0].omega",
+            ),
+            (
+                "target = \"payload\"\nvector = [5.0, 0.0, 0.0]\nstart_s = 1.0\nduration_s = 0.0"
+                    .into(),
+                "disturbances.events[0].duration_s",
+            ),
+            (
+                "target = \"payload\"\nvector = [5e4, 0.0, 0.0]\nstart_s = 1.0\nduration_s = 1.0"
+                    .into(),
+                "disturbances.events[0].vector",
+            ),
+        ] {
+            assert_eq!(field_of(&ev(&body)), field, "{body}");
+        }
+        // A misspelled choice names the field and the allowed values.
+        let e = Config::parse(&ev(&format!("target = \"wind\"\n{base}"))).unwrap_err();
+        assert!(e.to_string().contains("payload"), "{e}");
     }
 
     #[test]

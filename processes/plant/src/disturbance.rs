@@ -1,9 +1,15 @@
 //! Disturbance schedule of section 5.2 (pure: no state, no clock).
 //!
-//! An event is a force (world frame, N, applied at the centre of mass) on the payload, on every
-//! UAV or on one UAV, active on [start, end) (s): a step of constant `amplitude`, or a sinusoid
-//! `amplitude * sin(omega (t - start) + phase)` (omega in rad/s, phase in rad, both relative to
-//! the event's start). Forces of overlapping events add.
+//! An event is a force (world frame, N, applied at the centre of mass) or a torque (world
+//! frame, N m) on the payload, on every UAV or on one UAV, active on [start, end) (s), with a
+//! profile `s(t)` times its `amplitude`:
+//! - step: 1;
+//! - ramp: `min(1, (t - start) / rise)`, then held;
+//! - sinusoid: `sin(omega (t - start) + phase)` (omega in rad/s, phase in rad);
+//! - gust: the "1 - cosine" gust of aircraft loads, `(1 - cos(2 pi (t - start) / (end -
+//!   start))) / 2`: from zero to the amplitude at mid-event and back, smooth at both ends.
+//!
+//! Overlapping events add.
 //!
 //! [`DisturbanceSchedule::paper_d1_d4`] builds the paper's sequence: D1 a 5 N step along +X on
 //! the payload; D2 the same plus a 2 N step along +X on every UAV; D3 two 2 N sinusoids along X
@@ -31,11 +37,29 @@ pub enum Target {
     Uav(usize),
 }
 
+/// What an event applies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Quantity {
+    /// A force at the centre of mass (N).
+    #[default]
+    Force,
+    /// A torque (N m).
+    Torque,
+}
+
 /// Time profile of an event.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Profile {
     /// Constant amplitude.
     Step,
+    /// Linear from zero to the amplitude over `rise` (s), then held.
+    Ramp {
+        /// Rise time (s), > 0.
+        rise: f64,
+    },
+    /// `(1 - cos(2 pi (t - start) / (end - start))) / 2`: zero at both ends, the amplitude at
+    /// mid-event.
+    Gust,
     /// amplitude * sin(omega (t - start) + phase).
     Sinusoid {
         /// Angular frequency (rad/s).
@@ -50,6 +74,8 @@ pub enum Profile {
 pub struct Event {
     /// What it pushes.
     pub target: Target,
+    /// Force or torque.
+    pub quantity: Quantity,
     /// Step or sinusoid.
     pub profile: Profile,
     /// Force amplitude vector (N, world).
@@ -66,12 +92,16 @@ impl Event {
         if !(t >= self.start && t < self.end) {
             return Vector3::zeros();
         }
-        match self.profile {
-            Profile::Step => self.amplitude,
-            Profile::Sinusoid { omega, phase } => {
-                self.amplitude * (omega * (t - self.start) + phase).sin()
+        let s = match self.profile {
+            Profile::Step => 1.0,
+            Profile::Ramp { rise } => ((t - self.start) / rise).min(1.0),
+            Profile::Gust => {
+                let len = self.end - self.start;
+                0.5 * (1.0 - (std::f64::consts::TAU * (t - self.start) / len).cos())
             }
-        }
+            Profile::Sinusoid { omega, phase } => (omega * (t - self.start) + phase).sin(),
+        };
+        self.amplitude * s
     }
 }
 
@@ -124,9 +154,13 @@ impl DisturbanceSchedule {
             if e.end < e.start {
                 return Err(PlantError::param(f("end"), e.end, ">= start"));
             }
-            if let Profile::Sinusoid { omega, phase } = e.profile {
-                check_nonneg(&f("omega"), omega)?;
-                check_finite(&f("phase"), phase)?;
+            match e.profile {
+                Profile::Sinusoid { omega, phase } => {
+                    check_nonneg(&f("omega"), omega)?;
+                    check_finite(&f("phase"), phase)?;
+                }
+                Profile::Ramp { rise } => check_pos(&f("rise"), rise)?,
+                Profile::Gust | Profile::Step => {}
             }
             if let Target::Uav(k) = e.target
                 && k >= m
@@ -181,6 +215,7 @@ impl DisturbanceSchedule {
             .collect();
         let ev = |target, profile, amplitude, (start, end): (f64, f64)| Event {
             target,
+            quantity: Quantity::Force,
             profile,
             amplitude,
             start,
@@ -231,19 +266,32 @@ impl DisturbanceSchedule {
         self.events.iter().map(|e| e.end).fold(0.0, f64::max)
     }
 
-    /// Forces at time t: payload force and per-UAV forces (first m entries). No allocation.
+    /// These events followed by `more` (a preset and the config's own list).
+    pub fn with(mut self, more: Vec<Event>) -> Result<Self, PlantError> {
+        let phases = std::mem::take(&mut self.phases);
+        self.events.extend(more);
+        let mut s = Self::new(self.m, self.events)?;
+        s.phases = phases;
+        Ok(s)
+    }
+
+    /// Forces and torques at time t on the payload and the first m UAVs. No allocation.
     pub fn forces_at(&self, t: f64) -> ExternalForces {
         let mut f = ExternalForces::zero();
         for e in &self.events {
             let v = e.force_at(t);
+            let (payload, uav) = match e.quantity {
+                Quantity::Force => (&mut f.payload, &mut f.uav),
+                Quantity::Torque => (&mut f.payload_torque, &mut f.uav_torque),
+            };
             match e.target {
-                Target::Payload => f.payload += v,
+                Target::Payload => *payload += v,
                 Target::AllUavs => {
-                    for u in f.uav.iter_mut().take(self.m) {
+                    for u in uav.iter_mut().take(self.m) {
                         *u += v;
                     }
                 }
-                Target::Uav(i) => f.uav[i] += v,
+                Target::Uav(i) => uav[i] += v,
             }
         }
         f

@@ -74,9 +74,9 @@ pub enum InputChannel {
     Thrust,
     /// Body torque of a UAV.
     Torque,
-    /// Disturbance force on a UAV.
+    /// Disturbance force or torque on a UAV.
     UavForce,
-    /// Disturbance force on the payload.
+    /// Disturbance force or torque on the payload.
     PayloadForce,
 }
 

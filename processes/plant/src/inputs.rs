@@ -35,13 +35,17 @@ impl Actuation {
     }
 }
 
-/// Disturbance forces of one step (world frame, N), applied at the centres of mass.
+/// Disturbance forces (N, at the centres of mass) and torques (N m) of one step, world frame.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ExternalForces {
     /// Force on the payload.
     pub payload: Vector3<f64>,
     /// Force on each UAV; entries at and above m are ignored.
     pub uav: [Vector3<f64>; MAX_UAVS],
+    /// Torque on the payload (N m).
+    pub payload_torque: Vector3<f64>,
+    /// Torque on each UAV (N m).
+    pub uav_torque: [Vector3<f64>; MAX_UAVS],
 }
 
 impl ExternalForces {

@@ -27,7 +27,7 @@ pub mod state;
 
 pub use acts_model::{Obstacle, ObstacleError};
 pub use acts_shm_types::MAX_UAVS;
-pub use disturbance::{DisturbanceSchedule, Event, PaperScheduleParams, Profile, Target};
+pub use disturbance::{DisturbanceSchedule, Event, PaperScheduleParams, Profile, Quantity, Target};
 pub use error::{InputChannel, PlantError, StepError};
 pub use inputs::{Actuation, ExternalForces, UavCommand};
 pub use obstacles::{Clearance, ObstacleSet};

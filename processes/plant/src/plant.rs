@@ -328,6 +328,7 @@ impl Plant {
                 rb.reset_forces(false);
                 rb.reset_torques(false);
                 rb.add_force(vec_to_r(&ext.payload), false);
+                rb.add_torque(vec_to_r(&ext.payload_torque), false);
             }
             for i in 0..self.m {
                 if self.uav_pinned[i] {
@@ -340,7 +341,10 @@ impl Plant {
                 rb.reset_forces(false);
                 rb.reset_torques(false);
                 rb.add_force(f, false);
-                rb.add_torque(r * vec_to_r(&torque[i]), false);
+                rb.add_torque(
+                    r * vec_to_r(&torque[i]) + vec_to_r(&ext.uav_torque[i]),
+                    false,
+                );
             }
             self.world.step();
             if !self.world.quarantine().is_empty() {
@@ -375,7 +379,7 @@ impl Plant {
     }
 
     fn check_inputs(&self, act: &Actuation, ext: &ExternalForces) -> Result<(), StepError> {
-        if !finite3(&ext.payload) {
+        if !finite3(&ext.payload) || !finite3(&ext.payload_torque) {
             return Err(StepError::NonFiniteInput {
                 channel: InputChannel::PayloadForce,
                 uav: None,
@@ -392,7 +396,7 @@ impl Plant {
             if !finite3(&act.uav[i].torque) {
                 return Err(bad(InputChannel::Torque));
             }
-            if !finite3(&ext.uav[i]) {
+            if !finite3(&ext.uav[i]) || !finite3(&ext.uav_torque[i]) {
                 return Err(bad(InputChannel::UavForce));
             }
         }

@@ -151,10 +151,11 @@ pub fn hover_actuation(cfg: &Config) -> PlantActuation {
     PlantActuation::uniform_thrust(cfg.uavs(), hover_thrust(cfg))
 }
 
-/// The config's disturbance schedule (section 5.2 D1-D4 for `preset = "paper"`).
+/// The config's disturbance schedule: section 5.2's D1-D4 for `preset = "paper"`, then the
+/// config's own `[[disturbances.events]]`.
 pub fn schedule(cfg: &Config) -> Result<crate::DisturbanceSchedule, SetupError> {
     let m = cfg.uavs();
-    if cfg.disturbances.preset == acts_config::DisturbancePreset::Paper {
+    let preset = if cfg.disturbances.preset == acts_config::DisturbancePreset::Paper {
         crate::DisturbanceSchedule::paper_d1_d4(
             m,
             &crate::PaperScheduleParams {
@@ -167,6 +168,38 @@ pub fn schedule(cfg: &Config) -> Result<crate::DisturbanceSchedule, SetupError> 
         )
     } else {
         crate::DisturbanceSchedule::empty(m)
+    };
+    preset
+        .and_then(|s| s.with(cfg.disturbances.events.iter().map(event).collect()))
+        .map_err(SetupError::Disturbances)
+}
+
+/// One `[[disturbances.events]]` entry as the plant applies it (validated by the config).
+fn event(e: &acts_config::DisturbanceEvent) -> crate::Event {
+    use acts_config::{DisturbanceProfile as P, DisturbanceQuantity as Q, DisturbanceTarget as T};
+    crate::Event {
+        target: match e.target {
+            T::Payload => crate::Target::Payload,
+            T::Uavs => crate::Target::AllUavs,
+            T::Uav => crate::Target::Uav(e.uav.unwrap_or(0)),
+        },
+        quantity: match e.quantity {
+            Q::Force => crate::Quantity::Force,
+            Q::Torque => crate::Quantity::Torque,
+        },
+        profile: match e.profile {
+            P::Step => crate::Profile::Step,
+            P::Ramp => crate::Profile::Ramp {
+                rise: e.rise_s.unwrap_or(f64::NAN),
+            },
+            P::Sinusoid => crate::Profile::Sinusoid {
+                omega: e.omega.unwrap_or(f64::NAN),
+                phase: e.phase.unwrap_or(0.0),
+            },
+            P::Gust => crate::Profile::Gust,
+        },
+        amplitude: e.vector.into(),
+        start: e.start_s,
+        end: e.end_s(),
     }
-    .map_err(SetupError::Disturbances)
 }

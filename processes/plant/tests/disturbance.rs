@@ -1,6 +1,8 @@
 //! Disturbance schedule of section 5.2: timing, magnitudes, seeded draws.
 
-use acts_plant::{DisturbanceSchedule, Event, PaperScheduleParams, PlantError, Profile, Target};
+use acts_plant::{
+    DisturbanceSchedule, Event, PaperScheduleParams, PlantError, Profile, Quantity, Target,
+};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 
@@ -123,7 +125,7 @@ fn draws_are_in_range_distinct_and_reproducible() {
         .iter()
         .filter_map(|e| match e.profile {
             Profile::Sinusoid { omega, phase } => Some((omega, phase)),
-            Profile::Step => None,
+            _ => None,
         })
         .collect();
     // D3: 2 on the payload; D4: 2 on the payload + 2 per UAV.
@@ -176,6 +178,7 @@ fn custom_durations_and_single_uav_events() {
         4,
         vec![Event {
             target: Target::Uav(2),
+            quantity: Quantity::Force,
             profile: Profile::Step,
             amplitude: Vector3::new(0.0, 0.0, -1.0),
             start: 0.0,
@@ -193,6 +196,7 @@ fn custom_durations_and_single_uav_events() {
 fn invalid_events_are_rejected_with_the_field() {
     let ev = |target, start, end| Event {
         target,
+        quantity: Quantity::Force,
         profile: Profile::Step,
         amplitude: Vector3::x(),
         start,
@@ -237,4 +241,74 @@ proptest! {
             prop_assert!(u.x.abs() <= 2.0 && u.y.abs() <= 1.0);
         }
     }
+}
+
+fn one(quantity: Quantity, profile: Profile, target: Target) -> DisturbanceSchedule {
+    DisturbanceSchedule::new(
+        4,
+        vec![Event {
+            target,
+            quantity,
+            profile,
+            amplitude: Vector3::new(0.0, 4.0, 0.0),
+            start: 2.0,
+            end: 6.0,
+        }],
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_ramp_rises_linearly_then_holds() {
+    let s = one(
+        Quantity::Force,
+        Profile::Ramp { rise: 2.0 },
+        Target::Payload,
+    );
+    assert_eq!(s.forces_at(1.99).payload, Vector3::zeros());
+    assert!((s.forces_at(3.0).payload.y - 2.0).abs() < 1e-12);
+    assert!((s.forces_at(4.5).payload.y - 4.0).abs() < 1e-12);
+    assert_eq!(s.forces_at(6.0).payload, Vector3::zeros());
+}
+
+#[test]
+fn a_gust_is_zero_at_its_ends_and_full_at_mid_event() {
+    let s = one(Quantity::Force, Profile::Gust, Target::Uav(1));
+    assert!(s.forces_at(2.0).uav[1].norm() < 1e-12);
+    assert!((s.forces_at(4.0).uav[1].y - 4.0).abs() < 1e-12);
+    assert!(s.forces_at(5.999).uav[1].norm() < 1e-4);
+    // Smooth: a quarter of the way it is at half strength.
+    assert!((s.forces_at(3.0).uav[1].y - 2.0).abs() < 1e-12);
+    assert_eq!(s.forces_at(4.0).uav[0], Vector3::zeros());
+}
+
+#[test]
+fn a_torque_event_is_a_torque_and_not_a_force() {
+    let s = one(Quantity::Torque, Profile::Step, Target::AllUavs);
+    let f = s.forces_at(3.0);
+    assert_eq!(f.payload, Vector3::zeros());
+    assert_eq!(f.uav[0], Vector3::zeros());
+    for i in 0..4 {
+        assert_eq!(f.uav_torque[i], Vector3::new(0.0, 4.0, 0.0));
+    }
+    assert_eq!(f.uav_torque[4], Vector3::zeros(), "only the m UAVs");
+    let p = one(Quantity::Torque, Profile::Step, Target::Payload).forces_at(3.0);
+    assert_eq!(p.payload_torque, Vector3::new(0.0, 4.0, 0.0));
+}
+
+#[test]
+fn a_ramp_without_a_rise_time_is_refused() {
+    let e = DisturbanceSchedule::new(
+        4,
+        vec![Event {
+            target: Target::Payload,
+            quantity: Quantity::Force,
+            profile: Profile::Ramp { rise: 0.0 },
+            amplitude: Vector3::x(),
+            start: 0.0,
+            end: 1.0,
+        }],
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("rise"), "{e}");
 }

@@ -134,7 +134,7 @@ pub fn all(l: &Loaded, dir: &Path) -> R<Vec<PathBuf>> {
     emit("inputs_rotation.png", &|p| inputs_rotation(&c, p))?;
     emit("tracking.png", &|p| tracking(&c, p))?;
     emit("feedback.png", &|p| feedback(&c, p))?;
-    if l.cfg.disturbances.preset != acts_config::DisturbancePreset::None {
+    if l.cfg.disturbances.any() {
         emit("disturbances.png", &|p| disturbances(&c, p))?;
     }
     emit("formation.png", &|p| formation(&c, p))?;
