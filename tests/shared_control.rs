@@ -30,3 +30,22 @@ fn a_push_toward_a_wall_stops_short_of_it_with_clearance() {
         "{o}"
     );
 }
+
+#[test]
+fn a_5_n_push_toward_a_wall_0_8_m_away_keeps_the_clearance_mark() {
+    let _g = serial();
+    // config/push.toml: the hover, a wall 0.8 m from the nearest UAV, a 5 N step on the
+    // payload toward it from 2 s to 12 s ([[disturbances.events]]).
+    let cfg = repo().join("config/push.toml");
+    let r = session(&cfg, "lockstep", Some(13.0), &out_dir("push"));
+    assert_eq!(r["ended"], "completed");
+    let o = &r["outcome"];
+    assert_eq!(o["verdict"], "pass", "{}", o["marks"]);
+    let near = num(&r, "outcome.min_clearance_uav_m").min(num(&r, "outcome.min_clearance_cable_m"));
+    assert!(near >= 0.3, "clearance {near} m");
+    assert_eq!(num(&r, "outcome.collisions"), 0.0, "{o}");
+    // The push acted: the payload left its reference, by less than the 5 N against the
+    // payload's task-space stiffness alone would hold it off (m K2 = 1.5 kg x 16 s^-2: 0.21 m).
+    let dev = num(&r, "outcome.max_position_error_m");
+    assert!(dev > 0.03 && dev < 5.0 / (1.5 * 16.0), "deviation {dev} m");
+}

@@ -3,10 +3,14 @@
 //! references (Eq. 2, Prop. 1).
 //!
 //! The obstacle inputs and the DIB are evaluated on the generator's own reference (x_ref,
-//! N_ref), not on the measured state: the reference is what the controller tracks to
-//! millimetres, and using it keeps sensor noise out of the potential and the DIB ratio
-//! (a noisy ratio would chatter around eps). N_des follows the operator's shaped elevation, so
-//! a shrunk formation is the new desired one (the DIB compares against it).
+//! N_ref): the reference is what the controller tracks to millimetres, and using it keeps
+//! sensor noise out of the potential and the DIB ratio (a noisy ratio would chatter around
+//! eps). The obstacle inputs are also evaluated on the measured system
+//! ([`Generator::step_measured`]); where the measured system is nearer an obstacle than the
+//! reference by more than tracking error, its repulsion counts: a push toward a wall moves
+//! the real system and not the reference, and must be answered too. N_des follows the
+//! operator's shaped elevation, so a shrunk formation is the new desired one (the DIB compares
+//! against it).
 
 use crate::anchors::{AnchorError, AnchorReferences, anchor_references_from};
 use crate::avoidance::{Clearance, ObstacleAvoidance};
@@ -25,7 +29,7 @@ use acts_model::{
 };
 use acts_model::{angles_from_direction, rpy_from_rotation, rpy_rates_from_world_rates};
 use acts_shm_types::{HapticCommand, PayloadReference, Reference, SystemState};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3, Vector6};
 
 pub struct Generator {
     m: usize,
@@ -39,8 +43,28 @@ pub struct Generator {
     anchors: AnchorReferences,
     /// Cable anchor in the UAV body frame (m): where a measured cable starts.
     anchor_offset: Vector3<f64>,
-    /// The last cycle's clearance of the reference configuration (diagnostics).
+    /// The last cycle's clearance, the smaller of the reference's and the measured system's
+    /// (diagnostics).
     pub clearance: Clearance,
+}
+
+/// How far (m) the measured system must be nearer an obstacle than the reference before its
+/// repulsion starts to count, and by how much more it counts fully. The controller tracks the
+/// reference within a few cm in the shipped scenarios (the lag of a moving system, sensor
+/// noise); the paper's 5 N push moves the payload 8-15 cm (D1-D2). Below the band the
+/// avoidance is the reference's alone, so swings and noise do not enter the internal motions.
+const MEASURED_BAND_M: (f64, f64) = (0.05, 0.10);
+
+/// The weight of the measured repulsion: 0 while the measured clearance `real` is within
+/// the band's start of the reference's `plan`, 1 beyond its end, linear between.
+fn measured_weight(plan: f64, real: f64) -> f64 {
+    let nearer = plan - real;
+    if nearer.is_nan() {
+        // Both out of range (inf - inf): nothing pushes either.
+        return 0.0;
+    }
+    let (lo, hi) = MEASURED_BAND_M;
+    ((nearer - lo) / (hi - lo)).clamp(0.0, 1.0)
 }
 
 /// Why a generator could not be built from a config; names the config section.
@@ -293,8 +317,46 @@ impl Generator {
         Ok(())
     }
 
-    /// One cycle: the operator command in, the reference (with diagnostics) out.
+    /// One cycle: the operator command in, the reference (with diagnostics) out, the
+    /// obstacle inputs from the reference alone.
     pub fn step(&mut self, cmd: &HapticCommand, out: &mut Reference) -> Result<(), StepError> {
+        self.step_measured(cmd, None, out)
+    }
+
+    /// The measured configuration: payload position and rotation, and each cable's unit
+    /// direction from its attachment point B_i = p + R P_b_i to its UAV's anchor.
+    fn measured_configuration(
+        &self,
+        x: &SystemState,
+    ) -> (Vector3<f64>, Matrix3<f64>, [Vector3<f64>; MAX_CABLES]) {
+        let p = Vector3::from(x.payload_position);
+        let [w, i, j, k] = x.payload_orientation;
+        let rm = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k))
+            .to_rotation_matrix()
+            .into_inner();
+        let mut n = [Vector3::zeros(); MAX_CABLES];
+        for (c, n) in n.iter_mut().enumerate().take(self.m) {
+            let [w, i, j, k] = x.uav_orientation[c];
+            let q = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
+            let anchor = Vector3::from(x.uav_position[c]) + q * self.anchor_offset;
+            *n = (anchor - (p + rm * self.formation.pb[c]))
+                .try_normalize(1e-9)
+                .unwrap_or_else(|| rm * direction_from_angles(self.formation.elevation[c], 0.0));
+        }
+        (p, rm, n)
+    }
+
+    /// [`Self::step`], the obstacle inputs also from `measured`: a disturbance that pushes
+    /// the payload or a UAV toward an obstacle makes the avoidance act, though the reference
+    /// stayed clear. Per part (the payload, each cable with its UAV) the measured repulsion
+    /// (Eqs. 27-28) takes over from the reference's as the measured part comes nearer the
+    /// obstacle than the reference's by more than [`MEASURED_BAND_M`].
+    pub fn step_measured(
+        &mut self,
+        cmd: &HapticCommand,
+        measured: Option<&SystemState>,
+        out: &mut Reference,
+    ) -> Result<(), StepError> {
         let m = self.m;
         let f = &self.formation;
         // The reference configuration this cycle starts from.
@@ -328,9 +390,39 @@ impl Generator {
         };
         let eta_rate_hmn = if ok { cmd.elevation_rate } else { 0.0 };
         let omega_hmn = world_rates_from_rpy_rates(&rpy, &rpy_rate_hmn);
-        let obs = self
+        // The measured system's first, so that the avoidance's spheres and hits stay the
+        // reference's (what the scene shows).
+        let real = match measured {
+            Some(x) => {
+                let (pm, rm, nm) = self.measured_configuration(x);
+                let f = &self.formation;
+                // A measurement the queries refuse (a degenerate pose) leaves the reference's.
+                self.avoidance
+                    .compute(&pm, &rm, &f.pb[..m], &nm[..m], &f.rho[..m])
+                    .ok()
+            }
+            None => None,
+        };
+        let f = &self.formation;
+        let mut obs = self
             .avoidance
             .compute(&p, &r, &f.pb[..m], &n_ref[..m], &f.rho[..m])?;
+        if let Some(real) = real {
+            let (plan, meas) = (&obs.clearance, &real.clearance);
+            let w = measured_weight(plan.payload, meas.payload);
+            obs.p_dot_obs = obs.p_dot_obs.lerp(&real.p_dot_obs, w);
+            for i in 0..m {
+                let near = |c: &Clearance| c.cable[i].min(c.uav[i]);
+                let w = measured_weight(near(plan), near(meas));
+                obs.omega_obs[i] = obs.omega_obs[i].lerp(&real.omega_obs[i], w);
+            }
+            for i in 0..m {
+                obs.clearance.cable[i] = obs.clearance.cable[i].min(real.clearance.cable[i]);
+                obs.clearance.uav[i] = obs.clearance.uav[i].min(real.clearance.uav[i]);
+            }
+            obs.clearance.payload = obs.clearance.payload.min(real.clearance.payload);
+        }
+        let f = &self.formation;
         self.clearance = obs.clearance;
 
         // DIB (Eqs. 31-34) on N_ref against N_des.
@@ -592,6 +684,51 @@ mod tests {
             let l = Vector3::from(r.anchor[i]) - Vector3::from(r.position) - rm * f.pb[i];
             assert!((l.norm() - f.rho[i]).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn a_push_toward_a_wall_makes_the_avoidance_act_though_the_reference_is_clear() {
+        let mut cfg = Config::default();
+        // Wall face at x = 3.2 m: the UAVs (formation radius ~1.9 m) are 1.3 m from it, beyond
+        // the potential's range (delta_max = 1 m); nothing repels the reference.
+        cfg.obstacles.push(acts_config::Obstacle::Cuboid {
+            center: [4.2, 0.0, 3.0],
+            half_extents: [1.0, 6.0, 4.0],
+            yaw_deg: 0.0,
+        });
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let mut r = Reference::default();
+        g.step(&cmd([0.0; 3]), &mut r).unwrap();
+        assert_eq!(Vector3::from(r.diag.obstacle_velocity), Vector3::zeros());
+        let start = Vector3::from(r.position);
+        // Tracking the reference (within mm): the measured system adds nothing.
+        let on_track = formation_at(&g, start, &[0.0; 8]);
+        g.step_measured(&cmd([0.0; 3]), Some(&on_track), &mut r)
+            .unwrap();
+        assert_eq!(Vector3::from(r.diag.obstacle_velocity), Vector3::zeros());
+        // Pushed 0.6 m toward the wall (the formation moved with it): the UAVs facing it come
+        // within 0.7 m, and the measured cables' repulsion (Eq. 28) turns the reference's away
+        // from the wall (-x), as it would turn a reference that came that near.
+        let reach = |r: &Reference| r.anchor[0][0] - r.position[0];
+        let reach0 = reach(&r);
+        let pushed = formation_at(&g, start + Vector3::new(0.6, 0.0, 0.0), &[0.0; 8]);
+        for _ in 0..2000 {
+            g.step_measured(&cmd([0.0; 3]), Some(&pushed), &mut r)
+                .unwrap();
+        }
+        assert!(g.clearance.min() < 0.75, "clearance {:?}", g.clearance);
+        let turned = reach0 - reach(&r);
+        assert!(
+            turned > 0.01,
+            "cable 0 turned {turned} m away from the wall"
+        );
+        // Without the measurement the reference does not move at all.
+        let mut g0 = Generator::from_config(&cfg).unwrap();
+        let mut r0 = Reference::default();
+        for _ in 0..2000 {
+            g0.step(&cmd([0.0; 3]), &mut r0).unwrap();
+        }
+        assert!((reach(&r0) - reach0).abs() < 1e-9);
     }
 
     #[test]

@@ -122,9 +122,15 @@ impl GeneratorTask {
             }
         }
         self.following_hold = cause == Some(Rejoin::PlantHold);
+        // The measured system feeds the avoidance while it is fresh and the vehicles take our
+        // references (not while they hold on their own, or at a rejoin's first cycle).
+        let measured = state
+            .get()
+            .filter(|_| cause.is_none() && !plant_held)
+            .map(|x| &x.measured);
         let mut next = out.sample;
         self.generator
-            .step(cmd, &mut next)
+            .step_measured(cmd, measured, &mut next)
             .map_err(|e| Fault::Recoverable(GeneratorError::Step(e)))?;
         out.sample = next;
         Ok(())
