@@ -96,6 +96,45 @@ fn rotation_is_blocked_by_the_columns_squeezes_and_reaches_the_goal_orientation(
     );
 }
 
+/// A scene nobody tuned: the rotation with 12 cables (a formation from `acts-formation
+/// make`), four columns 2.65 m out midway between UAVs. The open formation starts 0.36 m
+/// from them, inside the potential's range, so the avoidance turns the near cables from the
+/// first cycle on while the yaw begins. Its cables stay within the tension bounds because the
+/// obstacle rates ramp in from rest (unramped, a cable went slack and then took 44-166 N).
+#[test]
+fn a_12_cable_rotation_among_columns_keeps_its_tensions_within_bounds() {
+    let _g = serial();
+    let cfg = config_variant("rotation.toml", "rotation_12", |c| {
+        let (made, _) = acts_formation::make(c, 12, 2.0, 40.0).expect("a 12-cable formation");
+        made.apply_to(c);
+        c.obstacles = (0..4)
+            .map(|k| {
+                let az = (15.0 + 90.0 * k as f64).to_radians();
+                let (x, y) = (2.65 * az.cos(), 2.65 * az.sin());
+                acts_config::Obstacle::Capsule {
+                    a: [x, y, 0.0],
+                    b: [x, y, 8.0],
+                    radius: 0.25,
+                }
+            })
+            .collect();
+        // The goal, the clearance, the tensions, no collision; no particular DIB episode.
+        c.marks.dib_active = false;
+    });
+    let r = session(&cfg, "lockstep", None, &out_dir("rotation_12"));
+    assert_passes(&r);
+    let (lo, hi) = (
+        num(&r, "outcome.tension_min_n"),
+        num(&r, "outcome.tension_max_n"),
+    );
+    assert!(lo >= 0.1 && hi <= 10.0, "tensions {lo} .. {hi} N");
+    assert!(
+        num(&r, "outcome.min_clearance_uav_m") >= 0.3,
+        "{}",
+        r["outcome"]
+    );
+}
+
 /// Lockstep translation with the generator crashing at 50 s, on the cruise between the beam
 /// and the goal (config `[[inject]]` kind `crash`: an abort, at the same tick every run): the
 /// launcher restarts it, the chain hands it the samples it waits on (service history), it

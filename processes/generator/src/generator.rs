@@ -202,6 +202,8 @@ impl Generator {
                 k_alpha: g.k_alpha,
                 dt,
                 derivative_time_constant: g.derivative_time_constant_s,
+                // From rest, a cable turns in no faster than the operator's squeeze may.
+                obstacle_ramp_acceleration: l.elevation_acceleration_max,
                 ..Default::default()
             },
             &formation,

@@ -13,7 +13,9 @@
 //!    azimuth error wrapped to `[-pi, pi)`. `omega_hmn x n` then has polar rates exactly
 //!    `(eta_dot_des + k_eta e_eta, alpha_dot_des + k_alpha e_alpha)`: both errors decay as
 //!    `exp(-k t)` without obstacles.
-//! 3. `omega_obs_dot` by filtered differentiation: the backward difference of `omega_obs`
+//! 3. After a start or reset `omega_obs` ramps in from zero at
+//!    [`InternalParams::obstacle_ramp_acceleration`] until it meets Eq. 28's, then is Eq. 28's;
+//!    `omega_obs_dot` by filtered differentiation: the backward difference of that
 //!    through a first-order low-pass `tau y_dot + y = u` (backward Euler), `tau` =
 //!    [`InternalParams::derivative_time_constant`] (0: raw difference). Zero on the first cycle.
 //! 4. Eq. 29, then `n_dot`, `n_ddot` (Eqs. 6-7) at `t_k`; the state advances to `t_{k+1}` by
@@ -63,6 +65,11 @@ pub struct InternalParams {
     pub vertical_angle: f64,
     /// Add the world azimuth rate `alpha_dot_des` to Eq. 30 (see the module doc).
     pub azimuth_feedforward: bool,
+    /// After a start or a reset, each cable's obstacle rate `omega_obs,i` ramps in from
+    /// zero at this rate (rad/s^2) until it has caught up with Eq. 28's, then follows it.
+    /// A start near an obstacle would otherwise ask the resting UAV for a velocity step (a
+    /// 12-cable formation 0.36 m from columns: a cable slack, then 44-166 N).
+    pub obstacle_ramp_acceleration: f64,
 }
 
 impl Default for InternalParams {
@@ -77,6 +84,7 @@ impl Default for InternalParams {
             derivative_time_constant: 0.02,
             vertical_angle: 1f64.to_radians(),
             azimuth_feedforward: true,
+            obstacle_ramp_acceleration: 0.3,
         }
     }
 }
@@ -103,6 +111,10 @@ impl InternalParams {
         if !(1e-6..=std::f64::consts::FRAC_PI_4).contains(&va) {
             return Err(ParamError::new("vertical_angle", va));
         }
+        positive(
+            "obstacle_ramp_acceleration",
+            self.obstacle_ramp_acceleration,
+        )?;
         Ok(())
     }
 }
@@ -273,6 +285,8 @@ pub struct InternalMotions {
     omega_obs_prev: PerCable<Vector3<f64>>,
     omega_obs_dot: PerCable<Vector3<f64>>,
     has_prev: bool,
+    /// Cable i's obstacle rate has caught up with Eq. 28's since the start or last reset.
+    obs_caught_up: PerCable<bool>,
     out: CableReferences,
 }
 
@@ -326,6 +340,7 @@ impl InternalMotions {
             omega_obs_prev: [ZERO3; MAX_CABLES],
             omega_obs_dot: [ZERO3; MAX_CABLES],
             has_prev: false,
+            obs_caught_up: [false; MAX_CABLES],
             out: CableReferences::zeroed(m),
         };
         g.reset(&n[..m])?;
@@ -362,6 +377,7 @@ impl InternalMotions {
         self.omega_obs_prev = [ZERO3; MAX_CABLES];
         self.omega_obs_dot = [ZERO3; MAX_CABLES];
         self.has_prev = false;
+        self.obs_caught_up = [false; MAX_CABLES];
         let mut out = CableReferences::zeroed(self.m);
         out.n = n;
         for i in 0..self.m {
@@ -418,8 +434,29 @@ impl InternalMotions {
         let mut out = CableReferences::zeroed(m);
         let mut n_next = [ZERO3; MAX_CABLES];
         let mut obs_dot = [ZERO3; MAX_CABLES];
+        let mut w_shaped = [ZERO3; MAX_CABLES];
+        let mut caught_up = self.obs_caught_up;
         for i in 0..m {
-            let w_obs = inputs.omega_obs[i];
+            // After a start or reset the obstacle rate ramps in from zero until it meets Eq.
+            // 28's; from then on it is Eq. 28's (the potential itself is continuous).
+            let w_obs = if self.obs_caught_up[i] {
+                inputs.omega_obs[i]
+            } else {
+                let prev = if self.has_prev {
+                    self.omega_obs_prev[i]
+                } else {
+                    ZERO3
+                };
+                let step = inputs.omega_obs[i] - prev;
+                let reach = prm.obstacle_ramp_acceleration * dt;
+                if step.norm() > reach {
+                    prev + step * (reach / step.norm())
+                } else {
+                    caught_up[i] = true;
+                    inputs.omega_obs[i]
+                }
+            };
+            w_shaped[i] = w_obs;
             obs_dot[i] = if self.has_prev {
                 let raw = (w_obs - self.omega_obs_prev[i]) / dt;
                 self.omega_obs_dot[i] + (raw - self.omega_obs_dot[i]) * lp
@@ -503,7 +540,8 @@ impl InternalMotions {
 
         self.n_ref = n_next;
         self.omega_obs_dot = obs_dot;
-        self.omega_obs_prev[..m].copy_from_slice(inputs.omega_obs);
+        self.omega_obs_prev = w_shaped;
+        self.obs_caught_up = caught_up;
         self.has_prev = true;
         self.out = out;
         Ok(&self.out)
@@ -701,6 +739,52 @@ mod tests {
     }
 
     const NO_OBS: [Vector3<f64>; M] = [ZERO3; M];
+
+    #[test]
+    fn an_obstacle_rate_at_a_start_ramps_in_then_follows_eq_28_exactly() {
+        let r = Matrix3::identity();
+        let params = InternalParams::default();
+        let a = params.obstacle_ramp_acceleration;
+        let mut g = gen_with(params, &r);
+        let pm = at_rest(r);
+        let sp = hold(40f64.to_radians());
+        // Cable 0 starts near an obstacle: Eq. 28 asks for 0.3 rad/s at once.
+        let mut obs = NO_OBS;
+        obs[0] = Vector3::new(0.0, 0.3, 0.0);
+        let dt = params.dt;
+        let ramp = (0.3 / (a * dt)).ceil() as usize;
+        let mut last = ZERO3;
+        for k in 0..ramp + 200 {
+            let inputs = InternalInputs {
+                payload: &pm,
+                elevation: &sp,
+                omega_obs: &obs,
+            };
+            let out = *g.step(&inputs).unwrap();
+            let w = g.omega_obs_prev[0];
+            // Never faster than the ramp; the derivative the anchors see is bounded too.
+            assert!((w - last).norm() <= a * dt + 1e-12, "cycle {k}");
+            assert!(out.omega_obs_dot[0].norm() <= a + 1e-9, "cycle {k}");
+            last = w;
+        }
+        // Caught up after 0.3 / a s: Eq. 28's from then on, at once, a change included.
+        assert_eq!(g.omega_obs_prev[0], obs[0]);
+        obs[0] = Vector3::new(0.0, 0.9, 0.0);
+        let inputs = InternalInputs {
+            payload: &pm,
+            elevation: &sp,
+            omega_obs: &obs,
+        };
+        g.step(&inputs).unwrap();
+        assert_eq!(g.omega_obs_prev[0], obs[0]);
+        // A reset (a rejoin) ramps in again.
+        let n: Vec<Vector3<f64>> = g.n_ref()[..M].to_vec();
+        g.reset(&n).unwrap();
+        g.step(&inputs).unwrap();
+        assert!((g.omega_obs_prev[0].norm() - a * dt).abs() < 1e-12);
+        // Cables without an obstacle are not held back.
+        assert_eq!(g.omega_obs_prev[1], ZERO3);
+    }
 
     #[test]
     fn converges_to_n_des_exponentially_with_each_gain() {
