@@ -567,3 +567,25 @@ fn a_stalled_controller_in_lockstep_pauses_virtual_time_and_changes_nothing() {
     assert_eq!(stalled["outcome"], undisturbed["outcome"]);
     assert!(leftovers(&session_id).is_empty());
 }
+
+/// `controller.anchor = "com"`: the controller as the paper states it under Assumption 1, the
+/// cable anchor taken at the UAV's centre of mass. The UAVs then hold their centres of mass
+/// where the anchors belong, so the payload hangs about one anchor offset (5 cm, along the
+/// tilted UAVs' body z) below its reference; the cables stay taut and within bounds.
+#[test]
+fn under_assumption_1_the_payload_hangs_one_anchor_offset_low() {
+    let _g = serial();
+    let cfg = config_variant("hover.toml", "hover_assumption_1", |c| {
+        c.controller.anchor = acts_config::AnchorModel::CentreOfMass;
+        c.marks.max_rms_position_error_m = None;
+    });
+    let r = session(&cfg, "lockstep", Some(5.0), &out_dir("hover_assumption_1"));
+    assert_eq!(r["ended"], "completed");
+    assert_tensions_in_bounds(&r);
+    let offset = 0.05;
+    let e = num(&r, "outcome.max_position_error_m");
+    assert!(
+        e > 0.6 * offset && e < 1.4 * offset,
+        "payload {e} m off its reference (anchor offset {offset} m)"
+    );
+}

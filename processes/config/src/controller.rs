@@ -4,8 +4,22 @@
 //! Gains are per axis in the order given on each field; angles in deg, times in ms.
 
 use crate::MAX_HOLD_MS;
+use crate::choice::choice;
 use crate::error::{Check, all_positive, finite, invalid, positive, positive_at_most};
 use serde::{Deserialize, Serialize};
+
+choice! {
+    /// Where the controller takes each cable's anchor to be.
+    pub enum AnchorModel in "controller.anchor" {
+        /// At `system.uav.anchor_offset` from the UAV's centre of mass, as built: the anchor is
+        /// located from the measured pose and the cable's torque about the centre of mass is
+        /// fed forward.
+        Offset = "offset",
+        /// At the centre of mass, as the paper's controller assumes (Assumption 1): no anchor
+        /// offset and no cable torque, left to the attitude loop.
+        CentreOfMass = "com",
+    }
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -29,6 +43,8 @@ pub struct Controller {
     /// After this long without fresh inputs the controller commands its safe state (ms, at
     /// most [`MAX_HOLD_MS`]).
     pub hold_ms: f64,
+    /// The anchor model: `"offset"` (default) or `"com"` (Assumption 1, the paper's).
+    pub anchor: AnchorModel,
 }
 
 impl Default for Controller {
@@ -48,6 +64,7 @@ impl Default for Controller {
             attitude_kd: [70.0, 70.0, 30.0],
             max_tilt_deg: 45.0,
             hold_ms: 50.0,
+            anchor: AnchorModel::Offset,
         }
     }
 }

@@ -29,6 +29,7 @@ mod realtime;
 mod system;
 
 pub use acts_shm_types::MAX_UAVS;
+pub use controller::AnchorModel;
 pub use controller::Controller;
 pub use disturbances::{
     DisturbanceEvent, DisturbancePreset, DisturbanceProfile, DisturbanceQuantity,

@@ -10,7 +10,8 @@
 //! one offset (5 cm) low. The cable also pulls the UAV at the anchor, a torque
 //! `P_offset x (R_Qi^T (-t_i n_i))` about its centre of mass; left to the PD attitude loop it
 //! becomes a ~1 deg steady tilt error and ~2 cm of position error, so it is fed forward with
-//! the requested tension.
+//! the requested tension. `controller.anchor = "com"` runs the controller as the paper states
+//! it under Assumption 1 instead: the anchor at the centre of mass, no cable torque.
 
 use crate::quadrotor::{AnchorReference, QuadrotorController, QuadrotorParams, QuadrotorState};
 use crate::task_space::{PayloadState, TaskSpaceController, TaskSpaceGains};
@@ -116,7 +117,10 @@ impl ClosedLoop {
             task,
             tension,
             quad,
-            anchor_offset: Vector3::from(s.uav.anchor_offset),
+            anchor_offset: match c.anchor {
+                acts_config::AnchorModel::Offset => Vector3::from(s.uav.anchor_offset),
+                acts_config::AnchorModel::CentreOfMass => Vector3::zeros(),
+            },
         })
     }
 
