@@ -167,6 +167,7 @@ impl Config {
         self.limits.validate()?;
         self.system.formation.validate_elevations(&self.limits)?;
         self.initial.validate()?;
+        self.limits.validate_start(&self.initial.rpy_deg)?;
         self.controller.validate()?;
         self.controller.validate_margin(&self.limits)?;
         self.plant.validate()?;
@@ -300,6 +301,24 @@ mod tests {
         // A misspelled choice names the field and the allowed values.
         let e = Config::parse(&ev(&format!("target = \"wind\"\n{base}"))).unwrap_err();
         assert!(e.to_string().contains("payload"), "{e}");
+    }
+
+    #[test]
+    fn the_roll_and_pitch_range_is_checked_and_holds_the_start() {
+        assert_eq!(
+            field_of("[limits]\nroll_max_deg = 90.0\n"),
+            "limits.roll_max_deg"
+        );
+        assert_eq!(
+            field_of("[limits]\npitch_max_deg = 0.0\n"),
+            "limits.pitch_max_deg"
+        );
+        assert_eq!(
+            field_of("[limits]\npitch_max_deg = 10.0\n[initial]\nrpy_deg = [0.0, 12.0, 0.0]\n"),
+            "initial.rpy_deg[1]"
+        );
+        // Yaw has no range.
+        Config::parse("[initial]\nrpy_deg = [0.0, 0.0, 170.0]\n").unwrap();
     }
 
     #[test]

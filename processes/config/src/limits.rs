@@ -21,6 +21,10 @@ pub struct Limits {
     pub angular_acceleration_max: f64,
     pub elevation_rate_max: f64,
     pub elevation_acceleration_max: f64,
+    /// Range of the payload reference's roll and pitch, |angle| <= this (deg, below 90): the
+    /// rotational shaping brakes them to rest at it (5.1.2).
+    pub roll_max_deg: f64,
+    pub pitch_max_deg: f64,
 }
 
 impl Default for Limits {
@@ -36,6 +40,8 @@ impl Default for Limits {
             angular_acceleration_max: 0.3,
             elevation_rate_max: 0.15,
             elevation_acceleration_max: 0.3,
+            roll_max_deg: 30.0,
+            pitch_max_deg: 30.0,
         }
     }
 }
@@ -78,6 +84,32 @@ impl Limits {
         positive(
             "limits.elevation_acceleration_max",
             self.elevation_acceleration_max,
-        )
+        )?;
+        for (field, v) in [
+            ("limits.roll_max_deg", self.roll_max_deg),
+            ("limits.pitch_max_deg", self.pitch_max_deg),
+        ] {
+            if !(v > 0.0 && v < 90.0) {
+                return Err(invalid(field, v, "must be in (0, 90) deg"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The start's roll and pitch lie within the range (`initial.rpy_deg`).
+    pub fn validate_start(&self, rpy_deg: &[f64; 3]) -> Check {
+        for (k, field, max) in [
+            (0, "roll_max_deg", self.roll_max_deg),
+            (1, "pitch_max_deg", self.pitch_max_deg),
+        ] {
+            if rpy_deg[k].abs() > max {
+                return Err(invalid(
+                    format!("initial.rpy_deg[{k}]"),
+                    rpy_deg[k],
+                    format!("is beyond limits.{field} = {max}"),
+                ));
+            }
+        }
+        Ok(())
     }
 }

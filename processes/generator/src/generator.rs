@@ -166,6 +166,7 @@ impl Generator {
                 k_r: g.shaping_gain,
                 v_max: l.velocity_max,
                 a_max: l.acceleration_max,
+                x_max: Vector3::repeat(f64::INFINITY),
             },
             p0,
         )
@@ -177,6 +178,11 @@ impl Generator {
                 k_r: g.shaping_gain,
                 v_max: l.angular_velocity_max,
                 a_max: l.angular_acceleration_max,
+                x_max: Vector3::new(
+                    l.roll_max_deg.to_radians(),
+                    l.pitch_max_deg.to_radians(),
+                    f64::INFINITY,
+                ),
             },
             rpy0,
         )

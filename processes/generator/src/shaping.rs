@@ -33,6 +33,9 @@
 //!   puts `eta_des` on the limit (and zeroes an outward rate) if rounding or such a state would
 //!   cross it: the range holds exactly; a clamp larger than rounding is reported.
 //!
+//! [`ShaperParams::x_max`] gives Eq. 48's components a range the same way (the rotation's roll
+//! and pitch, 5.1.2): a ranged component brakes along the envelope at up to `A / sqrt(2)`.
+//!
 //! No allocation; parameters validated at construction ([`ParamError`] names field and value).
 
 use acts_model::ParamError;
@@ -148,6 +151,9 @@ pub struct ShaperParams {
     pub v_max: f64,
     /// Acceleration bound `A` (default 0.5 m/s^2 translation, 0.3 rad/s^2 rotation).
     pub a_max: f64,
+    /// Range of each component, `|x_k| <= x_max_k` (infinite: none). The rotation channel
+    /// bounds roll and pitch (5.1.2: "a saturation on the maximum roll and pitch angles").
+    pub x_max: Vector3<f64>,
 }
 
 impl ShaperParams {
@@ -159,6 +165,7 @@ impl ShaperParams {
             k_r: 5.0,
             v_max: 1.0,
             a_max: 0.5,
+            x_max: Vector3::repeat(f64::INFINITY),
         }
     }
 
@@ -181,8 +188,22 @@ impl ShaperParams {
             return Err(ParamError::new("k_r", self.k_r));
         }
         positive("v_max", self.v_max)?;
-        positive("a_max", self.a_max)
+        positive("a_max", self.a_max)?;
+        // Positive; infinite for no range.
+        match self.x_max.iter().find(|x| x.is_nan() || **x <= 0.0) {
+            Some(x) => Err(ParamError::new("x_max", *x)),
+            None => Ok(()),
+        }
     }
+}
+
+/// Largest rate at distance `r` from a limit from which forward Euler with sample time `t`
+/// can stop with `|a| <= a_max` without crossing it (see the module doc).
+fn braking_envelope(r: f64, a_max: f64, t: f64) -> f64 {
+    if r <= 0.0 {
+        return 0.0;
+    }
+    ((2.0 * a_max * r).sqrt() - 0.5 * t * a_max).max((r / t).min(t * a_max))
 }
 
 impl Default for ShaperParams {
@@ -284,16 +305,77 @@ impl ReferenceShaper {
         };
         let (v_lp, a_lp) = self.lp.step(&u);
         let a_cmd = a_lp + (v_lp - self.v) * k_r; // Eq. 48, unsaturated
-        let a = saturate(&a_cmd, &self.v, v_max, a_max, dt);
+        let a = self.within_range(saturate(&a_cmd, &self.v, v_max, a_max, dt));
         let out = ShapedReference {
             x: self.x,
             v: self.v,
             a,
             input,
         };
+        let inside = self.x.zip_map(&self.params.x_max, |x, m| x.abs() <= m);
         self.x += self.v * dt;
         self.v = clamp_norm(self.v + a * dt, v_max);
+        // Rounding must not cross a limit the state was within.
+        for k in 0..3 {
+            let m = self.params.x_max[k];
+            if inside[k] && self.x[k].abs() > m {
+                self.x[k] = self.x[k].clamp(-m, m);
+                if self.x[k] * self.v[k] > 0.0 {
+                    self.v[k] = 0.0;
+                }
+            }
+        }
         out
+    }
+
+    /// `a` with each ranged component braking along the discrete envelope of its limits
+    /// (as Eq. 49 does for the elevation) at up to `A / sqrt(2)`, so that two braking
+    /// components stay within `A`; the free components shortened to keep `|a| <= A`. A
+    /// component outside its range (after a reset) only brakes its outward rate.
+    fn within_range(&self, a: Vector3<f64>) -> Vector3<f64> {
+        let ShaperParams {
+            dt, a_max, x_max, ..
+        } = self.params;
+        let a_b = a_max * std::f64::consts::FRAC_1_SQRT_2;
+        let mut out = a;
+        let mut braking = [false; 3];
+        for k in 0..3 {
+            let m = x_max[k];
+            if !m.is_finite() {
+                continue;
+            }
+            let (x, v) = (self.x[k], self.v[k]);
+            let next = x + v * dt;
+            let hi = (braking_envelope(m - next, a_b, dt) - v) / dt;
+            let lo = (-braking_envelope(next + m, a_b, dt) - v) / dt;
+            let ak = if a[k] > hi {
+                hi.max(-a_b)
+            } else if a[k] < lo {
+                lo.min(a_b)
+            } else {
+                continue;
+            };
+            out[k] = ak;
+            braking[k] = true;
+        }
+        if braking.iter().any(|b| *b) {
+            let used: f64 = (0..3)
+                .filter(|&k| braking[k])
+                .map(|k| out[k] * out[k])
+                .sum();
+            let free: f64 = (0..3)
+                .filter(|&k| !braking[k])
+                .map(|k| out[k] * out[k])
+                .sum();
+            let room = (a_max * a_max - used).max(0.0);
+            if free > room {
+                let scale = (room / free).sqrt();
+                for k in (0..3).filter(|&k| !braking[k]) {
+                    out[k] *= scale;
+                }
+            }
+        }
+        clamp_norm(out, a_max)
     }
 }
 
@@ -432,11 +514,7 @@ impl ElevationShaper {
     /// Largest rate at distance `r` from a limit from which forward Euler can stop with
     /// `|eta_ddot| <= A` without crossing it (see the module doc).
     fn envelope(&self, r: f64) -> f64 {
-        let (t, a) = (self.params.dt, self.params.accel_max);
-        if r <= 0.0 {
-            return 0.0;
-        }
-        ((2.0 * a * r).sqrt() - 0.5 * t * a).max((r / t).min(t * a))
+        braking_envelope(r, self.params.accel_max, self.params.dt)
     }
 
     /// One sample with the operator's elevation rate `u` (`P_eta_dot_hmn`, rad/s).
@@ -516,6 +594,70 @@ impl ElevationShaper {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn roll_and_pitch_stop_at_their_range_and_yaw_is_free() {
+        let lim = 0.2;
+        let p = ShaperParams {
+            x_max: Vector3::new(lim, lim, f64::INFINITY),
+            ..ShaperParams::rotation()
+        };
+        let mut s = ReferenceShaper::new(p, Vector3::zeros()).unwrap();
+        // Roll and pitch at full rate toward +, yaw too: 20 s, long past the limits.
+        // |u| = 0.3 = V: not shortened.
+        let u = Vector3::new(0.2, 0.2, 0.1);
+        let mut peak: Vector3<f64> = Vector3::zeros();
+        for _ in 0..20_000 {
+            let o = s.step(&u);
+            assert!(o.a.norm() <= p.a_max + 1e-12, "|a| = {}", o.a.norm());
+            assert!(o.v.norm() <= p.v_max + 1e-12);
+            peak = peak.zip_map(&o.x, |a: f64, b: f64| a.max(b));
+        }
+        assert!(peak.x <= lim && peak.y <= lim, "peak {peak:?}");
+        // At rest on the limit, not short of it.
+        assert!((s.position().x - lim).abs() < 1e-6 && (s.position().y - lim).abs() < 1e-6);
+        assert!(s.velocity().x.abs() < 1e-9 && s.velocity().y.abs() < 1e-9);
+        // Yaw kept following its command: 0.1 rad/s for most of 20 s.
+        assert!(s.position().z > 1.5, "yaw {}", s.position().z);
+        assert!((s.velocity().z - 0.1).abs() < 1e-3);
+        // And away from the limit at once.
+        let mut back = s;
+        let o = (0..2000)
+            .map(|_| back.step(&Vector3::new(-0.3, 0.0, 0.0)))
+            .last()
+            .unwrap();
+        assert!(o.x.x < lim - 0.1, "roll {}", o.x.x);
+    }
+
+    #[test]
+    fn a_reset_beyond_the_range_only_brakes_the_outward_rate() {
+        let lim = 0.2;
+        let p = ShaperParams {
+            x_max: Vector3::new(lim, lim, f64::INFINITY),
+            ..ShaperParams::rotation()
+        };
+        let mut s = ReferenceShaper::new(p, Vector3::zeros()).unwrap();
+        s.reset(Vector3::new(0.25, 0.0, 0.0), Vector3::new(0.1, 0.0, 0.0));
+        let mut last = s.position().x;
+        let mut peak = last;
+        for _ in 0..3000 {
+            let o = s.step(&Vector3::zeros());
+            // No jump back into the range: continuous, braking at up to A.
+            assert!((o.x.x - last).abs() <= 0.1 * p.dt + 1e-12);
+            assert!(o.a.norm() <= p.a_max + 1e-12);
+            last = o.x.x;
+            peak = peak.max(o.x.x);
+        }
+        // 0.1 rad/s braked at A / sqrt(2): at most 0.1^2 / (2 * 0.212) = 0.024 rad further.
+        assert!(peak < 0.25 + 0.03, "peak {peak}");
+        assert!(
+            s.velocity().x.abs() < 1e-6,
+            "{:?} at {:?}",
+            s.velocity(),
+            s.position()
+        );
+    }
+
     use proptest::prelude::*;
 
     const T: f64 = 0.001;
