@@ -27,6 +27,7 @@ use crate::attitude::wrap_angle;
 use crate::mapping::{BUTTON_OPEN, BUTTON_SHRINK, MappingParams, Mode};
 use crate::param::{ParamError, non_negative, positive};
 pub use crate::seen::SeenPayload;
+use acts_generator::obstacles::ObstacleSet;
 use nalgebra::Vector3;
 use std::f64::consts::TAU;
 
@@ -248,6 +249,18 @@ pub struct VirtualOperator {
     pause: bool,
     /// Joining a task under way: where the route started (see [`VirtualOperator::resume`]).
     resume_from: Option<Vector3<f64>>,
+    /// What it sees of the scene, to choose the button (see [`VirtualOperator::with_scene`]).
+    scene: Option<Scene>,
+    /// The button it squeezes with in this episode (the other restores).
+    squeeze: u32,
+}
+
+/// The obstacles and the UAVs' count and radius, as the person sees them.
+#[derive(Debug, Clone)]
+struct Scene {
+    obstacles: ObstacleSet,
+    uavs: usize,
+    radius: f64,
 }
 
 /// Distance from `c` to the segment `a`-`b`.
@@ -292,10 +305,62 @@ impl VirtualOperator {
             total_shrink: 0.0,
             total_open: 0.0,
             free_at: Vector3::zeros(),
+            scene: None,
+            squeeze: BUTTON_SHRINK,
             seen_rate: Vector3::zeros(),
             pause: false,
             resume_from: None,
         })
+    }
+
+    /// Lets it see the scene: `obstacles`, and the first `uavs` UAVs of what it is shown,
+    /// spheres of `radius` (m). Blocked, it then presses "open" when the obstacle nearest the
+    /// UAVs is above or below them (a low ceiling: a lower formation fits) and "shrink" when it
+    /// is at their sides; without a scene always "shrink".
+    pub fn with_scene(mut self, obstacles: ObstacleSet, uavs: usize, radius: f64) -> Self {
+        self.scene = Some(Scene {
+            obstacles,
+            uavs: uavs.min(self.last_seen.uav.len()),
+            radius,
+        });
+        self
+    }
+
+    /// The button that frees the formation from what it sees nearest.
+    fn squeeze_button(&self) -> u32 {
+        let Some(sc) = &self.scene else {
+            return BUTTON_SHRINK;
+        };
+        // The obstacle nearest a UAV...
+        let mut nearest = (f64::INFINITY, None);
+        for u in &self.last_seen.uav[..sc.uavs] {
+            for k in 0..sc.obstacles.len() {
+                if let Some((delta, _)) = sc.obstacles.sphere_distance(k, u, sc.radius)
+                    && delta < nearest.0
+                {
+                    nearest = (delta, Some(k));
+                }
+            }
+        }
+        // ...seen from the payload: more than 30 deg above its horizon, it is a ceiling over
+        // the route, and a lower (opened) formation passes under it. Level with the payload
+        // (a wall or a column beside the route), a narrower one passes. The UAVs' own
+        // direction would mislead: the avoidance raises a UAV that meets a ceiling's edge.
+        let up = nearest.1.and_then(|k| {
+            sc.obstacles
+                .sphere_distance(k, &self.last_seen.position, 0.0)
+                .map(|(_, d)| d.z)
+        });
+        if up.is_some_and(|z| z > 0.5) {
+            BUTTON_OPEN
+        } else {
+            BUTTON_SHRINK
+        }
+    }
+
+    /// The button of the current squeeze (shrink, or open under a ceiling).
+    pub fn squeeze(&self) -> u32 {
+        self.squeeze
     }
 
     /// Joins the task under way, as a person who takes the device over mid-route would: at
@@ -464,6 +529,18 @@ impl VirtualOperator {
                         OperatorPhase::Done
                     };
                 } else if blocked && self.shrunk < self.p.max_shrink_time {
+                    if self.shrunk == 0.0 {
+                        // A new episode: squeeze the way that frees it from what blocks.
+                        self.squeeze = self.squeeze_button();
+                        tracing::info!(
+                            "the virtual operator is blocked: it presses {}",
+                            if self.squeeze == BUTTON_OPEN {
+                                "open"
+                            } else {
+                                "shrink"
+                            }
+                        );
+                    }
                     self.phase = OperatorPhase::Shrinking;
                 } else if self.shrunk > 0.0
                     && (self.diff(&now, &self.free_at).norm() >= self.p.moved_on
@@ -503,12 +580,13 @@ impl VirtualOperator {
         }
         match self.phase {
             OperatorPhase::Shrinking => {
-                buttons = BUTTON_SHRINK;
+                buttons = self.squeeze;
                 self.shrunk += dt;
                 self.total_shrink += dt;
             }
             OperatorPhase::Opening => {
-                buttons = BUTTON_OPEN;
+                // Restore: the other button.
+                buttons = BUTTON_SHRINK + BUTTON_OPEN - self.squeeze;
                 self.opened += dt;
                 self.total_open += dt;
             }
@@ -548,6 +626,44 @@ impl VirtualOperator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A person squeezes the way that frees the formation: "open" (lower) under a ceiling,
+    /// "shrink" (narrower) between walls.
+    #[test]
+    fn it_opens_under_a_ceiling_and_shrinks_between_walls() {
+        use acts_generator::obstacles::Obstacle;
+        let op = || VirtualOperator::new(OperatorParams::translation(vec![Vector3::x() * 10.0]));
+        let ring = |r: f64, z: f64| -> [Vector3<f64>; acts_shm_types::MAX_UAVS] {
+            std::array::from_fn(|i| {
+                let a = i as f64 * std::f64::consts::TAU / 8.0;
+                Vector3::new(r * a.cos(), r * a.sin(), z)
+            })
+        };
+        let slab = |center: [f64; 3], half: [f64; 3]| Obstacle::Cuboid {
+            center: center.into(),
+            half_extents: half.into(),
+            yaw: 0.0,
+        };
+        let look = |obstacles: &[Obstacle]| {
+            let mut o = op()
+                .unwrap()
+                .with_scene(ObstacleSet::new(obstacles).unwrap(), 8, 0.25);
+            o.last_seen.uav = ring(1.8, 5.4);
+            o.last_seen.position = Vector3::new(0.0, 0.0, 4.0);
+            o.squeeze_button()
+        };
+        // A ceiling ahead, its underside 0.2 m above the UAVs (its edge is nearest).
+        assert_eq!(look(&[slab([3.3, 0.0, 6.6], [1.5, 6.0, 1.0])]), BUTTON_OPEN);
+        // Right overhead.
+        assert_eq!(look(&[slab([0.0, 0.0, 6.6], [1.5, 6.0, 1.0])]), BUTTON_OPEN);
+        // Walls at the sides, floor to 8 m.
+        assert_eq!(
+            look(&[slab([0.0, 3.0, 4.0], [6.0, 0.5, 4.0])]),
+            BUTTON_SHRINK
+        );
+        // Without a scene: shrink, as before.
+        assert_eq!(op().unwrap().squeeze_button(), BUTTON_SHRINK);
+    }
 
     /// A device tip held perfectly by the hand set-point (for the decision logic only).
     fn run_static(
@@ -807,7 +923,7 @@ mod rotation_tests {
         let start = Vector3::new(0.0, 0.0, 4.0);
         let seen = |p: Vector3<f64>| SeenPayload {
             position: p,
-            rpy: Vector3::zeros(),
+            ..Default::default()
         };
         let z = Vector3::zeros();
         // Mid first leg: it keeps heading for the first waypoint.

@@ -2,7 +2,7 @@
 //! R = Rz Ry Rx), from the measured (noisy) plant state.
 
 use crate::attitude::rpy_from_quaternion;
-use acts_shm_types::SystemState;
+use acts_shm_types::{MAX_UAVS, SystemState};
 use nalgebra::Vector3;
 
 /// The payload pose the person sees (world).
@@ -12,6 +12,9 @@ pub struct SeenPayload {
     pub position: Vector3<f64>,
     /// Roll-pitch-yaw v (rad), R = Rz Ry Rx.
     pub rpy: Vector3<f64>,
+    /// The UAVs' positions (m; entries beyond the formation's count are unused): what blocks
+    /// the system is on the screen too.
+    pub uav: [Vector3<f64>; MAX_UAVS],
 }
 
 impl SeenPayload {
@@ -20,6 +23,7 @@ impl SeenPayload {
         Self {
             position: Vector3::from(s.payload_position),
             rpy: rpy_from_quaternion(&s.payload_orientation),
+            uav: s.uav_position.map(Vector3::from),
         }
     }
 

@@ -40,6 +40,9 @@ pub enum SetupError {
         #[source]
         source: ReplayError,
     },
+    /// The obstacles the virtual operator sees.
+    #[error("obstacles: {0}")]
+    Obstacles(String),
 }
 
 pub fn mapping(cfg: &Config) -> MappingParams {
@@ -126,8 +129,14 @@ pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, 
             if let Some(d) = o.moved_on {
                 op.moved_on = if rotation { d.to_radians() } else { d };
             }
-            let mut op =
-                VirtualOperator::new(op).map_err(|e| SetupError::Param("haptic.operator", e))?;
+            let obstacles: Vec<acts_generator::obstacles::Obstacle> =
+                cfg.obstacles.iter().map(Into::into).collect();
+            let scene = acts_generator::obstacles::ObstacleSet::new(&obstacles)
+                .map_err(|e| SetupError::Obstacles(e.to_string()))?;
+            // The person sees the scene: blocked, it squeezes the way that frees the formation.
+            let mut op = VirtualOperator::new(op)
+                .map_err(|e| SetupError::Param("haptic.operator", e))?
+                .with_scene(scene, cfg.uavs(), cfg.system.uav.radius);
             if rejoin {
                 // The route starts at the initial pose, in the operator's coordinates.
                 op.resume(if rotation {
