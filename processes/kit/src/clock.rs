@@ -4,29 +4,29 @@
 //! deadline (never a relative sleep, never a WaitSet interval: those round to whole ms), and
 //! optionally spin for the last `spin_ns` (shared/notes.md: p99 <= 0.1 us at ~7% CPU).
 
-/// CLOCK_MONOTONIC in nanoseconds (~19 ns per call here).
-pub fn now_ns() -> u64 {
+/// `clock_gettime(clock)` in nanoseconds.
+fn clock_ns(clock: libc::clockid_t) -> u64 {
     let mut ts = libc::timespec {
         tv_sec: 0,
         tv_nsec: 0,
     };
-    // SAFETY: clock_gettime writes into the timespec we own; CLOCK_MONOTONIC always exists.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    // SAFETY: clock_gettime writes into the timespec we own; both clocks used here
+    // (CLOCK_MONOTONIC, the calling thread's CPU clock) always exist.
+    unsafe { libc::clock_gettime(clock, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
-/// CPU time this thread has used, in nanoseconds (a system call, ~0.3 us here). A cycle's CPU
-/// time is its compute without the time other threads ran in between: on a shared CPU (lockstep
-/// pinning) the wall time from wake to finish also counts the successor that preempted it.
+/// CLOCK_MONOTONIC in nanoseconds (~19 ns per call here).
+pub fn now_ns() -> u64 {
+    clock_ns(libc::CLOCK_MONOTONIC)
+}
+
+/// CPU time this thread has used, in nanoseconds (a system call: not in the vDSO). A cycle's
+/// CPU time is its compute without the time other threads ran in between: on a shared CPU
+/// (lockstep pinning) the wall time from wake to finish also counts the successor that
+/// preempted it.
 pub fn thread_cpu_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own; the calling thread's CPU clock
-    // always exists.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+    clock_ns(libc::CLOCK_THREAD_CPUTIME_ID)
 }
 
 /// Sleeps until the absolute CLOCK_MONOTONIC instant `deadline_ns` (retries on EINTR).
