@@ -17,9 +17,7 @@ use crate::avoidance::{Clearance, ObstacleAvoidance};
 use crate::dib::{CapabilityMetric, Dib, DibInput, DibParams};
 use crate::formation::Formation;
 use crate::internal::{ElevationSetpoint, InternalError, InternalMotions, InternalParams};
-use crate::obstacles::{
-    InputError, Obstacle, ObstacleError, ObstacleSet, SystemShapes, SystemShapesParams,
-};
+use crate::obstacles::{InputError, ObstacleError, ObstacleSet, SystemShapes, SystemShapesParams};
 use crate::potential::{Potential, PotentialParams};
 use crate::shaping::{ElevationParams, ElevationShaper, ReferenceShaper, ShaperParams};
 use acts_config::{Config, DibMetric};
@@ -126,8 +124,7 @@ impl Generator {
         let dt = cfg.plant.dt;
         let formation = crate::formation::from_config(cfg);
         let m = formation.m;
-        let obstacles: Vec<Obstacle> = cfg.obstacles.iter().map(Obstacle::from).collect();
-        let set = ObstacleSet::new(&obstacles)?;
+        let set = ObstacleSet::from_config(&cfg.obstacles)?;
         let shapes = SystemShapes::new(&SystemShapesParams {
             payload_radius: g.payload_sphere_radius,
             cable_spheres: g.cable_spheres as usize,
@@ -255,10 +252,7 @@ impl Generator {
         tracked: Option<&PayloadReference>,
         restarted: bool,
     ) -> Result<(), StepError> {
-        let p = Vector3::from(x.payload_position);
-        let [w, i, j, k] = x.payload_orientation;
-        let r = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
-        let rm = r.to_rotation_matrix().into_inner();
+        let (p, rm, n) = self.measured_cables(x);
         let omega = Vector3::from(x.payload_angular_velocity);
         let (p_ref, v_ref, rpy_ref, omega_ref) = match tracked {
             Some(t) => (
@@ -279,15 +273,10 @@ impl Generator {
         let rpy_rate =
             rpy_rates_from_world_rates(&rpy_ref, &omega_ref).unwrap_or_else(Vector3::zeros);
         self.attitude.reset(rpy_ref, rpy_rate);
-        let mut n = [Vector3::zeros(); MAX_CABLES];
         let mut squeeze = [0.0; MAX_CABLES];
         let mut squeeze_rate = [0.0; MAX_CABLES];
         for c in 0..self.m {
-            let [w, i, j, k] = x.uav_orientation[c];
-            let q = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
-            let anchor = Vector3::from(x.uav_position[c]) + q * self.anchor_offset;
             let arm = rm * self.formation.pb[c];
-            n[c] = anchor - (p + arm);
             let (eta, _) = angles_from_direction(&(rm.transpose() * n[c]));
             // Elevation rate: the unit direction's rate (anchor velocity minus the attachment
             // point's) in the payload frame, whose z component is cos(eta) eta_dot.
@@ -331,9 +320,10 @@ impl Generator {
         self.step_measured(cmd, None, out)
     }
 
-    /// The measured configuration: payload position and rotation, and each cable's unit
-    /// direction from its attachment point B_i = p + R P_b_i to its UAV's anchor.
-    fn measured_configuration(
+    /// The measured configuration: payload position and rotation, and each cable's vector
+    /// (not normalised: its measured length) from its attachment point B_i = p + R P_b_i to
+    /// its UAV's anchor.
+    fn measured_cables(
         &self,
         x: &SystemState,
     ) -> (Vector3<f64>, Matrix3<f64>, [Vector3<f64>; MAX_CABLES]) {
@@ -342,16 +332,14 @@ impl Generator {
         let rm = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k))
             .to_rotation_matrix()
             .into_inner();
-        let mut n = [Vector3::zeros(); MAX_CABLES];
-        for (c, n) in n.iter_mut().enumerate().take(self.m) {
+        let mut l = [Vector3::zeros(); MAX_CABLES];
+        for (c, l) in l.iter_mut().enumerate().take(self.m) {
             let [w, i, j, k] = x.uav_orientation[c];
             let q = UnitQuaternion::from_quaternion(Quaternion::new(w, i, j, k));
             let anchor = Vector3::from(x.uav_position[c]) + q * self.anchor_offset;
-            *n = (anchor - (p + rm * self.formation.pb[c]))
-                .try_normalize(1e-9)
-                .unwrap_or_else(|| rm * direction_from_angles(self.formation.elevation[c], 0.0));
+            *l = anchor - (p + rm * self.formation.pb[c]);
         }
-        (p, rm, n)
+        (p, rm, l)
     }
 
     /// [`Self::step`], the obstacle inputs also from `measured`: a disturbance that pushes
@@ -402,9 +390,13 @@ impl Generator {
         // reference's (what the scene shows).
         let real = match measured {
             Some(x) => {
-                let (pm, rm, nm) = self.measured_configuration(x);
+                let (pm, rm, mut nm) = self.measured_cables(x);
+                for n in &mut nm[..m] {
+                    *n = n.try_normalize(1e-9).unwrap_or_else(Vector3::zeros);
+                }
                 let f = &self.formation;
-                // A measurement the queries refuse (a degenerate pose) leaves the reference's.
+                // A measurement the queries refuse (a degenerate pose or cable) leaves the
+                // reference's.
                 self.avoidance
                     .compute(&pm, &rm, &f.pb[..m], &nm[..m], &f.rho[..m])
                     .ok()
@@ -416,15 +408,13 @@ impl Generator {
             .avoidance
             .compute(&p, &r, &f.pb[..m], &n_ref[..m], &f.rho[..m])?;
         if let Some(real) = real {
-            let (plan, meas) = (&obs.clearance, &real.clearance);
+            let (plan, meas) = (obs.clearance, real.clearance);
             let w = measured_weight(plan.payload, meas.payload);
             obs.p_dot_obs = obs.p_dot_obs.lerp(&real.p_dot_obs, w);
             for i in 0..m {
                 let near = |c: &Clearance| c.cable[i].min(c.uav[i]);
-                let w = measured_weight(near(plan), near(meas));
+                let w = measured_weight(near(&plan), near(&meas));
                 obs.omega_obs[i] = obs.omega_obs[i].lerp(&real.omega_obs[i], w);
-            }
-            for i in 0..m {
                 obs.clearance.cable[i] = obs.clearance.cable[i].min(real.clearance.cable[i]);
                 obs.clearance.uav[i] = obs.clearance.uav[i].min(real.clearance.uav[i]);
             }

@@ -404,6 +404,12 @@ pub struct ObstacleSet {
 }
 
 impl ObstacleSet {
+    /// The set of a config's `[[obstacles]]`.
+    pub fn from_config(obstacles: &[acts_config::Obstacle]) -> Result<Self, ObstacleError> {
+        let obstacles: Vec<Obstacle> = obstacles.iter().map(Obstacle::from).collect();
+        Self::new(&obstacles)
+    }
+
     /// Validates every obstacle (the error names `obstacles[i].field` and its value) and builds
     /// the shapes and the BVH. An empty slice gives an empty environment.
     pub fn new(obstacles: &[Obstacle]) -> Result<Self, ObstacleError> {

@@ -129,9 +129,7 @@ pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, 
             if let Some(d) = o.moved_on {
                 op.moved_on = if rotation { d.to_radians() } else { d };
             }
-            let obstacles: Vec<acts_generator::obstacles::Obstacle> =
-                cfg.obstacles.iter().map(Into::into).collect();
-            let scene = acts_generator::obstacles::ObstacleSet::new(&obstacles)
+            let scene = acts_generator::obstacles::ObstacleSet::from_config(&cfg.obstacles)
                 .map_err(|e| SetupError::Obstacles(e.to_string()))?;
             // The person sees the scene: blocked, it squeezes the way that frees the formation.
             let mut op = VirtualOperator::new(op)
