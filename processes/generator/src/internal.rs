@@ -442,11 +442,8 @@ impl InternalMotions {
             let w_obs = if self.obs_caught_up[i] {
                 inputs.omega_obs[i]
             } else {
-                let prev = if self.has_prev {
-                    self.omega_obs_prev[i]
-                } else {
-                    ZERO3
-                };
+                // Zero after a start or reset.
+                let prev = self.omega_obs_prev[i];
                 let step = inputs.omega_obs[i] - prev;
                 let reach = prm.obstacle_ramp_acceleration * dt;
                 if step.norm() > reach {

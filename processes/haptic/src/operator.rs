@@ -315,8 +315,8 @@ impl VirtualOperator {
 
     /// Lets it see the scene: `obstacles`, and the first `uavs` UAVs of what it is shown,
     /// spheres of `radius` (m). Blocked, it then presses "open" when the obstacle nearest the
-    /// UAVs is above or below them (a low ceiling: a lower formation fits) and "shrink" when it
-    /// is at their sides; without a scene always "shrink".
+    /// UAVs lies above the payload (a low ceiling: a lower formation fits) and "shrink" when it
+    /// is beside the route; without a scene always "shrink".
     pub fn with_scene(mut self, obstacles: ObstacleSet, uavs: usize, radius: f64) -> Self {
         self.scene = Some(Scene {
             obstacles,
@@ -356,11 +356,6 @@ impl VirtualOperator {
         } else {
             BUTTON_SHRINK
         }
-    }
-
-    /// The button of the current squeeze (shrink, or open under a ceiling).
-    pub fn squeeze(&self) -> u32 {
-        self.squeeze
     }
 
     /// Joins the task under way, as a person who takes the device over mid-route would: at
@@ -586,7 +581,11 @@ impl VirtualOperator {
             }
             OperatorPhase::Opening => {
                 // Restore: the other button.
-                buttons = BUTTON_SHRINK + BUTTON_OPEN - self.squeeze;
+                buttons = if self.squeeze == BUTTON_OPEN {
+                    BUTTON_SHRINK
+                } else {
+                    BUTTON_OPEN
+                };
                 self.opened += dt;
                 self.total_open += dt;
             }
