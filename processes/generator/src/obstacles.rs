@@ -26,7 +26,7 @@ use nalgebra::{Matrix3, Vector3};
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::{Pose, Vector};
 use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy};
-use parry3d_f64::shape::{Ball, Capsule, Cuboid, Shape, TriMesh, TriMeshFlags};
+use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Shape, TriMesh, TriMeshFlags};
 use std::fmt;
 
 /// The one place where nalgebra and glam types are converted (nalgebra `convert-glam033`).
@@ -286,6 +286,15 @@ impl Entry {
                     None
                 }
             }),
+        }
+    }
+
+    fn shape(&self) -> &dyn Shape {
+        match &self.geometry {
+            Geometry::Ball(s) => s,
+            Geometry::Cuboid(s) => s,
+            Geometry::Capsule(s) => s,
+            Geometry::Mesh { mesh, .. } => &**mesh,
         }
     }
 
@@ -558,6 +567,71 @@ impl ObstacleSet {
                 d: to_na(dir),
             });
         }
+    }
+}
+
+/// A convex body placed by translation only: the whole formation at once, for planning
+/// ([`ObstacleSet::clearance`]). Not for the cycle: building one allocates.
+#[derive(Debug, Clone)]
+pub struct ConvexBody {
+    shape: BodyShape,
+}
+
+#[derive(Debug, Clone)]
+enum BodyShape {
+    Hull(ConvexPolyhedron),
+    Cuboid(Cuboid, Pose),
+}
+
+impl ConvexBody {
+    /// The convex hull of `points` (m, relative to the body's origin); `None` when they span
+    /// no volume.
+    pub fn hull(points: &[Vector3<f64>]) -> Option<Self> {
+        let pts: Vec<Vector> = points.iter().map(to_glam).collect();
+        ConvexPolyhedron::from_convex_hull(&pts).map(|h| Self {
+            shape: BodyShape::Hull(h),
+        })
+    }
+
+    /// A box of `half_extents` (m) turned by `rotation` about the body's origin.
+    pub fn cuboid(half_extents: &Vector3<f64>, rotation: &Matrix3<f64>) -> Self {
+        let q = nalgebra::UnitQuaternion::from_matrix(rotation);
+        let rot = parry3d_f64::math::Rotation::from_xyzw(q.i, q.j, q.k, q.w);
+        let pose = Pose::from_parts(Vector::ZERO, rot);
+        Self {
+            shape: BodyShape::Cuboid(Cuboid::new(to_glam(half_extents)), pose),
+        }
+    }
+
+    fn placed(&self, at: &Vector3<f64>) -> (Pose, &dyn Shape) {
+        let t = Pose::from_translation(to_glam(at));
+        match &self.shape {
+            BodyShape::Hull(h) => (t, h),
+            BodyShape::Cuboid(c, r) => (t * *r, c),
+        }
+    }
+}
+
+impl ObstacleSet {
+    /// Distance (m) from `body` placed at `at` to the nearest obstacle, capped at `reach`:
+    /// only obstacles whose AABB is within `reach` of the body's are measured. 0 when they
+    /// touch or overlap, also when the body lies wholly inside a solid mesh.
+    pub fn clearance(&self, body: &ConvexBody, at: &Vector3<f64>, reach: f64) -> f64 {
+        let (pose, shape) = body.placed(at);
+        let a = shape.compute_aabb(&pose);
+        let r = Vector::splat(reach.max(0.0));
+        let query = Aabb::new(a.mins - r, a.maxs + r);
+        let mut best = reach;
+        for k in self.bvh.intersect_aabb(&query) {
+            let e = &self.entries[k as usize];
+            let d = parry3d_f64::query::distance(&e.pose, e.shape(), &pose, shape)
+                .map_or(0.0, |d| d.distance);
+            let inside = matches!(e.geometry, Geometry::Mesh { solid: true, .. })
+                && e.point_query(pose.translation, f64::MAX)
+                    .is_some_and(|(dist, _)| dist < 0.0);
+            best = best.min(if inside { 0.0 } else { d });
+        }
+        best
     }
 }
 

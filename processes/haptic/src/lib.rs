@@ -9,6 +9,7 @@ pub mod operator;
 pub mod param;
 pub mod plugin;
 pub mod replay;
+pub mod route;
 pub mod safety;
 pub mod script;
 pub mod seen;
