@@ -224,6 +224,10 @@ pub struct Operator {
     /// How far past the point where it got free the payload must move before the operator
     /// opens the formation again (m in translation, deg in rotation); absent: 10 m / 28.6 deg.
     pub moved_on: Option<f64>,
+    /// Translation: plan a route through the scene's obstacles to the waypoints, and squeeze
+    /// the formation where the route needs it (false: fly the waypoints as straight legs and
+    /// squeeze only when blocked).
+    pub plan_route: bool,
 }
 
 impl Default for Operator {
@@ -237,6 +241,7 @@ impl Default for Operator {
             block_s: 1.0,
             min_shrink_s: 0.0,
             moved_on: None,
+            plan_route: true,
         }
     }
 }

@@ -20,15 +20,24 @@
 //!   rad) from where it got free, or it has not been blocked for `clear_time`, or a waypoint is
 //!   reached, it holds "open" for as long as it shrank; at an intermediate waypoint it holds still meanwhile (it restores the
 //!   formation before the next leg, as the person of 5.1.2 opened it before the roll and pitch).
+//! - With a planned route ([`VirtualOperator::with_route`], translation): it flies the route's
+//!   waypoints and knows the stretches that need a squeeze. It presses "open" ahead of a
+//!   stretch that needs the formation lower (it sees a ceiling coming; it waits at the edge if
+//!   not yet low enough). Blocked, or seeing a cable dragged half-way to its neighbour's place
+//!   (a pole inside the formation, which the DIB does not feel), it squeezes toward what the
+//!   stretch ahead needs and holds the button until the elevation it sees gets there; past
+//!   the stretch it restores the formation. Stretches closer than a restore and a new squeeze
+//!   take count as one. Blocks the plan does not explain fall back to the rules above.
 //!
 //! Pure and deterministic; the delay line is allocated at construction, `step` does not allocate.
 
 use crate::attitude::wrap_angle;
 use crate::mapping::{BUTTON_OPEN, BUTTON_SHRINK, MappingParams, Mode};
 use crate::param::{ParamError, non_negative, positive};
+use crate::route::{FormationModel, Route, Section};
 pub use crate::seen::SeenPayload;
 use acts_generator::obstacles::ObstacleSet;
-use nalgebra::Vector3;
+use nalgebra::{Rotation3, Vector3};
 use std::f64::consts::TAU;
 
 /// What the operator is doing.
@@ -253,7 +262,46 @@ pub struct VirtualOperator {
     scene: Option<Scene>,
     /// The button it squeezes with in this episode (the other restores).
     squeeze: u32,
+    /// Its plan of the route (see [`VirtualOperator::with_route`]).
+    plan: Option<Plan>,
+    /// The squeeze (rad) this episode aims for, and the stretch it is for, when the plan
+    /// says.
+    aim: Option<f64>,
+    episode: Option<Section>,
 }
+
+/// A route planned through the scene, and the formation as the person knows it.
+#[derive(Debug, Clone)]
+struct Plan {
+    route: Route,
+    /// Arc length at the start of each leg (m).
+    leg_starts: Vec<f64>,
+    formation: FormationModel,
+    /// Per cable, how far (rad) its azimuth may bend before it looks dragged: half-way to
+    /// its nearest neighbour's place.
+    bend_limit: Vec<f64>,
+}
+
+/// Where the payload is on the planned route, and what the route needs there.
+#[derive(Debug, Clone, Copy)]
+struct Guide {
+    /// The stretch that needs a squeeze next: the one it is on or the first ahead.
+    next: Option<Section>,
+    /// Arc length of the seen payload (m).
+    s: f64,
+    /// The formation's elevation offset it sees (rad).
+    seen: f64,
+    /// A cable it sees bent half-way to its neighbour's place: the formation is being
+    /// dragged around something inside it (a pole between the cables).
+    bent: bool,
+}
+
+/// A squeeze is reached within this (rad).
+const AIM_TOLERANCE: f64 = 0.02;
+/// How far past a squeezed stretch it restores the formation (m).
+const PAST_SECTION_M: f64 = 0.5;
+/// Margin of the look-ahead beyond the distance covered while the buttons act (m).
+const LOOK_AHEAD_M: f64 = 1.0;
 
 /// The obstacles and the UAVs' count and radius, as the person sees them.
 #[derive(Debug, Clone)]
@@ -310,7 +358,122 @@ impl VirtualOperator {
             seen_rate: Vector3::zeros(),
             pause: false,
             resume_from: None,
+            plan: None,
+            aim: None,
+            episode: None,
         })
+    }
+
+    /// Gives it a route planned through the scene ([`crate::route::plan`]) from where the
+    /// payload starts: it flies the route's waypoints instead of its own, opens the formation
+    /// ahead of a stretch that needs it lower (a ceiling it sees coming), squeezes a blocked
+    /// formation as far as the stretch ahead needs, and restores it once past. Translation
+    /// only; `formation` lets it judge the elevation it sees.
+    pub fn with_route(mut self, route: Route, formation: FormationModel) -> Self {
+        if self.p.mode == Mode::Translation && !route.waypoints.is_empty() {
+            let mut route = route;
+            route.sections = self.merged(&route.sections);
+            self.p.waypoints = route.waypoints.clone();
+            self.phase = OperatorPhase::Steering;
+            let a = &formation.azimuths;
+            let bend_limit = (0..a.len())
+                .map(|i| {
+                    let gap = (0..a.len())
+                        .filter(|&j| j != i)
+                        .map(|j| wrap_angle(a[j] - a[i]).abs())
+                        .fold(std::f64::consts::PI, f64::min);
+                    0.5 * gap
+                })
+                .collect();
+            self.plan = Some(Plan {
+                leg_starts: route.leg_starts(),
+                route,
+                formation,
+                bend_limit,
+            });
+        }
+        self
+    }
+
+    /// Squeezed stretches of one sign closer together than it takes to restore the formation
+    /// and squeeze it again, as one: it stays squeezed through a forest of them.
+    fn merged(&self, sections: &[Section]) -> Vec<Section> {
+        let mut out: Vec<Section> = Vec::with_capacity(sections.len());
+        for x in sections {
+            match out.last_mut() {
+                Some(last)
+                    if last.offset.signum() == x.offset.signum()
+                        && x.from - last.to
+                            < self.lead(last.offset, 0.0) + self.lead(0.0, x.offset) =>
+                {
+                    last.to = x.to;
+                    if x.offset.abs() > last.offset.abs() {
+                        last.offset = x.offset;
+                    }
+                }
+                _ => out.push(*x),
+            }
+        }
+        out
+    }
+
+    /// Where `now` is on the planned route and what it needs next.
+    fn guide(&self, now: &Vector3<f64>) -> Option<Guide> {
+        let plan = self.plan.as_ref()?;
+        let w = &plan.route.waypoints;
+        let k = self.waypoint.min(w.len() - 1);
+        let a = if k == 0 { plan.route.start } else { w[k - 1] };
+        let ab = w[k] - a;
+        let t = if ab.norm_squared() > 0.0 {
+            ((now - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let s = plan.leg_starts[k] + t * ab.norm();
+        let next = plan
+            .route
+            .sections
+            .iter()
+            .find(|x| x.to + PAST_SECTION_M >= s)
+            .copied();
+        let v = &self.last_seen;
+        let r = Rotation3::from_euler_angles(v.rpy.x, v.rpy.y, v.rpy.z);
+        let f = &plan.formation;
+        let m = f.attachments.len().min(v.uav.len());
+        let seen = f.seen_offset(&v.position, r.matrix(), &v.uav[..m]);
+        let bent = (0..m).any(|i| {
+            let d = r.inverse() * (v.uav[i] + f.anchor_offset - v.position) - f.attachments[i];
+            d.xy().norm() > 0.0
+                && wrap_angle(d.y.atan2(d.x) - f.azimuths[i]).abs() > plan.bend_limit[i]
+        });
+        Some(Guide {
+            next,
+            s,
+            seen,
+            bent,
+        })
+    }
+
+    /// Begins squeezing with `button`, for the planned stretch `x` if there is one.
+    fn start_episode(&mut self, button: u32, x: Option<Section>) {
+        self.squeeze = button;
+        self.aim = x.map(|x| x.offset);
+        self.episode = x;
+    }
+
+    /// The formation it sees is squeezed as far as the episode aims.
+    fn aim_reached(&self, guide: Option<Guide>) -> bool {
+        match (self.aim, guide) {
+            (Some(a), Some(g)) if a > 0.0 => g.seen >= a - AIM_TOLERANCE,
+            (Some(a), Some(g)) => g.seen <= a + AIM_TOLERANCE,
+            _ => false,
+        }
+    }
+
+    /// The look-ahead (m): the way covered at cruise while the buttons change the elevation
+    /// from `seen` to `offset`, plus a margin.
+    fn lead(&self, seen: f64, offset: f64) -> f64 {
+        self.p.cruise_rate * (offset - seen).abs() / self.p.mapping.elevation_rate + LOOK_AHEAD_M
     }
 
     /// Lets it see the scene: `obstacles`, and the first `uavs` UAVs of what it is shown,
@@ -514,57 +677,110 @@ impl VirtualOperator {
         }
         let blocked = self.blocked_for >= self.p.block_time;
 
+        let guide = self.guide(&now);
+        let bent = guide.is_some_and(|g| g.bent);
+        let mut hold = false;
         let mut buttons = 0;
         match self.phase {
             OperatorPhase::Steering => {
+                // A stretch ahead that needs the formation lower: open it before getting there.
+                let lower_ahead = guide.and_then(|g| {
+                    let x = g.next?;
+                    (x.offset < 0.0
+                        && self.shrunk == 0.0
+                        && g.seen > x.offset + AIM_TOLERANCE
+                        && g.s >= x.from - self.lead(g.seen, x.offset))
+                    .then_some(x)
+                });
                 if arrived {
                     self.phase = if self.shrunk > 0.0 {
                         OperatorPhase::Opening
                     } else {
                         OperatorPhase::Done
                     };
-                } else if blocked && self.shrunk < self.p.max_shrink_time {
+                } else if let Some(x) = lower_ahead {
+                    tracing::info!(
+                        "the virtual operator sees the way ahead lower: it presses open \
+                         ({:.0} deg)",
+                        x.offset.to_degrees()
+                    );
+                    self.start_episode(BUTTON_OPEN, Some(x));
+                    self.phase = OperatorPhase::Shrinking;
+                } else if (blocked || bent) && self.shrunk < self.p.max_shrink_time {
                     if self.shrunk == 0.0 {
-                        // A new episode: squeeze the way that frees it from what blocks.
-                        self.squeeze = self.squeeze_button();
+                        // A new episode: squeeze the way that frees it from what blocks; the
+                        // plan says how far, for the stretch it is on or about to enter.
+                        let planned = guide.and_then(|g| {
+                            g.next
+                                .filter(|x| x.from <= g.s + self.lead(g.seen, x.offset))
+                        });
+                        let button = match planned {
+                            Some(x) if x.offset < 0.0 => BUTTON_OPEN,
+                            Some(_) => BUTTON_SHRINK,
+                            None => self.squeeze_button(),
+                        };
+                        self.start_episode(button, planned);
                         tracing::info!(
-                            "the virtual operator is blocked: it presses {}",
+                            "the virtual operator {}: it presses {}",
+                            if blocked {
+                                "is blocked"
+                            } else {
+                                "sees a cable dragged"
+                            },
                             if self.squeeze == BUTTON_OPEN {
                                 "open"
                             } else {
                                 "shrink"
                             }
                         );
+                    } else if self.aim_reached(guide) {
+                        // Squeezed as planned and blocked still: on until it moves.
+                        self.aim = None;
                     }
                     self.phase = OperatorPhase::Shrinking;
-                } else if self.shrunk > 0.0
-                    && (self.diff(&now, &self.free_at).norm() >= self.p.moved_on
-                        || self.unblocked_for >= self.p.clear_time)
-                {
-                    self.phase = OperatorPhase::Opening;
+                } else if self.shrunk > 0.0 {
+                    let past = match (self.episode, guide) {
+                        (Some(x), Some(g)) => g.s > x.to + PAST_SECTION_M,
+                        _ => {
+                            self.diff(&now, &self.free_at).norm() >= self.p.moved_on
+                                || self.unblocked_for >= self.p.clear_time
+                        }
+                    };
+                    if past {
+                        self.phase = OperatorPhase::Opening;
+                    }
                 }
             }
             OperatorPhase::Shrinking => {
-                let squeezed = self.shrunk >= self.p.min_shrink_time;
-                if (pushing && following && squeezed)
-                    || self.shrunk >= self.p.max_shrink_time
-                    || arrived
-                {
+                let squeezed = match self.aim {
+                    Some(_) => self.aim_reached(guide),
+                    None => pushing && following && self.shrunk >= self.p.min_shrink_time,
+                };
+                if squeezed || self.shrunk >= self.p.max_shrink_time || arrived {
                     self.phase = OperatorPhase::Steering;
                     self.free_at = now;
                     self.unblocked_for = 0.0;
+                } else if let (Some(a), Some(g), Some(x)) = (self.aim, guide, self.episode)
+                    && a < 0.0
+                    && g.s >= x.from - PAST_SECTION_M
+                    && g.s < x.to
+                {
+                    // Not yet low enough at the stretch's edge: it waits while it opens.
+                    hold = true;
                 }
             }
             OperatorPhase::Opening => {
                 if self.opened >= self.shrunk {
                     self.shrunk = 0.0;
                     self.opened = 0.0;
+                    self.aim = None;
+                    self.episode = None;
                     self.phase = if arrived {
                         OperatorPhase::Done
                     } else {
                         OperatorPhase::Steering
                     };
-                } else if blocked {
+                } else if blocked || bent {
                     // Blocked again while opening: give back what it opened, shrink again.
                     self.shrunk -= self.opened;
                     self.opened = 0.0;
@@ -572,6 +788,9 @@ impl VirtualOperator {
                 }
             }
             OperatorPhase::Done => {}
+        }
+        if hold {
+            desired = Vector3::zeros();
         }
         match self.phase {
             OperatorPhase::Shrinking => {
@@ -662,6 +881,154 @@ mod tests {
         );
         // Without a scene: shrink, as before.
         assert_eq!(op().unwrap().squeeze_button(), BUTTON_SHRINK);
+    }
+
+    /// A world for the planned-route tests: the payload moves at the rate the tip commands
+    /// unless `blocked(x, delta)`, the buttons move every elevation at 0.1 rad/s, and the UAVs
+    /// are seen where the formation puts them (cable `bent` turned by 30 deg). Returns the
+    /// payload x and the squeeze at each cycle, and the buttons.
+    fn fly(
+        op: &mut VirtualOperator,
+        f: &FormationModel,
+        steps: usize,
+        blocked: impl Fn(f64, f64) -> bool,
+        bent: impl Fn(f64) -> bool,
+    ) -> Vec<(f64, f64, u32)> {
+        let (mut p, mut delta) = (Vector3::new(0.0, 0.0, 4.0), 0.0);
+        let mut out = Vec::with_capacity(steps);
+        let mut tip = Vector3::zeros();
+        for _ in 0..steps {
+            let mut seen = SeenPayload {
+                position: p,
+                ..Default::default()
+            };
+            for i in 0..8 {
+                let mut fi = f.clone();
+                if i == 0 && bent(p.x) {
+                    fi.azimuths[0] += 30f64.to_radians();
+                }
+                seen.uav[i] = p + fi.anchor(i, delta) - f.anchor_offset;
+            }
+            let a = op.step(&tip, &Vector3::zeros(), &Vector3::zeros(), Some(&seen));
+            tip = op.set; // the hand holds the tip at its set-point
+            let v = op.p.mapping.rate(Mode::Translation, &tip);
+            if !blocked(p.x, delta) {
+                p += v * 1e-3;
+            }
+            delta += match a.buttons {
+                BUTTON_SHRINK => 0.1e-3,
+                BUTTON_OPEN => -0.1e-3,
+                _ => 0.0,
+            };
+            out.push((p.x, delta, a.buttons));
+        }
+        out
+    }
+
+    fn planned(section: Section) -> (VirtualOperator, FormationModel) {
+        let f = crate::route::test_formation();
+        let goal = Vector3::new(12.0, 0.0, 4.0);
+        let route = Route {
+            start: Vector3::new(0.0, 0.0, 4.0),
+            waypoints: vec![goal],
+            sections: vec![section],
+        };
+        let op = VirtualOperator::new(OperatorParams::translation(vec![goal]))
+            .unwrap()
+            .with_route(route, f.clone());
+        (op, f)
+    }
+
+    /// Under a ceiling planned at 3-9 m that needs the formation 13 deg lower: it opens before
+    /// it gets there (waiting at the edge if it must), flies under it opened, restores the
+    /// formation once past and reaches the goal.
+    #[test]
+    fn it_opens_ahead_of_a_planned_low_stretch_and_restores_after() {
+        let need = -13f64.to_radians();
+        let (mut op, f) = planned(Section {
+            from: 3.0,
+            to: 9.0,
+            offset: need,
+        });
+        let log = fly(&mut op, &f, 60_000, |_, _| false, |_| false);
+        let first_open = log.iter().find(|r| r.2 == BUTTON_OPEN).unwrap();
+        assert!(first_open.0 < 3.0, "opened at x = {}", first_open.0);
+        for &(x, d, _) in &log {
+            if (3.0..9.0).contains(&x) {
+                assert!(d <= need + AIM_TOLERANCE + 1e-3, "{d} rad at x = {x}");
+            }
+        }
+        let restore = log.iter().find(|r| r.2 == BUTTON_SHRINK).unwrap();
+        assert!(
+            restore.0 > 9.0 + PAST_SECTION_M,
+            "restored at x = {}",
+            restore.0
+        );
+        let (x, d, _) = *log.last().unwrap();
+        assert!(x > 11.75 && d.abs() < 2e-3, "ended at x = {x}, {d} rad");
+        assert_eq!(op.phase(), OperatorPhase::Done);
+    }
+
+    /// Blocked at a gap planned at 3-9 m that needs 28 deg of shrink: it squeezes as far as
+    /// that, not only until the payload budges (here at 20 deg), and restores past the gap.
+    #[test]
+    fn blocked_it_squeezes_as_far_as_the_plan_needs() {
+        let need = 28f64.to_radians();
+        let (mut op, f) = planned(Section {
+            from: 3.0,
+            to: 9.0,
+            offset: need,
+        });
+        let budge = 20f64.to_radians();
+        let log = fly(
+            &mut op,
+            &f,
+            80_000,
+            |x, d| (2.5..9.0).contains(&x) && d < budge,
+            |_| false,
+        );
+        let peak = log.iter().map(|r| r.1).fold(0.0, f64::max);
+        assert!(
+            (need - AIM_TOLERANCE - 1e-3..need + 1e-3).contains(&peak),
+            "squeezed to {} deg",
+            peak.to_degrees()
+        );
+        let restore = log.iter().find(|r| r.2 == BUTTON_OPEN).unwrap();
+        assert!(
+            restore.0 > 9.0 + PAST_SECTION_M,
+            "restored at x = {}",
+            restore.0
+        );
+        assert!((op.open_time() - op.shrink_time()).abs() <= 2e-3);
+        assert!(log.last().unwrap().0 > 11.75);
+    }
+
+    /// Not blocked, but a cable seen dragged 30 deg out of its place (more than half-way to
+    /// its neighbour, 22.5 deg): it squeezes as the stretch ahead needs.
+    #[test]
+    fn a_cable_seen_dragged_makes_it_squeeze() {
+        let (mut op, f) = planned(Section {
+            from: 3.0,
+            to: 9.0,
+            offset: 20f64.to_radians(),
+        });
+        let log = fly(
+            &mut op,
+            &f,
+            30_000,
+            |_, _| false,
+            |x| (2.0..3.0).contains(&x),
+        );
+        let first = log.iter().find(|r| r.2 == BUTTON_SHRINK).unwrap();
+        assert!((2.0..2.5).contains(&first.0), "shrank at x = {}", first.0);
+        // Without the bend it does not squeeze where nothing blocks it.
+        let (mut op, f) = planned(Section {
+            from: 3.0,
+            to: 9.0,
+            offset: 20f64.to_radians(),
+        });
+        let log = fly(&mut op, &f, 30_000, |_, _| false, |_| false);
+        assert!(log.iter().all(|r| r.2 == 0));
     }
 
     /// A device tip held perfectly by the hand set-point (for the decision logic only).

@@ -26,6 +26,8 @@ pub enum SetupError {
     Plugin(#[from] LoadError),
     #[error("haptic.driver {0:?} has no device")]
     NoDevice(&'static str),
+    #[error("haptic.operator: {0}")]
+    Route(#[from] crate::route::RouteError),
     #[error("haptic driver open: {0}")]
     Open(#[from] OpenError),
     #[error("haptic.replay_path {path:?}: {source}")]
@@ -86,6 +88,36 @@ pub fn safety(cfg: &Config, realtime: bool) -> SafetyParams {
     }
 }
 
+/// The formation as the virtual operator's planner sees it, at the initial attitude (the
+/// elevations and azimuths of the config are in degrees, the model's in radians).
+pub fn formation_model(cfg: &Config) -> crate::route::FormationModel {
+    let f = &cfg.system.formation;
+    let m = f.count();
+    let rpy = Vector3::from(cfg.initial.rpy_deg).map(f64::to_radians);
+    let r = nalgebra::Rotation3::from_euler_angles(rpy.x, rpy.y, rpy.z);
+    crate::route::FormationModel {
+        attachments: f.attachments.iter().map(|b| Vector3::from(*b)).collect(),
+        lengths: (0..m).map(|i| f.cable_length_of(i)).collect(),
+        elevations: (0..m).map(|i| f.elevation_of(i)).collect(),
+        azimuths: (0..m).map(|i| f.azimuth_of(i)).collect(),
+        anchor_offset: Vector3::from(cfg.system.uav.anchor_offset),
+        half_extents: Vector3::from(cfg.system.payload.size) * 0.5,
+        uav_radius: cfg.system.uav.radius,
+        elevation_min: cfg.limits.elevation_min_deg.to_radians(),
+        elevation_max: cfg.limits.elevation_max_deg.to_radians(),
+        rotation: *r.matrix(),
+    }
+}
+
+/// The planner's settings: the payload kept the scene's clearance mark from obstacles.
+pub fn route_params(cfg: &Config) -> crate::route::RouteParams {
+    let d = crate::route::RouteParams::default();
+    crate::route::RouteParams {
+        margin: cfg.marks.min_clearance_m.unwrap_or(d.margin),
+        ..d
+    }
+}
+
 /// The device watchdog (realtime only, like the read budget).
 pub fn watchdog(cfg: &Config) -> WatchdogParams {
     WatchdogParams {
@@ -112,9 +144,9 @@ pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, 
                 })
                 .collect();
             let mut op = if rotation {
-                OperatorParams::rotation(waypoints)
+                OperatorParams::rotation(waypoints.clone())
             } else {
-                OperatorParams::translation(waypoints)
+                OperatorParams::translation(waypoints.clone())
             };
             op.dt = cfg.processes.haptic.period_us * 1e-6;
             op.mapping = mapping(cfg);
@@ -135,6 +167,30 @@ pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, 
             let mut op = VirtualOperator::new(op)
                 .map_err(|e| SetupError::Param("haptic.operator", e))?
                 .with_scene(scene, cfg.uavs(), cfg.system.uav.radius);
+            if !rotation && o.plan_route && !cfg.obstacles.is_empty() && !waypoints.is_empty() {
+                let scene = acts_generator::obstacles::ObstacleSet::from_config(&cfg.obstacles)
+                    .map_err(|e| SetupError::Obstacles(e.to_string()))?;
+                let formation = formation_model(cfg);
+                let params = route_params(cfg);
+                let start = Vector3::from(cfg.initial.position);
+                let r = crate::route::plan(&start, &waypoints, &scene, &formation, &params)?;
+                tracing::info!(
+                    "the virtual operator plans {} waypoint(s) over {:.1} m, {} stretch(es) \
+                     squeezed",
+                    r.waypoints.len(),
+                    r.length(),
+                    r.sections.len()
+                );
+                for x in &r.sections {
+                    tracing::info!(
+                        "  squeezed {:+.0} deg from {:.1} m to {:.1} m along the route",
+                        x.offset.to_degrees(),
+                        x.from,
+                        x.to
+                    );
+                }
+                op = op.with_route(r, formation);
+            }
             if rejoin {
                 // The route starts at the initial pose, in the operator's coordinates.
                 op.resume(if rotation {

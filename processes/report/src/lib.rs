@@ -5,6 +5,7 @@
 //! recording; [`figures::all`] draws `figures/*.png` with plotters; [`evaluate`] prints the
 //! table of `scripts/evaluate.sh`.
 
+pub mod csv;
 pub mod data;
 mod error;
 pub mod evaluate;
@@ -21,6 +22,8 @@ pub struct Written {
     pub report_json: PathBuf,
     pub report_txt: PathBuf,
     pub figures: Vec<PathBuf>,
+    /// The time series as CSV (`series/*.csv`), when asked for.
+    pub series: Vec<PathBuf>,
     pub complete: bool,
     /// Why reading stopped early, if it did.
     pub error: Option<String>,
@@ -28,6 +31,11 @@ pub struct Written {
 
 /// Regenerates `out/report.json`, `out/report.txt` and `out/figures/*.png` from `recording`.
 pub fn run(recording: &Path, out: &Path) -> Result<Written, ReportError> {
+    run_with(recording, out, false)
+}
+
+/// [`run`], and with `csv` the time series in `out/series/*.csv` too.
+pub fn run_with(recording: &Path, out: &Path, csv: bool) -> Result<Written, ReportError> {
     let mut l = data::load(recording)?;
     // Nothing decoded (another sample layout, a damaged head): no report to make.
     if l.states.is_empty()
@@ -46,7 +54,13 @@ pub fn run(recording: &Path, out: &Path) -> Result<Written, ReportError> {
     std::fs::write(&report_txt, acts_outcome::report::to_text(&l.report))
         .map_err(|e| ReportError::io(&report_txt, e))?;
     let figures = figures::all(&l, &out.join("figures")).map_err(ReportError::Figure)?;
+    let series = if csv {
+        csv::write(&l, &out.join("series"))?
+    } else {
+        Vec::new()
+    };
     Ok(Written {
+        series,
         report_json,
         report_txt,
         figures,

@@ -1,5 +1,6 @@
-//! acts-report RECORDING [--out DIR]: report.json, report.txt and figures/*.png of a session,
-//! from its recording alone (DIR defaults to the recording's directory).
+//! acts-report RECORDING [--out DIR] [--csv]: report.json, report.txt and figures/*.png of a
+//! session, from its recording alone (DIR defaults to the recording's directory); with --csv
+//! its time series in series/*.csv too.
 
 use clap::Parser;
 use std::path::PathBuf;
@@ -16,6 +17,10 @@ struct Args {
     /// Output directory (default: the recording's directory).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also write the time series (plant states, references, operator commands) as CSV to
+    /// OUT/series/.
+    #[arg(long)]
+    csv: bool,
 }
 
 fn main() -> ExitCode {
@@ -26,7 +31,7 @@ fn main() -> ExitCode {
             .map(|p| p.to_path_buf())
             .unwrap_or_else(|| PathBuf::from("."))
     });
-    match acts_report::run(&args.recording, &out) {
+    match acts_report::run_with(&args.recording, &out, args.csv) {
         Ok(w) => {
             if !w.complete {
                 eprintln!(
@@ -37,7 +42,7 @@ fn main() -> ExitCode {
             }
             println!("{}", w.report_txt.display());
             println!("{}", w.report_json.display());
-            for f in &w.figures {
+            for f in w.figures.iter().chain(&w.series) {
                 println!("{}", f.display());
             }
             ExitCode::SUCCESS
