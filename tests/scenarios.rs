@@ -135,6 +135,67 @@ fn a_12_cable_rotation_among_columns_keeps_its_tensions_within_bounds() {
     );
 }
 
+/// A scene nobody tuned (config/low-ceiling.toml): a slab 1.6 m over the payload's route.
+/// The open formation's UAVs would meet it; the operator's plan says the way is lower there,
+/// so it opens the formation before the slab (13 deg at 0.1 rad/s: 2.3 s), flies under it and
+/// restores the formation past it.
+#[test]
+fn under_a_low_ceiling_the_operator_opens_ahead_and_reaches_the_goal() {
+    let _g = serial();
+    let r = session(
+        &repo().join("config/low-ceiling.toml"),
+        "lockstep",
+        None,
+        &out_dir("low-ceiling"),
+    );
+    // Goal, clearance >= 0.3 m, tensions in [0.1, 10] N, no collision.
+    assert_passes(&r);
+    let o = &r["outcome"];
+    let (open, shrink) = (
+        num(&r, "outcome.operator_open_start_s"),
+        num(&r, "outcome.operator_shrink_start_s"),
+    );
+    assert!(open < shrink, "opened at {open} s, restored at {shrink} s");
+    assert!(num(&r, "outcome.operator_open_s") > 2.2, "{o}");
+    assert!(
+        (num(&r, "outcome.operator_open_s") - num(&r, "outcome.operator_shrink_s")).abs() < 0.01,
+        "{o}"
+    );
+    // Opened ahead: nothing ever blocked the push.
+    assert_eq!(num(&r, "outcome.dib_active_s"), 0.0, "{o}");
+}
+
+/// A scene nobody tuned (config/pole-forest.toml): 28 poles on a jittered 3.5 m grid, the
+/// open formation fits between no two of them. The operator plans a route between the poles
+/// and squeezes the formation when it is blocked or sees a cable dragged around a pole; the
+/// goal is reached with every cable taut and unsnapped and the clearance kept.
+#[test]
+fn through_a_pole_forest_the_planned_route_reaches_the_goal() {
+    let _g = serial();
+    let r = session(
+        &repo().join("config/pole-forest.toml"),
+        "lockstep",
+        None,
+        &out_dir("pole-forest"),
+    );
+    assert_passes(&r);
+    let (lo, hi) = (
+        num(&r, "outcome.tension_min_n"),
+        num(&r, "outcome.tension_max_n"),
+    );
+    assert!(lo >= 0.1 && hi <= 10.0, "tensions {lo} .. {hi} N");
+    assert!(
+        num(&r, "outcome.min_clearance_uav_m") >= 0.3,
+        "{}",
+        r["outcome"]
+    );
+    assert!(
+        num(&r, "outcome.operator_shrink_s") > 0.0,
+        "{}",
+        r["outcome"]
+    );
+}
+
 /// Lockstep translation with the generator crashing at 50 s, on the cruise between the beam
 /// and the goal (config `[[inject]]` kind `crash`: an abort, at the same tick every run): the
 /// launcher restarts it, the chain hands it the samples it waits on (service history), it

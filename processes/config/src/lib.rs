@@ -359,6 +359,9 @@ mod tests {
             "rotation",
             "wall",
             "passage",
+            "push",
+            "low-ceiling",
+            "pole-forest",
         ] {
             let path = config_dir().join(format!("{f}.toml"));
             Config::load(&path).unwrap_or_else(|e| panic!("{f}: {e}"));

@@ -52,8 +52,9 @@ pub struct Outcome {
     /// Time the operator held "shrink" (elevation rate > 0) and "open" (< 0), s.
     pub shrink_s: f64,
     pub open_s: f64,
-    /// When the operator first held "shrink" (s).
+    /// When the operator first held "shrink" and "open" (s).
     pub shrink_start_s: Option<f64>,
+    pub open_start_s: Option<f64>,
     /// While the DIB blocked a translation push: mean felt force along the push (N; negative
     /// means it opposes the push, the sign the paper shows in Fig. 13a) and the ticks counted.
     feedback_along_push_sum: f64,
@@ -123,6 +124,7 @@ impl Outcome {
             shrink_s: 0.0,
             open_s: 0.0,
             shrink_start_s: None,
+            open_start_s: None,
             feedback_along_push_sum: 0.0,
             feedback_along_push_ticks: 0,
             ticks: 0,
@@ -314,6 +316,7 @@ impl Outcome {
             self.shrink_start_s.get_or_insert(tick as f64 * self.dt);
         } else if c.elevation_rate < 0.0 {
             self.open_s += self.dt;
+            self.open_start_s.get_or_insert(tick as f64 * self.dt);
         }
         let v = Vector3::from(c.velocity);
         let slot = (tick as usize) % RING;

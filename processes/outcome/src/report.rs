@@ -153,6 +153,7 @@ pub fn to_json(r: &ReportInput) -> Value {
             "operator_shrink_s": o.shrink_s,
             "operator_open_s": o.open_s,
             "operator_shrink_start_s": o.shrink_start_s,
+            "operator_open_start_s": o.open_start_s,
             "infeasible_tension_distributions": r.infeasible_tensions,
             "disturbances": phases,
             "ticks_evaluated": o.tracked,
