@@ -522,9 +522,20 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         eprintln!("acts: the monitor wrote no report; see {}", logs.display());
         return Ok(ExitCode::FAILURE);
     }
+    // The simulated time the monitor judged: shorter than asked when the goal ended it.
+    let simulated = std::fs::read_to_string(out.join("report.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["outcome"]["ticks_evaluated"].as_f64())
+        .map_or(duration, |n| n * cfg.plant.dt);
+    let early = if simulated + 1e-6 < duration {
+        format!(", ended at {simulated:.1} s, after the goal")
+    } else {
+        String::new()
+    };
     eprintln!(
-        "acts: done in {wall:.1} s wall ({:.2} simulated s per wall s); report: {}",
-        duration / wall,
+        "acts: done in {wall:.1} s wall ({:.2} simulated s per wall s{early}); report: {}",
+        simulated / wall,
         out.join("report.json").display()
     );
     Ok(ExitCode::SUCCESS)

@@ -41,8 +41,7 @@ pub struct PhaseRecovery {
 #[derive(Debug, Clone)]
 pub struct Outcome {
     dt: f64,
-    goal_position: Option<([f64; 3], [f64; 3])>,
-    goal_rotation: Option<(UnitQuaternion<f64>, f64)>,
+    goal: acts_config::Goal,
     settle_pos: f64,
     settle_deg: f64,
     settle_time: f64,
@@ -101,20 +100,9 @@ impl Outcome {
                 });
             }
         }
-        let g = &cfg.goal;
         Self {
             dt: cfg.plant.dt,
-            goal_position: g.position.map(|p| (p, g.half_extents)),
-            goal_rotation: g.rpy_deg.map(|r| {
-                (
-                    UnitQuaternion::from_euler_angles(
-                        r[0].to_radians(),
-                        r[1].to_radians(),
-                        r[2].to_radians(),
-                    ),
-                    g.orientation_tolerance_deg,
-                )
-            }),
+            goal: cfg.goal.clone(),
             settle_pos: cfg.monitor.settle_position_m,
             settle_deg: cfg.monitor.settle_orientation_deg,
             settle_time: cfg.monitor.settle_time_s,
@@ -207,7 +195,11 @@ impl Outcome {
 
         let p = Vector3::from(t.payload_position);
         let q = Self::quat(&t.payload_orientation);
-        if self.time_to_goal_s.is_none() && self.at_goal(&p, &q) {
+        if self.time_to_goal_s.is_none()
+            && self
+                .goal
+                .reached(&t.payload_position, &t.payload_orientation)
+        {
             self.time_to_goal_s = Some(s.time_s);
         }
         let slot = (tick as usize) % RING;
@@ -217,19 +209,6 @@ impl Outcome {
         {
             self.track(tick as f64 * self.dt, &p, &q, &p_ref, &q_ref);
         }
-    }
-
-    fn at_goal(&self, p: &Vector3<f64>, q: &UnitQuaternion<f64>) -> bool {
-        if self.goal_position.is_none() && self.goal_rotation.is_none() {
-            return false;
-        }
-        let pos_ok = self
-            .goal_position
-            .is_none_or(|(c, h)| (0..3).all(|i| (p[i] - c[i]).abs() <= h[i]));
-        let rot_ok = self
-            .goal_rotation
-            .is_none_or(|(g, tol)| g.angle_to(q).to_degrees() <= tol);
-        pos_ok && rot_ok
     }
 
     /// One reference; compared with the state of the same tick.
@@ -359,7 +338,7 @@ impl Outcome {
     }
 
     pub fn has_goal(&self) -> bool {
-        self.goal_position.is_some() || self.goal_rotation.is_some()
+        self.goal.is_set()
     }
 }
 

@@ -61,6 +61,11 @@ pub struct PlantTask {
     hold_deceleration: f64,
     /// The autopilots' set-points while their hold is engaged.
     onboard: Option<OnboardHold>,
+    /// `[goal]`, and how many ticks after first reaching it the session ends (goal.end_after_s).
+    goal: acts_config::Goal,
+    end_after_goal: Option<u64>,
+    /// When the payload first reached the goal.
+    reached_tick: Option<u64>,
 }
 
 impl PlantTask {
@@ -109,6 +114,17 @@ impl PlantTask {
         }
         out.tick = self.tick;
         out.end |= self.tick + 1 >= self.ticks;
+        if let Some(after) = self.end_after_goal {
+            if self.reached_tick.is_none()
+                && self.goal.reached(
+                    &out.sample.truth.payload_position,
+                    &out.sample.truth.payload_orientation,
+                )
+            {
+                self.reached_tick = Some(self.tick);
+            }
+            out.end |= self.reached_tick.is_some_and(|r| self.tick >= r + after);
+        }
     }
 }
 
@@ -157,6 +173,9 @@ impl Task for PlantTask {
             failsafe: cfg.plant.failsafe,
             hold_deceleration: cfg.plant.hold_deceleration,
             onboard: None,
+            goal: cfg.goal.clone(),
+            end_after_goal: cfg.goal.end_after_s.map(|e| (e / dt).round() as u64),
+            reached_tick: None,
         })
     }
 
