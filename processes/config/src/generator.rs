@@ -37,6 +37,11 @@ pub struct Generator {
     pub eps_trn: f64,
     pub eps_rot: f64,
     pub dib_metric: DibMetric,
+    /// The DIB also blocks the operator's push while the tension distribution of the
+    /// reference configuration N_ref (holding the payload) leaves less than this fraction of
+    /// the room to the tension bounds that the desired configuration N_des leaves (default
+    /// 0.5; 0: off, the paper's DIB alone).
+    pub tension_headroom_ratio: f64,
     /// Input shaping (App. A): low-pass time constant (s), tracking gains k_r, k_eta (1/s).
     pub shaping_time_constant_s: f64,
     pub shaping_gain: f64,
@@ -65,6 +70,7 @@ impl Default for Generator {
             eps_trn: 0.92,
             eps_rot: 0.88,
             dib_metric: DibMetric::ClosedForm,
+            tension_headroom_ratio: 0.5,
             shaping_time_constant_s: 0.1,
             shaping_gain: 5.0,
             k_eta: 2.0,
@@ -78,6 +84,13 @@ impl Default for Generator {
 impl Generator {
     /// `plant_dt` (s) bounds the shaping gain: the shaper steps once per plant state.
     pub fn validate(&self, plant_dt: f64) -> Check {
+        if !(0.0..1.0).contains(&self.tension_headroom_ratio) {
+            return Err(invalid(
+                "generator.tension_headroom_ratio",
+                self.tension_headroom_ratio,
+                "must be in [0, 1)",
+            ));
+        }
         finite("generator.hold_ms", self.hold_ms)?;
         if !(0.0..=crate::MAX_HOLD_MS).contains(&self.hold_ms) {
             return Err(invalid(

@@ -21,6 +21,7 @@ use crate::obstacles::{InputError, ObstacleError, ObstacleSet, SystemShapes, Sys
 use crate::potential::{Potential, PotentialParams};
 use crate::shaping::{ElevationParams, ElevationShaper, ReferenceShaper, ShaperParams};
 use acts_config::{Config, DibMetric};
+use acts_model::tension::{TensionDistributor, TensionParams};
 use acts_model::{
     MAX_CABLES, ModelError, ParamError, PayloadMotion, direction_from_angles, rotation_from_rpy,
     world_acceleration_from_rpy, world_rates_from_rpy_rates, wrench_matrix,
@@ -41,6 +42,9 @@ pub struct Generator {
     anchors: AnchorReferences,
     /// Cable anchor in the UAV body frame (m): where a measured cable starts.
     anchor_offset: Vector3<f64>,
+    /// The tension headroom guard: the distribution that holds the payload, the wrench it
+    /// holds (gravity), and the fraction of N_des's headroom below which the push is blocked.
+    headroom: Option<(TensionDistributor, Vector6<f64>, f64)>,
     /// The last cycle's clearance, the smaller of the reference's and the measured system's
     /// (diagnostics).
     pub clearance: Clearance,
@@ -224,6 +228,22 @@ impl Generator {
             anchors: AnchorReferences::default(),
             anchor_offset: Vector3::from(cfg.system.uav.anchor_offset),
             clearance: Clearance::default(),
+            headroom: (g.tension_headroom_ratio > 0.0)
+                .then(|| {
+                    let p = TensionParams::uniform(m, l.tension_min, l.tension_max);
+                    TensionDistributor::new(p).ok().map(|t| {
+                        let hold = Vector6::new(
+                            0.0,
+                            0.0,
+                            cfg.system.payload.mass * acts_model::GRAVITY,
+                            0.0,
+                            0.0,
+                            0.0,
+                        );
+                        (t, hold, g.tension_headroom_ratio)
+                    })
+                })
+                .flatten(),
         })
     }
 
@@ -426,13 +446,37 @@ impl Generator {
         // DIB (Eqs. 31-34) on N_ref against N_des.
         let a_ref = wrench_matrix(&n_ref[..m], &b[..m])?;
         let a_des = wrench_matrix(&n_des[..m], &b[..m])?;
-        let d = self.dib.step(&DibInput {
+        let mut d = self.dib.step(&DibInput {
             p_dot_hmn,
             p_dot_obs: obs.p_dot_obs,
             omega_hmn,
             a_ref: &a_ref,
             a_des: &a_des,
         });
+        // The cables' headroom: a push is blocked, like one the capability ratio blocks, while
+        // the deformed formation N_ref holds the payload with less than `ratio` of the room to
+        // the tension bounds that the desired one N_des has (the squeeze changes both).
+        if let Some((dist, hold, ratio)) = &mut self.headroom
+            && !d.trn.active
+            && p_dot_hmn.norm() > 0.0
+        {
+            let (lo, hi) = (dist.params().t_min, dist.params().t_max);
+            let mut room = |a: &acts_model::WrenchMatrix| {
+                let o = dist.solve(a, hold);
+                if !o.feasible {
+                    return 0.0;
+                }
+                (0..m)
+                    .map(|i| (o.tensions[i] - lo[i]).min(hi[i] - o.tensions[i]))
+                    .fold(f64::INFINITY, f64::min)
+                    .max(0.0)
+            };
+            let (r_ref, r_des) = (room(&a_ref), room(&a_des));
+            if r_des > 0.0 && r_ref < *ratio * r_des {
+                d.trn.active = true;
+                d.trn.velocity = obs.p_dot_obs;
+            }
+        }
         // The rotation channel is shaped in roll-pitch-yaw rates: pass or block the operator's.
         let rpy_rate_dib = if d.rot.active {
             Vector3::zeros()
@@ -589,6 +633,16 @@ mod tests {
     /// The measured state of a formation at `p`, every cable at its formation elevation plus
     /// `offset[i]` (rad).
     fn formation_at(g: &Generator, p: Vector3<f64>, offset: &[f64]) -> SystemState {
+        formation_turned(g, p, offset, &[0.0; MAX_CABLES])
+    }
+
+    /// The formation at `p` with elevation and azimuth offsets per cable (rad).
+    fn formation_turned(
+        g: &Generator,
+        p: Vector3<f64>,
+        offset: &[f64],
+        turn: &[f64],
+    ) -> SystemState {
         let mut x = SystemState {
             payload_position: p.into(),
             payload_orientation: [1.0, 0.0, 0.0, 0.0],
@@ -596,7 +650,7 @@ mod tests {
         };
         let f = &g.formation;
         for i in 0..g.m {
-            let n = direction_from_angles(f.elevation[i] + offset[i], f.azimuth[i]);
+            let n = direction_from_angles(f.elevation[i] + offset[i], f.azimuth[i] + turn[i]);
             let anchor = p + f.pb[i] + n * f.rho[i];
             x.uav_position[i] = (anchor - g.anchor_offset).into();
             x.uav_orientation[i] = [1.0, 0.0, 0.0, 0.0];
@@ -657,6 +711,59 @@ mod tests {
         for (i, b) in before.iter().enumerate() {
             assert_eq!(g.elevation[i].elevation(), *b, "cable {i}");
         }
+    }
+
+    /// The DIB sees the cables' headroom: with three cables of the default formation swung
+    /// 30 deg toward the +x side (the avoidance turning them from something there), holding
+    /// the payload leaves less than half the room to the tension bounds that the desired
+    /// formation leaves, and a push is blocked; without the guard (ratio 0) the closed-form
+    /// DIB lets it pass.
+    #[test]
+    fn a_push_is_blocked_while_the_deformed_cables_near_their_tension_bounds() {
+        let mut turn = [0.0; MAX_CABLES];
+        turn[1] = -30f64.to_radians();
+        turn[2] = -30f64.to_radians();
+        turn[3] = -30f64.to_radians();
+        let run = |ratio: f64| {
+            let mut cfg = Config::default();
+            cfg.generator.tension_headroom_ratio = ratio;
+            let mut g = Generator::from_config(&cfg).unwrap();
+            let x = formation_turned(&g, Vector3::new(0.0, 0.0, 4.0), &[0.0; 8], &turn);
+            g.rejoin(&x, None, false).unwrap();
+            // The premise: the room to the bounds in N_ref against N_des.
+            let room = |n: &[Vector3<f64>]| {
+                let b: Vec<Vector3<f64>> = g.formation.pb[..8].to_vec();
+                let a = wrench_matrix(n, &b).unwrap();
+                let mut t = TensionDistributor::new(TensionParams::uniform(8, 0.1, 10.0)).unwrap();
+                let hold = Vector6::new(
+                    0.0,
+                    0.0,
+                    cfg.system.payload.mass * acts_model::GRAVITY,
+                    0.0,
+                    0.0,
+                    0.0,
+                );
+                let o = t.solve(&a, &hold);
+                (0..8)
+                    .map(|i| (o.tensions[i] - 0.1).min(10.0 - o.tensions[i]))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let n_des: Vec<Vector3<f64>> = (0..8)
+                .map(|i| direction_from_angles(g.formation.elevation[i], g.formation.azimuth[i]))
+                .collect();
+            let n_ref: Vec<Vector3<f64>> = g.internal.n_ref()[..8].to_vec();
+            let (r_ref, r_des) = (room(&n_ref), room(&n_des));
+            let mut r = Reference::default();
+            g.step(&cmd([0.3, 0.0, 0.0]), &mut r).unwrap();
+            (r.diag.dib_active_trn, r_ref / r_des)
+        };
+        let (_, share) = run(0.0);
+        assert!(
+            share < 0.5,
+            "the deformed formation keeps {share} of the room"
+        );
+        assert_eq!(run(0.0).0, 0, "the closed form alone passes the push");
+        assert_eq!(run(0.5).0, 1, "the headroom guard blocks it");
     }
 
     #[test]
