@@ -146,32 +146,45 @@ impl Session {
         let name: ServiceName = service
             .try_into()
             .map_err(|e| KitError::ipc(format!("service name {service:?}"), e))?;
-        self.node
-            .service_builder(&name)
-            .publish_subscribe::<T>()
-            .user_header::<Header>()
-            .enable_safe_overflow(self.mode == Mode::Realtime)
-            .subscriber_max_buffer_size(MAX_BUFFER)
-            .subscriber_max_borrowed_samples(4)
-            // A process that joins late (a restart) gets the latest sample of each input,
-            // delivered when the publisher next looks at its connections.
-            .history_size(1)
-            .max_publishers(1)
-            .max_subscribers(8)
-            .max_nodes(16)
-            .open_or_create()
-            .map_err(|e| {
+        retry_racing(
+            || {
+                self.node
+                    .service_builder(&name)
+                    .publish_subscribe::<T>()
+                    .user_header::<Header>()
+                    .enable_safe_overflow(self.mode == Mode::Realtime)
+                    .subscriber_max_buffer_size(MAX_BUFFER)
+                    .subscriber_max_borrowed_samples(4)
+                    // A process that joins late (a restart) gets the latest sample of each
+                    // input, delivered when the publisher next looks at its connections.
+                    .history_size(1)
+                    .max_publishers(1)
+                    .max_subscribers(8)
+                    .max_nodes(16)
+                    .open_or_create()
+            },
+            |e| {
                 use iceoryx2::service::builder::publish_subscribe::{
                     PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
                 };
-                match e {
-                    E::PublishSubscribeOpenError(O::IncompatibleTypes) => KitError::Layout {
-                        service: service.to_string(),
-                        detail: self.layout_mismatch::<T>(&name),
-                    },
-                    e => KitError::ipc(format!("service {service}"), e),
-                }
-            })
+                matches!(
+                    e,
+                    E::PublishSubscribeOpenError(O::DoesNotExist) | E::SystemInFlux
+                )
+            },
+        )
+        .map_err(|e| {
+            use iceoryx2::service::builder::publish_subscribe::{
+                PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
+            };
+            match e {
+                E::PublishSubscribeOpenError(O::IncompatibleTypes) => KitError::Layout {
+                    service: service.to_string(),
+                    detail: self.layout_mismatch::<T>(&name),
+                },
+                e => KitError::ipc(format!("service {service}"), e),
+            }
+        })
     }
 
     /// What the service carries against what this build sends, for [`KitError::Layout`].
@@ -212,17 +225,27 @@ impl Session {
         let name: ServiceName = service
             .try_into()
             .map_err(|e| KitError::ipc(format!("event name {service:?}"), e))?;
-        self.node
-            .service_builder(&name)
-            .event()
-            .max_nodes(16)
-            .max_listeners(8)
-            .max_notifiers(4)
-            // Only the default id is ever sent; a listener's wake drains the counters of every
-            // id up to this bound (iceoryx2's default is 255).
-            .event_id_max_value(EVENT_ID_MAX)
-            .open_or_create()
-            .map_err(|e| KitError::ipc(format!("event service {service}"), e))
+        retry_racing(
+            || {
+                self.node
+                    .service_builder(&name)
+                    .event()
+                    .max_nodes(16)
+                    .max_listeners(8)
+                    .max_notifiers(4)
+                    // Only the default id is ever sent; a listener's wake drains the counters
+                    // of every id up to this bound (iceoryx2's default is 255).
+                    .event_id_max_value(EVENT_ID_MAX)
+                    .open_or_create()
+            },
+            |e| {
+                use iceoryx2::service::builder::event::{
+                    EventOpenError as O, EventOpenOrCreateError as E,
+                };
+                matches!(e, E::EventOpenError(O::DoesNotExist) | E::SystemInFlux)
+            },
+        )
+        .map_err(|e| KitError::ipc(format!("event service {service}"), e))
     }
 
     /// Subscribes to `service`; `buffer` samples are kept (take [`CONTROL_BUFFER`] unless you
@@ -288,6 +311,29 @@ impl Session {
             seq: 0,
             known_subscribers: std::cell::Cell::new(0),
         })
+    }
+}
+
+/// How long a service open that races another process's creation of it is retried.
+const OPEN_RACE_RETRY: Duration = Duration::from_secs(2);
+
+/// Runs `open` again while it fails with an error `racing` calls a start-up race: iceoryx2's
+/// `open_or_create` can report a service that another process is creating at that moment as
+/// absent (seen half-made by the open, then taken by the create). Two sessions starting at
+/// once on a loaded machine hit it (`--jobs 2`: the monitor found `acts/stats/controller`
+/// "DoesNotExist"). Other errors, and the last one after [`OPEN_RACE_RETRY`], are returned.
+fn retry_racing<R, E>(
+    mut open: impl FnMut() -> Result<R, E>,
+    racing: impl Fn(&E) -> bool,
+) -> Result<R, E> {
+    let until = std::time::Instant::now() + OPEN_RACE_RETRY;
+    loop {
+        match open() {
+            Err(e) if racing(&e) && std::time::Instant::now() < until => {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            r => return r,
+        }
     }
 }
 
@@ -715,5 +761,32 @@ pub fn ready_barrier(
             )));
         }
         std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::retry_racing;
+
+    #[test]
+    fn a_racing_open_is_retried_and_another_error_is_not() {
+        let mut calls = 0;
+        let r: Result<u32, &str> = retry_racing(
+            || {
+                calls += 1;
+                if calls < 3 { Err("absent") } else { Ok(7) }
+            },
+            |e| *e == "absent",
+        );
+        assert_eq!((r, calls), (Ok(7), 3));
+        let mut calls = 0;
+        let r: Result<u32, &str> = retry_racing(
+            || {
+                calls += 1;
+                Err("incompatible")
+            },
+            |e| *e == "absent",
+        );
+        assert_eq!((r, calls), (Err("incompatible"), 1));
     }
 }
