@@ -94,6 +94,9 @@ pub enum GeneratorError {
     /// The internal motions generator.
     #[error("generator {0}")]
     Internal(#[from] InternalError),
+    /// The tension distribution of the headroom guard.
+    #[error("tension headroom guard: {0}")]
+    Headroom(acts_model::tension::TensionParamError),
 }
 
 /// Why one cycle produced no reference (the previous one should be held). `Copy`: no
@@ -216,6 +219,22 @@ impl Generator {
             &formation,
             &rotation_from_rpy(&rpy0),
         )?;
+        // The payload's weight, held by the cables (the guard's wrench).
+        let weight = Vector6::new(
+            0.0,
+            0.0,
+            cfg.system.payload.mass * acts_model::GRAVITY,
+            0.0,
+            0.0,
+            0.0,
+        );
+        let headroom = if g.tension_headroom_ratio > 0.0 {
+            let p = TensionParams::uniform(m, l.tension_min, l.tension_max);
+            let t = TensionDistributor::new(p).map_err(GeneratorError::Headroom)?;
+            Some((t, weight, g.tension_headroom_ratio))
+        } else {
+            None
+        };
         Ok(Self {
             m,
             formation,
@@ -228,22 +247,7 @@ impl Generator {
             anchors: AnchorReferences::default(),
             anchor_offset: Vector3::from(cfg.system.uav.anchor_offset),
             clearance: Clearance::default(),
-            headroom: (g.tension_headroom_ratio > 0.0)
-                .then(|| {
-                    let p = TensionParams::uniform(m, l.tension_min, l.tension_max);
-                    TensionDistributor::new(p).ok().map(|t| {
-                        let hold = Vector6::new(
-                            0.0,
-                            0.0,
-                            cfg.system.payload.mass * acts_model::GRAVITY,
-                            0.0,
-                            0.0,
-                            0.0,
-                        );
-                        (t, hold, g.tension_headroom_ratio)
-                    })
-                })
-                .flatten(),
+            headroom,
         })
     }
 
