@@ -196,6 +196,33 @@ fn through_a_pole_forest_the_planned_route_reaches_the_goal() {
     );
 }
 
+/// A scene the operator's map is wrong about (config/closed-door.toml): the doorway on the
+/// straight line is closed and the map does not show it. Stopped at the door, squeezing to no
+/// avail, the operator backs off and plans another way through the side doorway; the goal is
+/// reached only that way (the straight one is solid), with every mark kept.
+#[test]
+fn stuck_at_a_closed_door_the_operator_backs_off_and_goes_round_by_the_other_doorway() {
+    let _g = serial();
+    let r = session(
+        &repo().join("config/closed-door.toml"),
+        "lockstep",
+        None,
+        &out_dir("closed-door"),
+    );
+    assert_passes(&r);
+    // Blocked at the door, it squeezed before it gave up on that way.
+    assert!(
+        num(&r, "outcome.operator_shrink_s") > 0.0,
+        "{}",
+        r["outcome"]
+    );
+    let (lo, hi) = (
+        num(&r, "outcome.tension_min_n"),
+        num(&r, "outcome.tension_max_n"),
+    );
+    assert!(lo >= 0.1 && hi <= 10.0, "tensions {lo} .. {hi} N");
+}
+
 /// Lockstep translation with the generator crashing at 50 s, on the cruise between the beam
 /// and the goal (config `[[inject]]` kind `crash`: an abort, at the same tick every run): the
 /// launcher restarts it, the chain hands it the samples it waits on (service history), it

@@ -228,6 +228,13 @@ pub struct Operator {
     /// the formation where the route needs it (false: fly the waypoints as straight legs and
     /// squeeze only when blocked).
     pub plan_route: bool,
+    /// Obstacles missing from the operator's map (indices into `[[obstacles]]`): it plans
+    /// without them and meets them on the way, as a person meets a door closed since the map
+    /// was drawn. The avoidance and the plant know them all.
+    pub unmapped: Vec<usize>,
+    /// With a planned route: making less than 0.5 m of way along it for this long (s) means
+    /// stuck; the operator backs off, marks the spot impassable and plans another way.
+    pub stuck_s: f64,
 }
 
 impl Default for Operator {
@@ -242,6 +249,8 @@ impl Default for Operator {
             min_shrink_s: 0.0,
             moved_on: None,
             plan_route: true,
+            unmapped: Vec::new(),
+            stuck_s: 15.0,
         }
     }
 }
@@ -273,6 +282,39 @@ impl Operator {
         non_negative("haptic.operator.min_shrink_s", self.min_shrink_s)?;
         if let Some(d) = self.moved_on {
             positive("haptic.operator.moved_on", d)?;
+        }
+        positive_at_most(
+            "haptic.operator.stuck_s",
+            self.stuck_s,
+            MAX_DURATION_S,
+            " s",
+        )?;
+        if self.stuck_s < self.block_s {
+            return Err(invalid(
+                "haptic.operator.stuck_s",
+                format!("{} s", self.stuck_s),
+                format!("is shorter than block_s {} s", self.block_s),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Every `unmapped` index names one of the `obstacles` obstacles.
+    pub fn validate_unmapped(&self, obstacles: usize) -> Check {
+        count_at_most(
+            "haptic.operator.unmapped",
+            self.unmapped.len(),
+            crate::obstacles::MAX_OBSTACLES,
+            "obstacles",
+        )?;
+        for (i, &k) in self.unmapped.iter().enumerate() {
+            if k >= obstacles {
+                return Err(invalid(
+                    format!("haptic.operator.unmapped[{i}]"),
+                    k,
+                    format!("names no obstacle: the scene has {obstacles}"),
+                ));
+            }
         }
         Ok(())
     }

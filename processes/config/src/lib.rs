@@ -174,6 +174,9 @@ impl Config {
         obstacles::validate(&self.obstacles)?;
         self.disturbances.validate(self.uavs())?;
         self.haptic.validate()?;
+        self.haptic
+            .operator
+            .validate_unmapped(self.obstacles.len())?;
         self.marks.validate(&self.goal, &self.disturbances)?;
         self.processes.validate(dt)?;
         self.haptic
@@ -246,6 +249,17 @@ mod tests {
         );
         assert_eq!(field_of("[controller]\nalpha = 1.5\n"), "controller.alpha");
         assert_eq!(field_of("[plant]\ndt = 0.0\n"), "plant.dt");
+        let e = Config::parse(
+            "[haptic.operator]\nunmapped = [1]\n[[obstacles]]\nshape = \"sphere\"\n\
+             center = [5.0, 0.0, 4.0]\nradius = 1.0\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.field(), Some("haptic.operator.unmapped[0]"));
+        assert!(e.to_string().contains("has 1"), "{e}");
+        assert_eq!(
+            field_of("[haptic.operator]\nstuck_s = 0.5\n"),
+            "haptic.operator.stuck_s"
+        );
     }
 
     #[test]

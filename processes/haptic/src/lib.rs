@@ -8,6 +8,7 @@ pub mod mapping;
 pub mod operator;
 pub mod param;
 pub mod plugin;
+pub mod replan;
 pub mod replay;
 pub mod route;
 pub mod safety;

@@ -28,15 +28,21 @@
 //!   stretch ahead needs and holds the button until the elevation it sees gets there; past
 //!   the stretch it restores the formation. Stretches closer than a restore and a new squeeze
 //!   take count as one. Blocks the plan does not explain fall back to the rules above.
+//! - Stuck ([`VirtualOperator::with_replanner`]): making less than `STUCK_PROGRESS_M` of way
+//!   along the route for `stuck_time`, it backs off along the way it came, marks the spot
+//!   where its front UAV was impassable (a pole in its map as wide as the formation there),
+//!   holds still while another route is planned, restores the formation and flies the new
+//!   route. With no other way it stops and lets go.
 //!
 //! Pure and deterministic; the delay line is allocated at construction, `step` does not allocate.
 
 use crate::attitude::wrap_angle;
 use crate::mapping::{BUTTON_OPEN, BUTTON_SHRINK, MappingParams, Mode};
 use crate::param::{ParamError, non_negative, positive};
+use crate::replan::Replanner;
 use crate::route::{FormationModel, Route, Section};
 pub use crate::seen::SeenPayload;
-use acts_generator::obstacles::ObstacleSet;
+use acts_generator::obstacles::{Obstacle, ObstacleSet};
 use nalgebra::{Rotation3, Vector3};
 use std::f64::consts::TAU;
 
@@ -49,6 +55,10 @@ pub enum OperatorPhase {
     Shrinking,
     /// Holding "open" after the obstacle.
     Opening,
+    /// Stuck: moving back the way it came.
+    BackingOff,
+    /// Holding still while another route is planned.
+    Replanning,
     /// Last waypoint reached, formation restored: hand at rest at the centre.
     Done,
 }
@@ -110,6 +120,9 @@ pub struct OperatorParams {
     pub clear_time: f64,
     /// If set, "blocked" also needs a felt force opposing the push of at least this (N).
     pub resistance: Option<f64>,
+    /// With a replanner: less than `STUCK_PROGRESS_M` of way along the route for this long
+    /// (s) means stuck.
+    pub stuck_time: f64,
 }
 
 impl Default for OperatorParams {
@@ -144,6 +157,7 @@ impl OperatorParams {
             moved_on: 10.0,
             clear_time: 30.0,
             resistance: None,
+            stuck_time: 15.0,
         }
     }
 
@@ -223,6 +237,13 @@ impl OperatorParams {
         }
         positive("operator.moved_on", self.moved_on)?;
         positive("operator.clear_time", self.clear_time)?;
+        if !(self.stuck_time.is_finite() && self.stuck_time >= self.block_time) {
+            return Err(ParamError::new(
+                "operator.stuck_time",
+                self.stuck_time,
+                "must be finite and >= block_time",
+            ));
+        }
         if let Some(r) = self.resistance {
             non_negative("operator.resistance", r)?;
         }
@@ -231,7 +252,7 @@ impl OperatorParams {
 }
 
 /// The person model. See the module doc.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct VirtualOperator {
     p: OperatorParams,
     /// Ring of seen coordinates (position or rpy), newest at `head`.
@@ -268,6 +289,20 @@ pub struct VirtualOperator {
     /// says.
     aim: Option<f64>,
     episode: Option<Section>,
+    /// Plans another route when it is stuck (see [`VirtualOperator::with_replanner`]).
+    replanner: Option<Replanner>,
+    /// Way made along the route: where it last made `STUCK_PROGRESS_M`, and for how long
+    /// it has not since (s).
+    progress_mark: f64,
+    stalled_for: f64,
+    /// Backing off: the point it backs off to, the time left for it (s) and the spot it
+    /// marks impassable once there, with its radius (m).
+    back_to: Vector3<f64>,
+    back_time: f64,
+    stuck_spot: Vector3<f64>,
+    stuck_radius: f64,
+    /// Routes planned since the first.
+    replans: usize,
 }
 
 /// A route planned through the scene, and the formation as the person knows it.
@@ -302,6 +337,12 @@ const AIM_TOLERANCE: f64 = 0.02;
 const PAST_SECTION_M: f64 = 0.5;
 /// Margin of the look-ahead beyond the distance covered while the buttons act (m).
 const LOOK_AHEAD_M: f64 = 1.0;
+/// Less way than this along the route (m) in `stuck_time` is stuck.
+const STUCK_PROGRESS_M: f64 = 0.5;
+/// Most routes it plans after the first: then it stops trying.
+const MAX_REPLANS: usize = 8;
+/// Half its height (m): it stands through any leg's height.
+const STUCK_POLE_HALF_HEIGHT: f64 = 50.0;
 
 /// The obstacles and the UAVs' count and radius, as the person sees them.
 #[derive(Debug, Clone)]
@@ -361,6 +402,14 @@ impl VirtualOperator {
             plan: None,
             aim: None,
             episode: None,
+            replanner: None,
+            progress_mark: 0.0,
+            stalled_for: 0.0,
+            back_to: Vector3::zeros(),
+            back_time: 0.0,
+            stuck_spot: Vector3::zeros(),
+            stuck_radius: 0.0,
+            replans: 0,
         })
     }
 
@@ -371,10 +420,6 @@ impl VirtualOperator {
     /// only; `formation` lets it judge the elevation it sees.
     pub fn with_route(mut self, route: Route, formation: FormationModel) -> Self {
         if self.p.mode == Mode::Translation && !route.waypoints.is_empty() {
-            let mut route = route;
-            route.sections = self.merged(&route.sections);
-            self.p.waypoints = route.waypoints.clone();
-            self.phase = OperatorPhase::Steering;
             let a = &formation.azimuths;
             let bend_limit = (0..a.len())
                 .map(|i| {
@@ -386,13 +431,147 @@ impl VirtualOperator {
                 })
                 .collect();
             self.plan = Some(Plan {
-                leg_starts: route.leg_starts(),
-                route,
+                leg_starts: Vec::new(),
+                route: route.clone(),
                 formation,
                 bend_limit,
             });
+            self.install(route);
+            self.phase = OperatorPhase::Steering;
         }
         self
+    }
+
+    /// Lets it plan another way when it is stuck on its route (needs [`Self::with_route`]).
+    pub fn with_replanner(mut self, r: Replanner) -> Self {
+        if self.plan.is_some() {
+            self.replanner = Some(r);
+        }
+        self
+    }
+
+    /// Routes it has planned since the first.
+    pub fn replans(&self) -> usize {
+        self.replans
+    }
+
+    /// Takes `route` as its plan, flown from its first waypoint.
+    fn install(&mut self, mut route: Route) {
+        route.sections = self.merged(&route.sections);
+        self.p.waypoints = route.waypoints.clone();
+        self.waypoint = 0;
+        self.progress_mark = 0.0;
+        self.stalled_for = 0.0;
+        if let Some(plan) = self.plan.as_mut() {
+            plan.leg_starts = route.leg_starts();
+            plan.route = route;
+        }
+    }
+
+    /// The point at arc length `s` (m) along the planned route.
+    fn route_point(&self, s: f64) -> Option<Vector3<f64>> {
+        let plan = self.plan.as_ref()?;
+        let mut prev = plan.route.start;
+        for (k, w) in plan.route.waypoints.iter().enumerate() {
+            let (s0, s1) = (plan.leg_starts[k], plan.leg_starts[k + 1]);
+            if s <= s1 || k + 1 == plan.route.waypoints.len() {
+                let t = if s1 > s0 {
+                    ((s - s0) / (s1 - s0)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                return Some(prev + (w - prev) * t);
+            }
+            prev = *w;
+        }
+        Some(plan.route.start)
+    }
+
+    /// Stuck at arc length `s` heading along `u`: backs off. The spot to mark impassable is
+    /// a pole at the formation's front UAV, as wide as the formation is there (the way was
+    /// closed for all of it, not for one point); it backs off along the route until the open
+    /// formation clears that pole ([`Replanner::clear_reach`]).
+    fn back_off(&mut self, u: &Vector3<f64>, s: f64) {
+        let (Some(plan), Some(r)) = (self.plan.as_ref(), self.replanner.as_ref()) else {
+            return;
+        };
+        let v = &self.last_seen;
+        let m = plan.formation.attachments.len().min(v.uav.len());
+        let front = v.uav[..m]
+            .iter()
+            .map(|x| (x - v.position).dot(u))
+            .fold(0.0, f64::max)
+            + plan.formation.uav_radius;
+        let back = r.clear_reach().max(1.0);
+        let Some(to) = self.route_point(s - back) else {
+            return;
+        };
+        tracing::info!(
+            "the virtual operator is stuck at [{:.2}, {:.2}, {:.2}] (no way made for {:.0} s): \
+             it backs off {back:.1} m and plans another way",
+            v.position.x,
+            v.position.y,
+            v.position.z,
+            self.stalled_for
+        );
+        self.stuck_spot = v.position + u * front;
+        self.stuck_radius = front;
+        self.back_to = to;
+        self.back_time = 2.0 * back / self.p.cruise_rate + 5.0;
+        self.stalled_for = 0.0;
+        self.phase = OperatorPhase::BackingOff;
+    }
+
+    /// Backed off: marks the stuck spot and asks for a route from `now`.
+    fn ask_for_route(&mut self, now: &Vector3<f64>) {
+        let (Some(plan), Some(r)) = (self.plan.as_ref(), self.replanner.as_mut()) else {
+            return;
+        };
+        let legs = &plan.route.legs;
+        let first_goal = legs
+            .get(self.waypoint)
+            .or(legs.last())
+            .copied()
+            .unwrap_or(0);
+        let c = self.stuck_spot;
+        r.learn(Obstacle::Capsule {
+            a: Vector3::new(c.x, c.y, c.z - STUCK_POLE_HALF_HEIGHT),
+            b: Vector3::new(c.x, c.y, c.z + STUCK_POLE_HALF_HEIGHT),
+            radius: self.stuck_radius.max(0.05),
+        });
+        r.request(*now, first_goal);
+        self.phase = OperatorPhase::Replanning;
+    }
+
+    /// Replanning: takes the new route when it is there, restoring the formation first.
+    fn take_route(&mut self) {
+        let Some(answer) = self.replanner.as_mut().and_then(Replanner::poll) else {
+            return;
+        };
+        match answer {
+            Ok(route) => {
+                self.replans += 1;
+                tracing::info!(
+                    "the virtual operator plans another way: {} waypoint(s) over {:.1} m",
+                    route.waypoints.len(),
+                    route.length()
+                );
+                self.install(route);
+                self.aim = None;
+                self.episode = None;
+                if self.shrunk > 0.0 {
+                    self.phase = OperatorPhase::Opening;
+                    self.opened = 0.0;
+                    self.pause = true;
+                } else {
+                    self.phase = OperatorPhase::Steering;
+                }
+            }
+            Err(e) => {
+                tracing::warn!("the virtual operator finds no other way ({e}): it stops");
+                self.phase = OperatorPhase::Done;
+            }
+        }
     }
 
     /// Squeezed stretches of one sign closer together than it takes to restore the formation
@@ -621,7 +800,11 @@ impl VirtualOperator {
         // Intention and goal direction.
         let mut goal_dir = None;
         let mut desired = Vector3::zeros();
-        if self.seen_any {
+        let backing = matches!(
+            self.phase,
+            OperatorPhase::BackingOff | OperatorPhase::Replanning
+        );
+        if self.seen_any && !backing {
             while self.waypoint < self.p.waypoints.len() {
                 let e = self.diff(&self.p.waypoints[self.waypoint], &now);
                 let d = e.norm();
@@ -645,7 +828,7 @@ impl VirtualOperator {
         if self.pause && self.phase != OperatorPhase::Opening {
             self.pause = false;
         }
-        if arrived || self.phase == OperatorPhase::Done || self.pause {
+        if arrived || self.phase == OperatorPhase::Done || self.pause || backing {
             desired = Vector3::zeros();
             goal_dir = None;
         }
@@ -679,6 +862,26 @@ impl VirtualOperator {
 
         let guide = self.guide(&now);
         let bent = guide.is_some_and(|g| g.bent);
+        // Way made along the route: none for `stuck_time` while it tries is stuck.
+        if let (Some(g), Some(_)) = (guide, self.replanner.as_ref()) {
+            let trying = goal_dir.is_some()
+                && matches!(
+                    self.phase,
+                    OperatorPhase::Steering | OperatorPhase::Shrinking | OperatorPhase::Opening
+                );
+            if !trying || g.s >= self.progress_mark + STUCK_PROGRESS_M {
+                self.progress_mark = g.s;
+                self.stalled_for = 0.0;
+            } else {
+                self.stalled_for += dt;
+            }
+            if self.stalled_for >= self.p.stuck_time
+                && self.replans < MAX_REPLANS
+                && let Some(u) = goal_dir
+            {
+                self.back_off(&u, g.s);
+            }
+        }
         let mut hold = false;
         let mut buttons = 0;
         match self.phase {
@@ -787,10 +990,24 @@ impl VirtualOperator {
                     self.phase = OperatorPhase::Shrinking;
                 }
             }
+            OperatorPhase::BackingOff => {
+                self.back_time -= dt;
+                if (self.back_to - now).norm() < self.p.tolerance || self.back_time <= 0.0 {
+                    self.ask_for_route(&now);
+                }
+            }
+            OperatorPhase::Replanning => self.take_route(),
             OperatorPhase::Done => {}
         }
         if hold {
             desired = Vector3::zeros();
+        }
+        if self.phase == OperatorPhase::BackingOff {
+            let e = self.back_to - now;
+            let d = e.norm();
+            if d > 0.0 {
+                desired = e * (self.p.cruise_rate.min(self.p.approach_gain * d) / d);
+            }
         }
         match self.phase {
             OperatorPhase::Shrinking => {
@@ -894,6 +1111,21 @@ mod tests {
         blocked: impl Fn(f64, f64) -> bool,
         bent: impl Fn(f64) -> bool,
     ) -> Vec<(f64, f64, u32)> {
+        fly_path(op, f, steps, |p, d| blocked(p.x, d), bent)
+            .into_iter()
+            .map(|(p, d, b)| (p.x, d, b))
+            .collect()
+    }
+
+    /// As [`fly`] with the position logged: a step into a blocked place
+    /// (`blocked(position, squeeze)`) is not taken.
+    fn fly_path(
+        op: &mut VirtualOperator,
+        f: &FormationModel,
+        steps: usize,
+        blocked: impl Fn(&Vector3<f64>, f64) -> bool,
+        bent: impl Fn(f64) -> bool,
+    ) -> Vec<(Vector3<f64>, f64, u32)> {
         let (mut p, mut delta) = (Vector3::new(0.0, 0.0, 4.0), 0.0);
         let mut out = Vec::with_capacity(steps);
         let mut tip = Vector3::zeros();
@@ -912,7 +1144,7 @@ mod tests {
             let a = op.step(&tip, &Vector3::zeros(), &Vector3::zeros(), Some(&seen));
             tip = op.set; // the hand holds the tip at its set-point
             let v = op.p.mapping.rate(Mode::Translation, &tip);
-            if !blocked(p.x, delta) {
+            if !blocked(&(p + v * 1e-3), delta) {
                 p += v * 1e-3;
             }
             delta += match a.buttons {
@@ -920,7 +1152,7 @@ mod tests {
                 BUTTON_OPEN => -0.1e-3,
                 _ => 0.0,
             };
-            out.push((p.x, delta, a.buttons));
+            out.push((p, delta, a.buttons));
         }
         out
     }
@@ -931,12 +1163,92 @@ mod tests {
         let route = Route {
             start: Vector3::new(0.0, 0.0, 4.0),
             waypoints: vec![goal],
+            legs: vec![0],
             sections: vec![section],
         };
         let op = VirtualOperator::new(OperatorParams::translation(vec![goal]))
             .unwrap()
             .with_route(route, f.clone());
         (op, f)
+    }
+
+    /// A closed door on its planned route (the map does not show it): pushing and squeezing
+    /// get it nowhere, so after `stuck_time` it backs off, plans another way through the
+    /// other doorway (y = 6..12 m), restores the formation and reaches the goal.
+    #[test]
+    fn stuck_at_a_closed_door_it_backs_off_and_takes_the_other_doorway() {
+        use crate::replan::Replanner;
+        use crate::route::{RouteParams, plan};
+        let wall = |y: f64, h: f64| Obstacle::Cuboid {
+            center: Vector3::new(5.5, y, 4.0),
+            half_extents: Vector3::new(0.5, h, 4.0),
+            yaw: 0.0,
+        };
+        // The map: the wall beside and beyond the doorways, the door at |y| < 3 m missing.
+        let map = vec![wall(4.5, 1.5), wall(18.0, 6.0), wall(-13.5, 10.5)];
+        let f = crate::route::test_formation();
+        let (start, goal) = (Vector3::new(0.0, 0.0, 4.0), Vector3::new(12.0, 0.0, 4.0));
+        let params = RouteParams::default();
+        let route = plan(
+            &start,
+            &[goal],
+            &ObstacleSet::new(&map).unwrap(),
+            &f,
+            &params,
+        )
+        .unwrap();
+        assert_eq!(route.waypoints, vec![goal]);
+        let replanner = Replanner::new(map, vec![goal], f.clone(), params, false).unwrap();
+        let mut op = VirtualOperator::new(OperatorParams::translation(vec![goal]))
+            .unwrap()
+            .with_route(route, f.clone())
+            .with_replanner(replanner);
+        // The door stops the formation 2 m before it, squeezed or not.
+        let door = |p: &Vector3<f64>, _: f64| (3.5..7.5).contains(&p.x) && p.y.abs() < 3.0 + 1.0;
+        let log = fly_path(&mut op, &f, 140_000, door, |_| false);
+        // Until it turns off the straight line.
+        let straight = log.iter().position(|r| r.0.y.abs() > 0.1).unwrap();
+        let stopped = log[..straight].iter().map(|r| r.0.x).fold(0.0, f64::max);
+        assert!(op.replans() == 1, "{} routes planned again", op.replans());
+        let widest = log.iter().map(|r| r.0.y).fold(0.0, f64::max);
+        assert!(
+            widest > 6.0 && widest < 12.0,
+            "passed the wall at y = {widest} m"
+        );
+        // It backed off from where it was stopped before it went round.
+        let stuck_at = log.iter().position(|r| r.0.x >= stopped - 1e-6).unwrap();
+        let back = log[stuck_at..straight]
+            .iter()
+            .map(|r| r.0.x)
+            .fold(f64::INFINITY, f64::min);
+        assert!(stopped - back > 1.5, "backed off {} m", stopped - back);
+        assert!(
+            (log.last().unwrap().0 - goal).norm() < 0.3,
+            "{:?}",
+            log.last()
+        );
+        assert_eq!(op.phase(), OperatorPhase::Done);
+        assert!((op.open_time() - op.shrink_time()).abs() <= 2e-3);
+    }
+
+    /// Never stuck without a replanner, and no replanning while the way is made.
+    #[test]
+    fn without_a_replanner_a_stuck_operator_keeps_pushing() {
+        let goal = Vector3::new(12.0, 0.0, 4.0);
+        let f = crate::route::test_formation();
+        let route = Route {
+            start: Vector3::new(0.0, 0.0, 4.0),
+            waypoints: vec![goal],
+            legs: vec![0],
+            sections: Vec::new(),
+        };
+        let mut op = VirtualOperator::new(OperatorParams::translation(vec![goal]))
+            .unwrap()
+            .with_route(route, f.clone());
+        let log = fly_path(&mut op, &f, 40_000, |p, _| p.x > 3.5, |_| false);
+        assert!(log.iter().all(|r| r.0.x >= 0.0 && r.0.x <= 3.5 + 1e-9));
+        assert!(log[20_000..].iter().all(|r| r.0.x > 3.4));
+        assert_ne!(op.phase(), OperatorPhase::BackingOff);
     }
 
     /// Under a ceiling planned at 3-9 m that needs the formation 13 deg lower: it opens before

@@ -164,6 +164,8 @@ pub struct Section {
 pub struct Route {
     pub start: Vector3<f64>,
     pub waypoints: Vec<Vector3<f64>>,
+    /// Per waypoint, the index of the goal (as given to [`plan`]) its leg leads to.
+    pub legs: Vec<usize>,
     pub sections: Vec<Section>,
 }
 
@@ -193,6 +195,8 @@ pub enum RouteError {
     },
     /// The formation's hull could not be built (cables of no extent).
     Degenerate,
+    /// The obstacles to plan around could not be built.
+    Map(String),
 }
 
 impl fmt::Display for RouteError {
@@ -205,6 +209,7 @@ impl fmt::Display for RouteError {
                 from.x, from.y, from.z, to.x, to.y, to.z
             ),
             Self::Degenerate => write!(f, "the formation spans no volume"),
+            Self::Map(e) => write!(f, "the operator's map: {e}"),
         }
     }
 }
@@ -367,29 +372,48 @@ pub fn plan(
         + formation.uav_radius
         + params.margin;
     let mut waypoints = Vec::new();
+    let mut legs = Vec::new();
     let mut from = *start;
-    for to in goals {
-        waypoints.extend(plan_leg(&from, to, &bodies, reach, params)?);
+    for (k, to) in goals.iter().enumerate() {
+        // A detour wider than the padding: look again over a grid three times as wide.
+        let leg = plan_leg(&from, to, &bodies, reach, params.padding, params).or_else(|_| {
+            plan_leg(
+                &from,
+                to,
+                &bodies,
+                reach,
+                WIDE_PADDING * params.padding,
+                params,
+            )
+        })?;
+        legs.extend(std::iter::repeat_n(k, leg.len()));
+        waypoints.extend(leg);
         from = *to;
     }
     let route = Route {
         start: *start,
         waypoints,
+        legs,
         sections: Vec::new(),
     };
     let sections = sections(&route, &bodies, params.cell * 0.5);
     Ok(Route { sections, ..route })
 }
 
-/// The waypoints of one leg, ending at `to` exactly.
+/// How much wider than `padding` the second look for a leg's route is.
+const WIDE_PADDING: f64 = 3.0;
+
+/// The waypoints of one leg, ending at `to` exactly, over a grid `padding` (m) beyond the
+/// formation's reach around the leg.
 fn plan_leg(
     from: &Vector3<f64>,
     to: &Vector3<f64>,
     bodies: &Bodies,
     reach: f64,
+    padding: f64,
     p: &RouteParams,
 ) -> Result<Vec<Vector3<f64>>, RouteError> {
-    let pad = reach + p.padding;
+    let pad = reach + padding;
     let lo = from.xy().inf(&to.xy()).add_scalar(-pad);
     let hi = from.xy().sup(&to.xy()).add_scalar(pad);
     let size = hi - lo;
@@ -689,6 +713,23 @@ mod tests {
         let f = formation();
         let r = plan(&a, &[b], &o, &f, &RouteParams::default()).unwrap();
         assert!(r.waypoints.len() > 1, "{:?}", r.waypoints);
+        assert_clear(&r, &o, &f);
+    }
+
+    #[test]
+    fn a_gap_beyond_the_first_look_is_found_by_the_wider_one() {
+        // A long wall whose only gap (y = 9..15 m) lies beyond the first grid's reach of the
+        // straight leg; the second look, three times as wide, finds it.
+        let o = set(&[
+            cuboid([5.0, -10.5, 4.0], [0.5, 19.5, 10.0]),
+            cuboid([5.0, 22.5, 4.0], [0.5, 7.5, 10.0]),
+        ]);
+        let (a, b) = (Vector3::new(0.0, 0.0, 4.0), Vector3::new(10.0, 0.0, 4.0));
+        let f = formation();
+        let r = plan(&a, &[b], &o, &f, &RouteParams::default()).unwrap();
+        let highest = r.waypoints.iter().map(|w| w.y).fold(0.0, f64::max);
+        assert!(highest > 9.0 && highest < 15.0, "{:?}", r.waypoints);
+        assert_eq!(r.legs, vec![0; r.waypoints.len()]);
         assert_clear(&r, &o, &f);
     }
 

@@ -10,11 +10,13 @@ use crate::operator::{OperatorParams, VirtualOperator};
 use crate::param::ParamError;
 use crate::plugin::LoadError;
 use crate::plugin::PluginDriver;
+use crate::replan::Replanner;
 use crate::replay::{Replay, ReplayError};
 use crate::safety::SafetyParams;
 use crate::sim::{SimDevice, SimParams};
 use crate::watchdog::WatchdogParams;
 use acts_config::{Config, HapticDriver as Driver, OperatorMode};
+use acts_generator::obstacles::{Obstacle, ObstacleSet};
 use nalgebra::Vector3;
 
 /// Why the configured device or recording could not be set up.
@@ -30,6 +32,8 @@ pub enum SetupError {
     Route(#[from] crate::route::RouteError),
     #[error("haptic driver open: {0}")]
     Open(#[from] OpenError),
+    #[error("haptic.operator: the replanning thread: {0}")]
+    Replanner(#[source] std::io::Error),
     #[error("haptic.replay_path {path:?}: {source}")]
     ReplayRead {
         path: String,
@@ -128,8 +132,13 @@ pub fn watchdog(cfg: &Config) -> WatchdogParams {
 
 /// The configured device driver, opened. `rejoin`: the process was restarted into a running
 /// session, so the virtual operator resumes its route where the payload is
-/// ([`VirtualOperator::resume`]) instead of starting it again.
-pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, SetupError> {
+/// ([`VirtualOperator::resume`]) instead of starting it again. `realtime`: the virtual
+/// operator plans another route on a helper thread, not inside a device cycle.
+pub fn open_device(
+    cfg: &Config,
+    rejoin: bool,
+    realtime: bool,
+) -> Result<Box<dyn HapticDriver>, SetupError> {
     let h = &cfg.haptic;
     let mut d: Box<dyn HapticDriver> = match h.driver {
         Driver::Sim => {
@@ -156,6 +165,7 @@ pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, 
                 op.cruise_rate = r;
             }
             op.block_time = o.block_s;
+            op.stuck_time = o.stuck_s;
             op.min_shrink_time = o.min_shrink_s;
             op.max_shrink_time = op.max_shrink_time.max(o.min_shrink_s);
             if let Some(d) = o.moved_on {
@@ -168,8 +178,16 @@ pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, 
                 .map_err(|e| SetupError::Param("haptic.operator", e))?
                 .with_scene(scene, cfg.uavs(), cfg.system.uav.radius);
             if !rotation && o.plan_route && !cfg.obstacles.is_empty() && !waypoints.is_empty() {
-                let scene = acts_generator::obstacles::ObstacleSet::from_config(&cfg.obstacles)
-                    .map_err(|e| SetupError::Obstacles(e.to_string()))?;
+                // It plans on its map: the scene without the obstacles it does not know of.
+                let map: Vec<Obstacle> = cfg
+                    .obstacles
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| !o.unmapped.contains(k))
+                    .map(|(_, x)| Obstacle::from(x))
+                    .collect();
+                let scene =
+                    ObstacleSet::new(&map).map_err(|e| SetupError::Obstacles(e.to_string()))?;
                 let formation = formation_model(cfg);
                 let params = route_params(cfg);
                 let start = Vector3::from(cfg.initial.position);
@@ -189,7 +207,10 @@ pub fn open_device(cfg: &Config, rejoin: bool) -> Result<Box<dyn HapticDriver>, 
                         x.to
                     );
                 }
-                op = op.with_route(r, formation);
+                let replanner =
+                    Replanner::new(map, waypoints.clone(), formation.clone(), params, realtime)
+                        .map_err(SetupError::Replanner)?;
+                op = op.with_route(r, formation).with_replanner(replanner);
             }
             if rejoin {
                 // The route starts at the initial pose, in the operator's coordinates.

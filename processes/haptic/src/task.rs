@@ -128,7 +128,7 @@ impl Task for HapticTask {
             Driver::Sim | Driver::Plugin => {
                 let realtime = ctx.mode == Mode::Realtime;
                 let mut l = HapticLoop::new(
-                    open_device(cfg, ctx.rejoin)?,
+                    open_device(cfg, ctx.rejoin, realtime)?,
                     mapping(cfg),
                     feedback(cfg),
                     safety(cfg, realtime),
