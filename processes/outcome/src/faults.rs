@@ -8,7 +8,9 @@
 //!   invalid inputs) for consecutive samples, once every stream has delivered (start-up, when
 //!   the first samples are still on their way, is not a fault).
 //!
-//! Times: `from_s` is the simulated time of the plant state when the episode was noticed;
+//! Times: `from_s` is the simulated time of the first held sample (its tick, when the plant's
+//! time step is known: the monitor may read a stream later than the others) or of the plant
+//! state when a silence was noticed;
 //! durations and latencies are wall time (publish stamps). Deviation: the payload's largest
 //! distance (ground truth) from its hold path: from where it was when the episode began,
 //! braked with the holds' smooth stop (`acts_model::braking`, peak deceleration
@@ -93,6 +95,8 @@ pub struct FaultTally {
     last_ns_seen: u64,
     /// Deceleration of the hold path (m/s^2; infinite: a dead stop).
     braking: f64,
+    /// The plant's time step (s), if known: a sample's tick then dates it.
+    dt: Option<f64>,
 }
 
 /// Where a payload at `p0` moving at `v0` is `t` s into a stop at peak deceleration `a`
@@ -122,7 +126,16 @@ impl FaultTally {
             sim_time: 0.0,
             last_ns_seen: 0,
             braking: f64::INFINITY,
+            dt: None,
         }
+    }
+
+    /// Dates held episodes by their first sample's tick, `dt` s each (> 0).
+    pub fn with_dt(mut self, dt: f64) -> Self {
+        if dt > 0.0 && dt.is_finite() {
+            self.dt = Some(dt);
+        }
+        self
     }
 
     /// Measures deviations from a hold path that brakes at `a` m/s^2 (> 0; otherwise from
@@ -134,7 +147,13 @@ impl FaultTally {
         self
     }
 
-    fn open(&mut self, kind: Kind, process: &'static str, start_ns: u64) -> Option<usize> {
+    fn open(
+        &mut self,
+        kind: Kind,
+        process: &'static str,
+        start_ns: u64,
+        from_s: f64,
+    ) -> Option<usize> {
         if self.episodes.len() >= MAX_FAULTS {
             self.dropped += 1;
             return None;
@@ -142,7 +161,7 @@ impl FaultTally {
         self.episodes.push(Episode {
             kind,
             process,
-            from_s: self.sim_time,
+            from_s,
             start_ns,
             end_ns: None,
             detected_ns: None,
@@ -170,7 +189,8 @@ impl FaultTally {
         let held = started && h.flags & FLAG_STALE_INPUT != 0;
         match (held, self.held[k]) {
             (true, None) => {
-                self.held[k] = self.open(Kind::Held, publisher, h.publish_ns);
+                let from_s = self.dt.map_or(self.sim_time, |dt| h.tick as f64 * dt);
+                self.held[k] = self.open(Kind::Held, publisher, h.publish_ns, from_s);
                 // The first held output of a reader detects its silent inputs.
                 for (j, s) in STREAMS.iter().enumerate() {
                     if s.2.contains(&publisher)
@@ -201,7 +221,7 @@ impl FaultTally {
                     && self.silent[k].is_none()
                     && h.publish_ns.saturating_sub(last) > SILENCE_NS
                 {
-                    self.silent[k] = self.open(Kind::Silent, STREAMS[k].1, last);
+                    self.silent[k] = self.open(Kind::Silent, STREAMS[k].1, last, self.sim_time);
                     // A reader may have held before the silence counted as one.
                     let readers = STREAMS[k].2;
                     let first_hold = STREAMS
@@ -320,6 +340,33 @@ mod tests {
             .unwrap();
         assert_eq!(held["process"], "controller");
         assert_eq!(held["duration_ms"], 48.0);
+    }
+
+    /// The monitor reads its streams one after another: a held sample of tick 3000 read after
+    /// the plant states up to 3.029 s began at 3.000 s, not when it was read.
+    #[test]
+    fn a_held_episode_is_dated_by_its_first_sample_not_by_when_it_was_read() {
+        for (dt, from) in [(Some(1e-3), 3.0), (None, 3.029)] {
+            let mut f = FaultTally::new(false);
+            if let Some(dt) = dt {
+                f = f.with_dt(dt);
+            }
+            for s in ["haptic_command", "actuation", "plant_state", "reference"] {
+                f.on_sample(s, &header(0, false));
+            }
+            let mut st = state(0.0, 2.0);
+            st.time_s = 3.029;
+            f.on_state(&header(3029, false), &st);
+            let held = Header {
+                tick: 3000,
+                ..header(3000, true)
+            };
+            f.on_sample("reference", &held);
+            let j = f.json(&Restarts::default());
+            let e = &j["episodes"][0];
+            assert_eq!(e["kind"], "held");
+            assert!((e["from_s"].as_f64().unwrap() - from).abs() < 1e-9, "{e}");
+        }
     }
 
     #[test]

@@ -60,7 +60,9 @@ impl SessionTally {
             tracks: BTreeMap::new(),
             infeasible: 0,
             sim_time: 0.0,
-            faults: FaultTally::new(realtime).with_braking(cfg.limits.acceleration_max),
+            faults: FaultTally::new(realtime)
+                .with_braking(cfg.limits.acceleration_max)
+                .with_dt(cfg.plant.dt),
             states_ns: None,
         }
     }
