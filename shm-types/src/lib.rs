@@ -10,7 +10,9 @@
 //!   publish time and the stamps of the inputs it was computed from, so that the age of every
 //!   input and the latency of the whole chain can be measured.
 //!
-//! All types are `#[repr(C)]` and `ZeroCopySend`: they live in shared memory as they are.
+//! All types are `#[repr(C)]` and `ZeroCopySend`: they live in shared memory as they are. The
+//! ones that cross machines (command, state, statistics) are also `bytemuck::Pod` (no padding,
+//! checked at compile time), so the bridge sends their bytes as they are.
 //!
 //! Layout version: every type's iceoryx2 type name is `acts::<Type>@v<LAYOUT_VERSION>`.
 //! iceoryx2 compares the payload's and the user header's type name, size and alignment when a
@@ -19,6 +21,7 @@
 //! and types): changing a layout fails it until [`LAYOUT_VERSION`], the type names and the
 //! fingerprint are bumped together.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 pub mod inject;
@@ -50,7 +53,7 @@ pub const MAX_INPUTS: usize = 4;
 
 /// Stamp of one input sample a sample was computed from.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("acts::InputStamp@v4")]
 pub struct InputStamp {
     pub seq: u64,
@@ -61,7 +64,7 @@ pub struct InputStamp {
 
 /// Header of every sample (iceoryx2 user header).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("acts::Header@v4")]
 pub struct Header {
     /// Per-publisher sequence number, starting at 0.
@@ -99,7 +102,7 @@ impl Header {
 
 /// Operator command from the haptic process (section 4.1.1).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("acts::HapticCommand@v4")]
 pub struct HapticCommand {
     /// Commanded payload velocity p_dot_hmn (m/s, world).
@@ -207,7 +210,7 @@ pub struct Actuation {
 
 /// State of the whole system: payload, UAVs, cables.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("acts::SystemState@v4")]
 pub struct SystemState {
     pub payload_position: [f64; 3],
@@ -223,7 +226,7 @@ pub struct SystemState {
 
 /// What the plant publishes every tick.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("acts::PlantState@v4")]
 pub struct PlantState {
     pub count: u32,
@@ -249,7 +252,7 @@ pub struct PlantState {
 
 /// Percentiles of one per-cycle quantity, in microseconds.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("acts::Percentiles@v4")]
 pub struct Percentiles {
     pub p50: f64,
@@ -261,7 +264,7 @@ pub struct Percentiles {
 
 /// Cycle statistics of one process, published periodically and once more at exit (`final_`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("acts::CycleStats@v4")]
 pub struct CycleStats {
     /// Process name, NUL padded ASCII.

@@ -187,6 +187,56 @@ pub fn process(name: &str) -> Option<&'static ProcessSpec> {
     PROCESSES.iter().copied().find(|p| p.name == name)
 }
 
+/// The process that joins the two sides of a session split across machines.
+pub const BRIDGE: &str = "bridge";
+
+/// Which processes of a session run on this machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Side {
+    /// Every process (one machine).
+    #[default]
+    All,
+    /// The operator's station: the haptic process and the bridge.
+    Station,
+    /// The vehicle side: generator, controller, plant, monitor and the bridge.
+    Vehicle,
+}
+
+impl Side {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Side::All => "all",
+            Side::Station => "station",
+            Side::Vehicle => "vehicle",
+        }
+    }
+
+    /// The other side of a split session (`All` has none: itself).
+    pub fn peer(self) -> Side {
+        match self {
+            Side::All => Side::All,
+            Side::Station => Side::Vehicle,
+            Side::Vehicle => Side::Station,
+        }
+    }
+
+    /// Whether `process` (a control process, the monitor or the bridge) runs on this side.
+    pub fn runs(self, process: &str) -> bool {
+        match self {
+            Side::All => process != BRIDGE,
+            Side::Station => matches!(process, "haptic" | BRIDGE),
+            Side::Vehicle => process != "haptic",
+        }
+    }
+
+    /// How many subscribers a publisher of `readers` has on this side: the readers that run
+    /// here, and the bridge for those that run on the other side.
+    pub fn readers(self, readers: &[&str]) -> usize {
+        let here = readers.iter().filter(|r| self.runs(r)).count();
+        here + usize::from(here < readers.len())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,6 +261,25 @@ mod tests {
             readers.sort_unstable();
             assert_eq!(readers, listed, "{}", s.name);
         }
+    }
+
+    /// Split across two machines, every reader of a service is either on the publisher's side
+    /// or behind the bridge, which counts once.
+    #[test]
+    fn a_split_session_counts_the_bridge_for_the_readers_beyond_it() {
+        assert_eq!(Side::All.readers(PLANT_STATE.readers), 4);
+        assert_eq!(Side::Vehicle.readers(PLANT_STATE.readers), 4);
+        assert_eq!(Side::Station.readers(HAPTIC_COMMAND.readers), 1);
+        assert_eq!(Side::Vehicle.readers(REFERENCE.readers), 2);
+        // The monitor, which reads every process's statistics, runs on the vehicle.
+        assert_eq!(Side::Station.readers(&[MONITOR]), 1);
+        assert_eq!(Side::Vehicle.readers(&[MONITOR]), 1);
+        for p in launch_order() {
+            assert!(Side::All.runs(p));
+            assert_ne!(Side::Station.runs(p), Side::Vehicle.runs(p), "{p}");
+        }
+        assert!(!Side::All.runs(BRIDGE));
+        assert!(Side::Station.runs(BRIDGE) && Side::Vehicle.runs(BRIDGE));
     }
 
     #[test]

@@ -45,6 +45,29 @@ pub struct Args {
     /// samples instead of the config's initial state.
     #[arg(long)]
     pub rejoin: bool,
+    /// Which side of a session split across machines runs here (the readers on the other
+    /// side count as one, the bridge).
+    #[arg(long, value_enum, default_value_t = Role::All)]
+    pub role: Role,
+}
+
+/// `--role`: see [`acts_shm_types::topology::Side`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Role {
+    All,
+    Station,
+    Vehicle,
+}
+
+impl Role {
+    pub fn side(self) -> acts_shm_types::topology::Side {
+        use acts_shm_types::topology::Side;
+        match self {
+            Role::All => Side::All,
+            Role::Station => Side::Station,
+            Role::Vehicle => Side::Vehicle,
+        }
+    }
 }
 
 impl Args {

@@ -115,6 +115,7 @@ fn args(session: &str, mode: Mode) -> Args {
         duration: None,
         out: None,
         rejoin: false,
+        role: acts_kit::cli::Role::All,
     }
 }
 
