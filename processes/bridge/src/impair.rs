@@ -1,0 +1,205 @@
+//! Injected delay, jitter and loss on the frames a bridge receives, for tests and demos on a
+//! machine where `tc netem` is not permitted.
+//!
+//! A frame taken off the link at `t` is lost with probability `loss`, else released at
+//! `t + delay + u` with `u` uniform in [-jitter, +jitter] (never before `t`): frames can
+//! overtake each other when the jitter exceeds their spacing, as on a real link. Seeded, so a
+//! run is repeatable. The line holds at most `capacity` frames in buffers allocated at start;
+//! a frame arriving at a full line is lost (counted apart).
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Impairment {
+    pub delay_ms: f64,
+    pub jitter_ms: f64,
+    /// Probability in [0, 1).
+    pub loss: f64,
+    pub seed: u64,
+}
+
+impl Impairment {
+    pub fn is_none(&self) -> bool {
+        self.delay_ms == 0.0 && self.jitter_ms == 0.0 && self.loss == 0.0
+    }
+
+    /// Checks the values, naming the flag.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("--delay-ms", self.delay_ms),
+            ("--jitter-ms", self.jitter_ms),
+        ] {
+            if !(v.is_finite() && (0.0..=10_000.0).contains(&v)) {
+                return Err(format!("{name} {v}: must be in [0, 10000] ms"));
+            }
+        }
+        if !(self.loss.is_finite() && (0.0..1.0).contains(&self.loss)) {
+            return Err(format!("--loss {}: must be in [0, 1)", self.loss));
+        }
+        Ok(())
+    }
+}
+
+struct Slot {
+    release_ns: u64,
+    used: bool,
+    bytes: Vec<u8>,
+}
+
+/// See the module doc.
+pub struct DelayLine {
+    p: Impairment,
+    rng: ChaCha8Rng,
+    slots: Vec<Slot>,
+    pub dropped_injected: u64,
+    pub dropped_full: u64,
+}
+
+impl DelayLine {
+    /// `capacity` frames of up to `frame_bytes` each.
+    pub fn new(p: Impairment, capacity: usize, frame_bytes: usize) -> Self {
+        Self {
+            p,
+            rng: ChaCha8Rng::seed_from_u64(p.seed),
+            slots: (0..capacity.max(1))
+                .map(|_| Slot {
+                    release_ns: 0,
+                    used: false,
+                    bytes: Vec::with_capacity(frame_bytes),
+                })
+                .collect(),
+            dropped_injected: 0,
+            dropped_full: 0,
+        }
+    }
+
+    /// A frame taken off the link at `now_ns`.
+    pub fn push(&mut self, now_ns: u64, frame: &[u8]) {
+        if self.p.loss > 0.0 && self.rng.random::<f64>() < self.p.loss {
+            self.dropped_injected += 1;
+            return;
+        }
+        let jitter = if self.p.jitter_ms > 0.0 {
+            self.rng.random_range(-self.p.jitter_ms..=self.p.jitter_ms)
+        } else {
+            0.0
+        };
+        let after_ns = ((self.p.delay_ms + jitter).max(0.0) * 1e6) as u64;
+        let Some(slot) = self.slots.iter_mut().find(|s| !s.used) else {
+            self.dropped_full += 1;
+            return;
+        };
+        slot.used = true;
+        slot.release_ns = now_ns + after_ns;
+        slot.bytes.clear();
+        slot.bytes.extend_from_slice(frame);
+    }
+
+    /// When the next frame is due, if one is held.
+    pub fn next_due(&self) -> Option<u64> {
+        self.slots
+            .iter()
+            .filter(|s| s.used)
+            .map(|s| s.release_ns)
+            .min()
+    }
+
+    /// Hands `f` the earliest frame due at `now_ns`, if any, and frees its slot.
+    pub fn pop_due(&mut self, now_ns: u64, f: impl FnOnce(&[u8])) -> bool {
+        let due = self
+            .slots
+            .iter_mut()
+            .filter(|s| s.used && s.release_ns <= now_ns)
+            .min_by_key(|s| s.release_ns);
+        match due {
+            Some(s) => {
+                s.used = false;
+                f(&s.bytes);
+                true
+            }
+            None => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn drain(line: &mut DelayLine, now: u64) -> Vec<u8> {
+        let mut out = Vec::new();
+        while line.pop_due(now, |b| out.push(b[0])) {}
+        out
+    }
+
+    #[test]
+    fn frames_wait_out_the_delay_in_order() {
+        let p = Impairment {
+            delay_ms: 20.0,
+            ..Default::default()
+        };
+        let mut line = DelayLine::new(p, 8, 16);
+        line.push(0, &[1]);
+        line.push(1_000_000, &[2]);
+        assert!(drain(&mut line, 19_999_999).is_empty());
+        assert_eq!(line.next_due(), Some(20_000_000));
+        assert_eq!(drain(&mut line, 20_000_000), [1]);
+        assert_eq!(drain(&mut line, 25_000_000), [2]);
+        assert_eq!(line.next_due(), None);
+    }
+
+    #[test]
+    fn loss_and_jitter_are_what_was_asked_and_repeatable() {
+        let p = Impairment {
+            delay_ms: 5.0,
+            jitter_ms: 5.0,
+            loss: 0.1,
+            seed: 3,
+        };
+        let run = || {
+            let mut line = DelayLine::new(p, 64, 4);
+            let mut released = Vec::new();
+            for k in 0..10_000u64 {
+                line.push(k * 1_000_000, &(k as u32).to_le_bytes());
+                while line.pop_due(k * 1_000_000, |b| {
+                    released.push(u32::from_le_bytes(b.try_into().unwrap()))
+                }) {}
+            }
+            (line.dropped_injected, released)
+        };
+        let (lost, released) = run();
+        assert!((900..1100).contains(&lost), "{lost} of 10000 lost at 10 %");
+        // 10 ms of spread at 1 ms spacing: some frames overtake others.
+        assert!(released.windows(2).any(|w| w[1] < w[0]));
+        assert_eq!(run(), (lost, released), "seeded: the same every run");
+    }
+
+    #[test]
+    fn a_full_line_loses_and_counts_the_frame() {
+        let p = Impairment {
+            delay_ms: 100.0,
+            ..Default::default()
+        };
+        let mut line = DelayLine::new(p, 2, 4);
+        for k in 0..3 {
+            line.push(k, &[k as u8]);
+        }
+        assert_eq!(line.dropped_full, 1);
+        assert!(
+            Impairment { loss: 1.0, ..p }
+                .validate()
+                .unwrap_err()
+                .contains("--loss")
+        );
+        assert!(
+            Impairment {
+                delay_ms: -1.0,
+                ..p
+            }
+            .validate()
+            .unwrap_err()
+            .contains("--delay-ms")
+        );
+    }
+}

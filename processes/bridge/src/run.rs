@@ -1,0 +1,490 @@
+//! The bridge process: joins the two sides of a session over Zenoh.
+//!
+//! Each side keeps its own iceoryx2 session (zero-copy inside); the bridge is the one process
+//! that talks to the other side. On the station it reads the operator command and the haptic
+//! process's statistics and publishes the plant state it receives; on the vehicle the reverse.
+//! Two threads, one per direction, each with its own iceoryx2 node:
+//! - out: waits on the local publisher's event, frames every new sample and puts it on Zenoh
+//!   (express, real-time priority; realtime drops under congestion, lockstep blocks);
+//! - in: takes frames off its Zenoh subscriber, passes them through the injected impairment
+//!   ([`crate::impair`]), counts them ([`crate::link`]) and republishes the fresh ones with
+//!   their headers (tick, origin stamp: the station measures the chain through the link).
+//!
+//! A silent link is the receivers' business, as for a stalled process: the generator holds on
+//! a command older than `processes.generator.stale_ms`, the haptic loop fades its force on a
+//! plant state older than `haptic.stale_ms`, and both ramp back in when samples return. The
+//! bridge logs silences longer than [`SILENCE_MS`] and writes its view of the link to
+//! `OUT/network-<role>.json` every second and at exit. It ends once the plant's last state
+//! (`FLAG_END`) has passed, or on Ctrl-C / SIGTERM.
+
+use crate::impair::{DelayLine, Impairment};
+use crate::link::{LinkStats, Liveness, Verdict};
+use crate::wire::{Kind, LinkHeader, decode, encode};
+use acts_kit::clock::now_ns;
+use acts_kit::ipc::ready_barrier;
+use acts_kit::{Input, InputPort, KitError, Mode, Output, Process, Session};
+use acts_shm_types::topology::{self, Side};
+use acts_shm_types::{CycleStats, FLAG_END, HapticCommand, PlantState};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+use zenoh::Wait;
+use zenoh::qos::{CongestionControl, Priority};
+
+/// A link silent for longer than this (ms) is logged and counted.
+pub const SILENCE_MS: f64 = 20.0;
+/// Frames the injected delay line holds: 1 s of both streams at 1 kHz.
+const DELAY_LINE_FRAMES: usize = 2048;
+/// How long each wait is at most, so that a shutdown is seen (ms).
+const POLL_MS: u64 = 1;
+/// How long the station's bridge waits for the haptic process's last statistics.
+const FINAL_GRACE: Duration = Duration::from_secs(2);
+
+/// `acts-bridge`: the process's command line.
+#[derive(Debug, Clone, clap::Parser)]
+#[command(
+    version,
+    about = "acts bridge: joins a station and a vehicle over Zenoh (normally started by scripts/launch.sh --role)"
+)]
+pub struct BridgeArgs {
+    #[command(flatten)]
+    pub kit: acts_kit::Args,
+    /// Zenoh endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable).
+    #[arg(long)]
+    pub listen: Vec<String>,
+    /// Zenoh endpoint of the other side to connect to, e.g. tcp/HOST:7447 (repeatable).
+    #[arg(long)]
+    pub connect: Vec<String>,
+    /// Name both sides share: the Zenoh keys are acts/<link>/... .
+    #[arg(long, default_value = "acts")]
+    pub link: String,
+    /// Injected on the frames this side receives: delay (ms), jitter (+-ms), loss (0..1).
+    #[arg(long, default_value_t = 0.0)]
+    pub delay_ms: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub jitter_ms: f64,
+    #[arg(long, default_value_t = 0.0)]
+    pub loss: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error(transparent)]
+    Kit(#[from] KitError),
+    #[error("--role all: a bridge joins a station and a vehicle (--role station or vehicle)")]
+    NoSide,
+    #[error("{0}")]
+    Args(String),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+}
+
+fn zerr(what: &str) -> impl Fn(zenoh::Error) -> BridgeError + '_ {
+    move |e| BridgeError::Zenoh(format!("{what}: {e}"))
+}
+
+/// What the two threads share: the echo of the newest frame received, and the end.
+#[derive(Default)]
+struct Shared {
+    /// The peer's `sent_ns` of the newest frame passed on, and when (our clock).
+    echo_ns: AtomicU64,
+    echo_at_ns: AtomicU64,
+    /// The plant's last state has passed (either direction), or a thread failed.
+    ended: AtomicBool,
+}
+
+impl Shared {
+    fn link_header(&self, seq: u64) -> LinkHeader {
+        let now = now_ns();
+        let echo = self.echo_ns.load(Ordering::Acquire);
+        let at = self.echo_at_ns.load(Ordering::Acquire);
+        LinkHeader {
+            seq,
+            sent_ns: now,
+            echo_ns: echo,
+            echo_held_ns: if echo == 0 { 0 } else { now.saturating_sub(at) },
+            ..Default::default()
+        }
+    }
+}
+
+fn zenoh_session(a: &BridgeArgs) -> Result<zenoh::Session, BridgeError> {
+    let mut c = zenoh::Config::default();
+    let set = |c: &mut zenoh::Config, key: &str, v: String| {
+        c.insert_json5(key, &v)
+            .map_err(|e| BridgeError::Zenoh(format!("config {key} = {v}: {e}")))
+    };
+    set(&mut c, "mode", "\"peer\"".into())?;
+    // Only where told: no multicast scouting, no listening on every interface.
+    set(&mut c, "scouting/multicast/enabled", "false".into())?;
+    let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
+    set(&mut c, "listen/endpoints", list(&a.listen))?;
+    set(&mut c, "connect/endpoints", list(&a.connect))?;
+    zenoh::open(c).wait().map_err(zerr("open"))
+}
+
+/// Runs the bridge until the session ends. See the module doc.
+pub fn run(a: BridgeArgs) -> Result<(), BridgeError> {
+    let side = a.kit.role.side();
+    if side == Side::All {
+        return Err(BridgeError::NoSide);
+    }
+    if a.listen.is_empty() && a.connect.is_empty() {
+        return Err(BridgeError::Args(
+            "give --listen or --connect (a Zenoh endpoint such as tcp/127.0.0.1:7447)".into(),
+        ));
+    }
+    let impairment = Impairment {
+        delay_ms: a.delay_ms,
+        jitter_ms: a.jitter_ms,
+        loss: a.loss,
+        seed: 1,
+    };
+    impairment.validate().map_err(BridgeError::Args)?;
+    // Zenoh's I/O threads start here, before the real-time options: they stay at the normal
+    // policy, only the bridge's own two threads get its FIFO priority.
+    let z = zenoh_session(&a)?;
+    let p = Process::start(topology::BRIDGE, a.kit.clone(), false)?;
+    tracing::info!(
+        role = side.as_str(),
+        listen = ?a.listen,
+        connect = ?a.connect,
+        link = %a.link,
+        "bridge up; injected: {impairment:?}"
+    );
+    let shared = Arc::new(Shared::default());
+    let out_file = a
+        .kit
+        .out
+        .clone()
+        .map(|d| d.join(format!("network-{}.json", side.as_str())));
+    let congestion = match a.kit.mode {
+        Mode::Realtime => CongestionControl::Drop,
+        Mode::Lockstep => CongestionControl::Block,
+    };
+    let receiving = {
+        let (shared, session, mode, link) = (
+            shared.clone(),
+            a.kit.session.clone(),
+            a.kit.mode,
+            a.link.clone(),
+        );
+        let shutdown = p.shutdown.clone();
+        let z = z.clone();
+        std::thread::Builder::new()
+            .name("bridge-in".into())
+            .spawn(move || {
+                let r = receive(
+                    side, &z, &session, mode, &link, impairment, &shared, &shutdown, out_file,
+                );
+                shared.ended.store(true, Ordering::Release);
+                r
+            })
+            .map_err(|e| BridgeError::Args(format!("cannot start the receiving thread: {e}")))?
+    };
+    let sent = send(side, &p, &z, &a.link, congestion, &shared);
+    shared.ended.store(true, Ordering::Release);
+    let received = receiving
+        .join()
+        .unwrap_or_else(|_| Err(BridgeError::Args("the receiving thread panicked".into())));
+    let _ = z.close().wait();
+    sent.and(received)
+}
+
+/// Local samples out to the peer.
+fn send(
+    side: Side,
+    p: &Process,
+    z: &zenoh::Session,
+    link: &str,
+    congestion: CongestionControl,
+    shared: &Shared,
+) -> Result<(), BridgeError> {
+    let publisher = |kind: Kind| {
+        z.declare_publisher(kind.key(link))
+            .congestion_control(congestion)
+            .priority(Priority::RealTime)
+            .express(true)
+            .wait()
+            .map_err(zerr("publisher"))
+    };
+    let s = &p.session;
+    let mut buf = Vec::with_capacity(Kind::State.payload_len() + 256);
+    let mut seq = [0u64; 4];
+    let put =
+        |buf: &[u8], zp: &zenoh::pubsub::Publisher<'_>| zp.put(buf).wait().map_err(zerr("put"));
+    match side {
+        Side::Station => {
+            let command: Input<HapticCommand> = s.subscribe(topology::HAPTIC_COMMAND.name, 64)?;
+            let stats_name = format!("{}haptic", topology::STATS_PREFIX);
+            let stats: Input<CycleStats> = s.subscribe(&stats_name, 64)?;
+            p.barrier(&[], &[&command, &stats])?;
+            let (zc, zs) = (publisher(Kind::Command)?, publisher(Kind::Stats)?);
+            // Once the session has ended, the haptic process's last statistics (which the
+            // vehicle's monitor waits for) still go out, for at most FINAL_GRACE.
+            let mut final_sent = false;
+            let mut ended_at: Option<std::time::Instant> = None;
+            while !p.shutdown.requested() && !final_sent {
+                if shared.ended.load(Ordering::Acquire) {
+                    let t = *ended_at.get_or_insert_with(std::time::Instant::now);
+                    if t.elapsed() > FINAL_GRACE {
+                        tracing::warn!("the haptic process's last statistics did not come");
+                        break;
+                    }
+                }
+                command.wait_notified(Duration::from_millis(POLL_MS))?;
+                let mut failed = None;
+                command.drain(|c, h| {
+                    encode(&mut buf, Kind::Command, shared.link_header(seq[1]), h, c);
+                    seq[1] += 1;
+                    if let Err(e) = put(&buf, &zc) {
+                        failed.get_or_insert(e);
+                    }
+                })?;
+                stats.drain(|c, h| {
+                    encode(&mut buf, Kind::Stats, shared.link_header(seq[2]), h, c);
+                    seq[2] += 1;
+                    final_sent |= c.final_ != 0;
+                    if let Err(e) = put(&buf, &zs) {
+                        failed.get_or_insert(e);
+                    }
+                })?;
+                if let Some(e) = failed {
+                    tracing::warn!("{e}");
+                }
+            }
+            if final_sent {
+                // Let Zenoh flush it before the session closes.
+                std::thread::sleep(Duration::from_millis(200));
+            }
+        }
+        Side::Vehicle => {
+            let state: Input<PlantState> = s.subscribe(topology::PLANT_STATE.name, 64)?;
+            p.barrier(&[], &[&state])?;
+            let zp = publisher(Kind::State)?;
+            let mut last = false;
+            while !p.shutdown.requested() && !last {
+                state.wait_notified(Duration::from_millis(POLL_MS))?;
+                let mut failed = None;
+                state.drain(|st, h| {
+                    encode(&mut buf, Kind::State, shared.link_header(seq[3]), h, st);
+                    seq[3] += 1;
+                    if let Err(e) = put(&buf, &zp) {
+                        failed.get_or_insert(e);
+                    }
+                    last |= h.flags & FLAG_END != 0;
+                })?;
+                if let Some(e) = failed {
+                    tracing::warn!("{e}");
+                }
+            }
+            if last {
+                tracing::info!("the plant's last state is on its way to the station");
+                // Let Zenoh flush it before the session closes.
+                std::thread::sleep(Duration::from_millis(200));
+            }
+        }
+        Side::All => return Err(BridgeError::NoSide),
+    }
+    Ok(())
+}
+
+/// The local ports the received frames are published on (one of them per process: the size
+/// difference between the variants does not matter).
+#[allow(clippy::large_enum_variant)]
+enum Outs {
+    Station {
+        state: Output<PlantState>,
+    },
+    Vehicle {
+        command: Output<HapticCommand>,
+        stats: Output<CycleStats>,
+    },
+}
+
+/// Frames from the peer in to the local side.
+#[allow(clippy::too_many_arguments)]
+fn receive(
+    side: Side,
+    z: &zenoh::Session,
+    session: &str,
+    mode: Mode,
+    link: &str,
+    impairment: Impairment,
+    shared: &Shared,
+    shutdown: &acts_kit::shutdown::Shutdown,
+    out_file: Option<PathBuf>,
+) -> Result<(), BridgeError> {
+    let s = Session::open(session, "bridge_in", mode)?;
+    let local = |spec: &topology::ServiceSpec| spec.readers.iter().filter(|r| side.runs(r)).count();
+    let (outs, keys) = match side {
+        Side::Station => (
+            Outs::Station {
+                state: s.publish(topology::PLANT_STATE.name, local(&topology::PLANT_STATE))?,
+            },
+            vec![Kind::State],
+        ),
+        _ => (
+            Outs::Vehicle {
+                command: s.publish(
+                    topology::HAPTIC_COMMAND.name,
+                    local(&topology::HAPTIC_COMMAND),
+                )?,
+                stats: s.publish(&format!("{}haptic", topology::STATS_PREFIX), 1)?,
+            },
+            vec![Kind::Command, Kind::Stats],
+        ),
+    };
+    match &outs {
+        Outs::Station { state } => ready_barrier(&[state], &[], Duration::from_secs(20), shutdown)?,
+        Outs::Vehicle { command, stats } => {
+            ready_barrier(&[command, stats], &[], Duration::from_secs(20), shutdown)?
+        }
+    }
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(256);
+    let subs = keys
+        .iter()
+        .map(|k| {
+            let tx = tx.clone();
+            z.declare_subscriber(k.key(link))
+                .callback(move |sample| {
+                    // Zenoh's thread: hand the bytes over, never block it.
+                    let _ = tx.try_send(sample.payload().to_bytes().into_owned());
+                })
+                .wait()
+                .map_err(zerr("subscriber"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    drop(tx);
+    let mut line = DelayLine::new(
+        impairment,
+        DELAY_LINE_FRAMES,
+        Kind::State.payload_len() + 256,
+    );
+    let mut stats = LinkStats::default();
+    let mut outs = outs;
+    let silence_ns = (SILENCE_MS * 1e6) as u64;
+    let mut next_write = now_ns();
+    let mut end = false;
+    let mut heard = false;
+    while !shutdown.requested() && !end && !shared.ended.load(Ordering::Acquire) {
+        let now = now_ns();
+        let wait = line
+            .next_due()
+            .map_or(POLL_MS * 1_000_000, |d| d.saturating_sub(now))
+            .min(POLL_MS * 1_000_000);
+        match rx.recv_timeout(Duration::from_nanos(wait)) {
+            Ok(bytes) => {
+                line.push(now_ns(), &bytes);
+                while let Ok(more) = rx.try_recv() {
+                    line.push(now_ns(), &more);
+                }
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+        let now = now_ns();
+        while line.pop_due(now, |bytes| {
+            end |= pass_on(bytes, now, &mut stats, &mut outs, shared, &mut heard);
+        }) {}
+        if let Some(Liveness::Silent { last_ns }) = stats.poll(now, silence_ns) {
+            tracing::warn!(
+                "link silent: no frame from the {} for {:.0} ms",
+                side.peer().as_str(),
+                now.saturating_sub(last_ns) as f64 * 1e-6
+            );
+        }
+        if now >= next_write {
+            write_network(&out_file, side, &stats, &line, &impairment);
+            next_write = now + 1_000_000_000;
+        }
+    }
+    if end {
+        tracing::info!("the plant's last state has passed: the session ends");
+    }
+    drop(subs);
+    write_network(&out_file, side, &stats, &line, &impairment);
+    if let Some(f) = &out_file {
+        tracing::info!("link statistics in {}", f.display());
+    }
+    Ok(())
+}
+
+/// Decodes, counts and republishes one frame; true if it was the plant's last state.
+fn pass_on(
+    bytes: &[u8],
+    now: u64,
+    stats: &mut LinkStats,
+    outs: &mut Outs,
+    shared: &Shared,
+    heard: &mut bool,
+) -> bool {
+    let f = match decode(bytes) {
+        Ok(f) => f,
+        Err(e) => {
+            stats.on_refused();
+            if stats.refused <= 5 {
+                tracing::warn!("frame refused: {e}");
+            }
+            return false;
+        }
+    };
+    let (verdict, back) = stats.on_frame(f.kind, &f.link, now);
+    if let Some(Liveness::Back { silent_ms }) = back {
+        tracing::info!("link back after {silent_ms:.0} ms of silence");
+    }
+    if !*heard {
+        *heard = true;
+        tracing::info!("first frame from the other side");
+    }
+    if verdict == Verdict::Overtaken {
+        return false;
+    }
+    shared.echo_ns.store(f.link.sent_ns, Ordering::Release);
+    shared.echo_at_ns.store(now, Ordering::Release);
+    let header = f.header;
+    let r = match (outs, f.kind) {
+        (Outs::Station { state }, Kind::State) => f
+            .sample::<PlantState>()
+            .map(|st| state.publish(header, |s| *s = st)),
+        (Outs::Vehicle { command, .. }, Kind::Command) => f
+            .sample::<HapticCommand>()
+            .map(|c| command.publish(header, |s| *s = c)),
+        (Outs::Vehicle { stats: out, .. }, Kind::Stats) => f
+            .sample::<CycleStats>()
+            .map(|c| out.publish(header, |s| *s = c)),
+        _ => None,
+    };
+    if let Some(Err(e)) = r {
+        tracing::warn!("republish: {e}");
+    }
+    f.kind == Kind::State && f.header.flags & FLAG_END != 0
+}
+
+/// This side's view of the link, to `OUT/network-<role>.json` (write, then rename: a reader
+/// never sees half a file).
+fn write_network(
+    path: &Option<PathBuf>,
+    side: Side,
+    stats: &LinkStats,
+    line: &DelayLine,
+    injected: &Impairment,
+) {
+    let Some(path) = path else { return };
+    let mut v = stats.json();
+    v["role"] = side.as_str().into();
+    v["injected"] = serde_json::json!({
+        "delay_ms": injected.delay_ms,
+        "jitter_ms": injected.jitter_ms,
+        "loss": injected.loss,
+    });
+    v["silence_limit_ms"] = SILENCE_MS.into();
+    v["injected_lost"] = line.dropped_injected.into();
+    v["delay_line_full"] = line.dropped_full.into();
+    let tmp = path.with_extension("json.tmp");
+    let text = serde_json::to_string_pretty(&v).unwrap_or_default();
+    if std::fs::write(&tmp, text).is_ok() {
+        let _ = std::fs::rename(&tmp, path);
+    }
+}
