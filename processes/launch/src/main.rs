@@ -12,6 +12,11 @@
 //! each restart is one line of `DIR/restarts.jsonl` (why and when), which the report lists
 //! under `faults.restarts`. At the end every shared-memory entry of the session (prefix
 //! `acts_<session>_` under /dev/shm and /tmp/iceoryx2) is removed.
+//!
+//! Split across machines (`--role station|vehicle`): each side starts its own processes plus
+//! `acts-bridge`, which joins it to the other side over Zenoh (`--listen` / `--connect`). The
+//! vehicle side has the monitor, its report and its progress; the station prints the link's
+//! statistics (`DIR/network-station.json`) at the end.
 
 use acts_outcome::restarts;
 use acts_shm_types::{HEARTBEAT_LAST, topology};
@@ -60,6 +65,72 @@ struct Args {
     /// (lockstep reproduces it exactly). Overrides --config.
     #[arg(long, value_name = "RECORDING")]
     replay: Option<PathBuf>,
+    /// Run one side of a session split across machines: station (the haptic process) or
+    /// vehicle (generator, controller, plant, monitor); each with a bridge to the other.
+    #[arg(long, default_value = "all", value_parser = ["all", "station", "vehicle"])]
+    role: String,
+    /// Zenoh endpoint the bridge listens on (default for --role vehicle: tcp/127.0.0.1:7447).
+    #[arg(long, value_name = "ENDPOINT")]
+    listen: Vec<String>,
+    /// Zenoh endpoint of the other side, e.g. tcp/HOST:7447.
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Vec<String>,
+    /// Name both sides share (their Zenoh keys are acts/<link>/...).
+    #[arg(long, default_value = "acts")]
+    link: String,
+    /// Injected by this side's bridge on what it receives: delay (ms), jitter (+-ms), loss (0..1).
+    #[arg(long, default_value_t = 0.0)]
+    delay_ms: f64,
+    #[arg(long, default_value_t = 0.0)]
+    jitter_ms: f64,
+    #[arg(long, default_value_t = 0.0)]
+    loss: f64,
+}
+
+/// Default endpoint of a vehicle's bridge: loopback only, unless told otherwise.
+const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
+
+impl Args {
+    fn side(&self) -> topology::Side {
+        match self.role.as_str() {
+            "station" => topology::Side::Station,
+            "vehicle" => topology::Side::Vehicle,
+            _ => topology::Side::All,
+        }
+    }
+
+    /// The bridge's own flags (none on one machine).
+    fn bridge_args(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        let mut listen = self.listen.clone();
+        if listen.is_empty() && self.connect.is_empty() && self.side() == topology::Side::Vehicle {
+            listen.push(DEFAULT_LISTEN.into());
+        }
+        for l in &listen {
+            v.extend(["--listen".into(), l.clone()]);
+        }
+        for c in &self.connect {
+            v.extend(["--connect".into(), c.clone()]);
+        }
+        v.extend(["--link".into(), self.link.clone()]);
+        for (flag, x) in [
+            ("--delay-ms", self.delay_ms),
+            ("--jitter-ms", self.jitter_ms),
+            ("--loss", self.loss),
+        ] {
+            v.extend([flag.into(), x.to_string()]);
+        }
+        v
+    }
+}
+
+/// The processes of this side, in start order: readers before publishers, the bridge last.
+fn processes_of(side: topology::Side) -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = topology::launch_order().filter(|n| side.runs(n)).collect();
+    if side.runs(topology::BRIDGE) {
+        v.push(topology::BRIDGE);
+    }
+    v
 }
 
 /// The config of a recording, set up to replay its operator commands.
@@ -133,6 +204,8 @@ struct Spawn<'a> {
     start_unix: u64,
     out: &'a Path,
     logs: &'a Path,
+    role: &'a str,
+    bridge: Vec<String>,
 }
 
 impl Spawn<'_> {
@@ -158,8 +231,14 @@ impl Spawn<'_> {
             .env("ACTS_START_UNIX_S", self.start_unix.to_string())
             .stdin(Stdio::null())
             .stderr(log);
+        cmd.arg("--role").arg(self.role);
         if name == "monitor" {
             cmd.arg("--out").arg(self.out).stdout(Stdio::piped());
+        } else if name == topology::BRIDGE {
+            cmd.arg("--out")
+                .arg(self.out)
+                .args(&self.bridge)
+                .stdout(Stdio::null());
         } else {
             cmd.stdout(Stdio::null());
         }
@@ -222,7 +301,19 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
             .map(Path::to_path_buf)
             .ok_or("cannot locate the binaries")?,
     };
-    for name in topology::launch_order() {
+    let side = args.side();
+    if side == topology::Side::Station && args.connect.is_empty() && args.listen.is_empty() {
+        return Err(
+            "--role station: give --connect ENDPOINT (the vehicle's bridge, e.g. \
+                    tcp/HOST:7447) or --listen ENDPOINT"
+                .into(),
+        );
+    }
+    if side == topology::Side::All && !(args.listen.is_empty() && args.connect.is_empty()) {
+        return Err("--listen and --connect join two sides: give --role station or vehicle".into());
+    }
+    let procs_here = processes_of(side);
+    for name in &procs_here {
         let b = bin_dir.join(format!("acts-{name}"));
         if !b.exists() {
             return Err(format!(
@@ -272,14 +363,19 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         ctrlc::set_handler(move || s.store(true, Ordering::SeqCst))
             .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
     }
+    let on = match side {
+        topology::Side::All => String::new(),
+        s => format!(", {} side", s.as_str()),
+    };
     eprintln!(
-        "acts: session {session}, scenario {} ({}), {} UAVs, mode {}, {duration} s -> {}",
+        "acts: session {session}{on}, scenario {} ({}), {} UAVs, mode {}, {duration} s -> {}",
         cfg.scenario,
         args.config.display(),
         cfg.uavs(),
         args.mode,
         out.display()
     );
+    let has_monitor = side.runs(topology::MONITOR);
 
     // Realtime: the stall watch reads each process's heartbeat board.
     let realtime = args.mode == "realtime";
@@ -300,8 +396,10 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         start_unix,
         out: &out,
         logs: &logs,
+        role: &args.role,
+        bridge: args.bridge_args(),
     };
-    for name in topology::launch_order() {
+    for name in procs_here {
         let mut child = spawn.start(name, false)?;
         if let Some(w) = &watch {
             w.started(name, child.id())?;
@@ -430,7 +528,11 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
             say(&bar, "acts: stopping the session (Ctrl-C)");
         }
         // A stalled session: nothing advanced for 60 s (a dead peer in lockstep, a hang).
-        if failure.is_none() && !interrupted && last_progress.1.elapsed() > Duration::from_secs(60)
+        // A station has no monitor to tell progress: its link may wait for the vehicle.
+        if has_monitor
+            && failure.is_none()
+            && !interrupted
+            && last_progress.1.elapsed() > Duration::from_secs(60)
         {
             failure = Some("the session made no progress for 60 s".into());
         }
@@ -507,6 +609,12 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     if let Ok(text) = std::fs::read_to_string(&report) {
         println!("{text}");
     }
+    let network = out.join(format!("network-{}.json", side.as_str()));
+    if side != topology::Side::All
+        && let Ok(text) = std::fs::read_to_string(&network)
+    {
+        println!("link ({} side): {}", side.as_str(), network_line(&text));
+    }
     if let Some(f) = failure {
         eprintln!("acts: session failed: {f}");
         return Ok(ExitCode::FAILURE);
@@ -518,6 +626,13 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         );
         return Ok(ExitCode::from(130));
     }
+    if !has_monitor {
+        eprintln!(
+            "acts: station done in {wall:.1} s wall; link statistics: {}",
+            network.display()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     if !out.join("report.json").exists() {
         eprintln!("acts: the monitor wrote no report; see {}", logs.display());
         return Ok(ExitCode::FAILURE);
@@ -528,7 +643,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
         .and_then(|v| v["outcome"]["ticks_evaluated"].as_f64())
         .map_or(duration, |n| n * cfg.plant.dt);
-    let early = if simulated + 1e-6 < duration {
+    let early = if simulated + 1e-6 < duration && cfg.goal.end_after_s.is_some() {
         format!(", ended at {simulated:.1} s, after the goal")
     } else {
         String::new()
@@ -781,6 +896,28 @@ fn last_error(log: &Path, name: &str) -> Option<String> {
         .lines()
         .rev()
         .find_map(|l| l.strip_prefix(&prefix).map(str::to_string))
+}
+
+/// One line of a bridge's `network-<role>.json`: frames, losses, round trip, silences.
+fn network_line(text: &str) -> String {
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(text) else {
+        return "unreadable".into();
+    };
+    let n = |k: &str| v[k].as_u64().unwrap_or(0);
+    let rtt = |k: &str| v["rtt_ms"][k].as_f64().unwrap_or(f64::NAN);
+    let silences = v["silences_ms"].as_array().map_or(0, Vec::len);
+    format!(
+        "{} frames received, {} lost, {} reordered, {} lost by injection; round trip p50 {:.2} \
+         / p99 {:.2} / max {:.2} ms; {silences} silence(s) over {} ms",
+        n("received"),
+        n("lost"),
+        n("reordered"),
+        n("injected_lost"),
+        rtt("p50"),
+        rtt("p99"),
+        rtt("max"),
+        v["silence_limit_ms"].as_f64().unwrap_or(0.0)
+    )
 }
 
 /// A line on stderr above the progress bar (also when the bar is hidden: `--quiet`).

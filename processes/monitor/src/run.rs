@@ -290,6 +290,7 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
             .faults
             .json(&acts_outcome::restarts::Restarts::read(&out_dir)),
         tick_wall_us: tally.tick_wall_us(),
+        network: report::network(&out_dir),
     };
     let json = report::to_json(&input);
     let text = report::to_text(&json);

@@ -26,6 +26,9 @@ pub struct ReportInput<'a> {
     pub faults: Value,
     /// Wall time per plant tick (us), [`crate::session::SessionTally::tick_wall_us`].
     pub tick_wall_us: Option<f64>,
+    /// A split session's link as the vehicle's bridge saw it ([`network`]); null on one
+    /// machine.
+    pub network: Value,
 }
 
 /// Lockstep: the chain's pace against its compute. Each tick runs the four processes one after
@@ -163,6 +166,9 @@ pub fn to_json(r: &ReportInput) -> Value {
         "recording": r.recording,
         "faults": r.faults,
     });
+    if !r.network.is_null() {
+        report["network"] = r.network.clone();
+    }
     let marks = crate::marks::judge(r.cfg, &report["outcome"], o.last_time_s);
     report["outcome"]["marks"] = marks.iter().map(|m| m.to_json()).collect();
     report["outcome"]["verdict"] = json!(crate::marks::verdict(&marks));
@@ -189,6 +195,41 @@ fn f(x: &Value) -> String {
 }
 
 /// The launcher's restarts as a table (nothing when there were none).
+/// The bridge's `network-vehicle.json` in the session directory `dir`, if the session was
+/// split across machines (null otherwise).
+pub fn network(dir: &std::path::Path) -> Value {
+    std::fs::read_to_string(dir.join("network-vehicle.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(Value::Null)
+}
+
+/// The report's `network` section as text.
+fn network_text(n: &Value) -> String {
+    let f = |v: &Value| v.as_f64().map_or("-".into(), |x| format!("{x:.2}"));
+    let r = &n["rtt_ms"];
+    let silences = n["silences_ms"].as_array().map_or(&[][..], Vec::as_slice);
+    let longest = silences
+        .iter()
+        .filter_map(Value::as_f64)
+        .fold(0.0, f64::max);
+    format!(
+        "network (vehicle side)  received {}  lost {}  reordered {}  injected loss {}\n  \
+         round trip (ms) p50 {} p99 {} p99.9 {} max {}\n  silences over {} ms: {} (longest \
+         {longest:.0} ms)\n\n",
+        n["received"],
+        n["lost"],
+        n["reordered"],
+        n["injected_lost"],
+        f(&r["p50"]),
+        f(&r["p99"]),
+        f(&r["p999"]),
+        f(&r["max"]),
+        n["silence_limit_ms"],
+        silences.len(),
+    )
+}
+
 fn restarts_text(faults: &Value) -> String {
     let mut s = String::new();
     let listed = faults["restarts"].as_array().map_or(&[][..], Vec::as_slice);
@@ -373,6 +414,9 @@ pub fn to_text(j: &Value) -> String {
         s.push('\n');
     }
     s.push_str(&restarts_text(&j["faults"]));
+    if let Some(n) = j.get("network").filter(|n| n.is_object()) {
+        s.push_str(&network_text(n));
+    }
     let o = &j["outcome"];
     s.push_str("outcome\n");
     for (k, label) in [

@@ -359,6 +359,7 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
             path.parent().unwrap_or(Path::new(".")),
         )),
         tick_wall_us: tally.tick_wall_us(),
+        network: acts_outcome::report::network(path.parent().unwrap_or(Path::new("."))),
     });
     Ok(Loaded {
         count: m,
