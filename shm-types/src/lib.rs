@@ -31,10 +31,10 @@ mod validate;
 pub use inject::{Inject, Injection};
 pub use validate::{Invalid, MAX_MAGNITUDE, Reason, Validate};
 
-/// Version of the sample layouts; part of every type name (`acts::PlantState@v4`). Bump it,
+/// Version of the sample layouts; part of every type name (`acts::PlantState@v5`). Bump it,
 /// every `#[type_name]` and the pinned fingerprint (the `layout` test says so) whenever a
 /// sample's layout changes.
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 
 /// The iceoryx2 type name of `T` (for acts samples `acts::<Type>@v<LAYOUT_VERSION>`): what a
 /// service records and compares when a port opens it.
@@ -54,7 +54,7 @@ pub const MAX_INPUTS: usize = 4;
 /// Stamp of one input sample a sample was computed from.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("acts::InputStamp@v4")]
+#[type_name("acts::InputStamp@v5")]
 pub struct InputStamp {
     pub seq: u64,
     pub tick: u64,
@@ -65,7 +65,7 @@ pub struct InputStamp {
 /// Header of every sample (iceoryx2 user header).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("acts::Header@v4")]
+#[type_name("acts::Header@v5")]
 pub struct Header {
     /// Per-publisher sequence number, starting at 0.
     pub seq: u64,
@@ -103,7 +103,7 @@ impl Header {
 /// Operator command from the haptic process (section 4.1.1).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("acts::HapticCommand@v4")]
+#[type_name("acts::HapticCommand@v5")]
 pub struct HapticCommand {
     /// Commanded payload velocity p_dot_hmn (m/s, world).
     pub velocity: [f64; 3],
@@ -122,12 +122,16 @@ pub struct HapticCommand {
     /// 1 when the driver delivered valid data this cycle; 0 means the command was zeroed.
     pub device_ok: u32,
     pub _pad: u32,
+    /// The feedback's energy tank so far (J): the energy the force put into the device, and
+    /// its bound, the tank's initial level plus what it extracted. Passive: injected <= bound.
+    pub tank_injected_j: f64,
+    pub tank_bound_j: f64,
 }
 
 /// Reference trajectory from the generator (section 4.2).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Reference@v4")]
+#[type_name("acts::Reference@v5")]
 pub struct Reference {
     pub count: u32,
     pub _pad: u32,
@@ -151,7 +155,7 @@ pub struct Reference {
 /// Signals of the generator for the paper's plots (Figs. 11, 15).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::GeneratorDiagnostics@v4")]
+#[type_name("acts::GeneratorDiagnostics@v5")]
 pub struct GeneratorDiagnostics {
     pub human_velocity: [f64; 3],
     pub obstacle_velocity: [f64; 3],
@@ -172,7 +176,7 @@ pub struct GeneratorDiagnostics {
 /// controller tracked in a cycle.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::PayloadReference@v4")]
+#[type_name("acts::PayloadReference@v5")]
 pub struct PayloadReference {
     pub position: [f64; 3],
     pub rpy: [f64; 3],
@@ -185,7 +189,7 @@ pub struct PayloadReference {
 /// UAV inputs from the controller (section 4.3).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Actuation@v4")]
+#[type_name("acts::Actuation@v5")]
 pub struct Actuation {
     pub count: u32,
     /// 1 when the tension distribution found a feasible solution this cycle.
@@ -211,7 +215,7 @@ pub struct Actuation {
 /// State of the whole system: payload, UAVs, cables.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("acts::SystemState@v4")]
+#[type_name("acts::SystemState@v5")]
 pub struct SystemState {
     pub payload_position: [f64; 3],
     pub payload_orientation: [f64; 4],
@@ -227,7 +231,7 @@ pub struct SystemState {
 /// What the plant publishes every tick.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("acts::PlantState@v4")]
+#[type_name("acts::PlantState@v5")]
 pub struct PlantState {
     pub count: u32,
     /// 1 while any body touches an obstacle (ground truth).
@@ -253,7 +257,7 @@ pub struct PlantState {
 /// Percentiles of one per-cycle quantity, in microseconds.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("acts::Percentiles@v4")]
+#[type_name("acts::Percentiles@v5")]
 pub struct Percentiles {
     pub p50: f64,
     pub p99: f64,
@@ -265,7 +269,7 @@ pub struct Percentiles {
 /// Cycle statistics of one process, published periodically and once more at exit (`final_`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
-#[type_name("acts::CycleStats@v4")]
+#[type_name("acts::CycleStats@v5")]
 pub struct CycleStats {
     /// Process name, NUL padded ASCII.
     pub process: [u8; 16],
@@ -299,7 +303,7 @@ pub struct CycleStats {
 /// launcher polls it and restarts a process whose cycles stopped (`processes.<name>.stall_ms`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("acts::Heartbeat@v4")]
+#[type_name("acts::Heartbeat@v5")]
 pub struct Heartbeat {
     /// The publishing process (a restarted process has a new one).
     pub pid: u32,
@@ -430,6 +434,8 @@ mod layout {
                 buttons: u32,
                 device_ok: u32,
                 _pad: u32,
+                tank_injected_j: f64,
+                tank_bound_j: f64,
             }),
             describe!(Reference {
                 count: u32,
@@ -539,7 +545,7 @@ mod layout {
     }
 
     /// The fingerprint of [`LAYOUT_VERSION`]'s layouts.
-    const PINNED_FINGERPRINT: u64 = 0x3383_08ce_daba_b2db;
+    const PINNED_FINGERPRINT: u64 = 0x6fbe_a7d4_4ece_4cce;
 
     /// FNV-1a, 64 bit: stable across toolchains and platforms (unlike `DefaultHasher`).
     fn fnv1a(text: &str) -> u64 {

@@ -2,8 +2,9 @@
 //! machine where `tc netem` is not permitted.
 //!
 //! A frame taken off the link at `t` is lost with probability `loss`, else released at
-//! `t + delay + u` with `u` uniform in [-jitter, +jitter] (never before `t`): frames can
-//! overtake each other when the jitter exceeds their spacing, as on a real link. Seeded, so a
+//! `t + delay + u` with `u` uniform in [-jitter, +jitter] (never before `t`), and never before
+//! the frame ahead of it: Zenoh runs on TCP, which delivers in order, so a late frame holds
+//! up the ones behind it rather than being overtaken (head-of-line blocking). Seeded, so a
 //! run is repeatable. The line holds at most `capacity` frames in buffers allocated at start;
 //! a frame arriving at a full line is lost (counted apart).
 
@@ -43,6 +44,8 @@ impl Impairment {
 
 struct Slot {
     release_ns: u64,
+    /// Push order: frames due at the same time leave in it.
+    order: u64,
     used: bool,
     bytes: Vec<u8>,
 }
@@ -52,6 +55,9 @@ pub struct DelayLine {
     p: Impairment,
     rng: ChaCha8Rng,
     slots: Vec<Slot>,
+    /// Release time of the last frame pushed: the next one is not released before it.
+    last_release_ns: u64,
+    pushed: u64,
     pub dropped_injected: u64,
     pub dropped_full: u64,
 }
@@ -65,10 +71,13 @@ impl DelayLine {
             slots: (0..capacity.max(1))
                 .map(|_| Slot {
                     release_ns: 0,
+                    order: 0,
                     used: false,
                     bytes: Vec::with_capacity(frame_bytes),
                 })
                 .collect(),
+            last_release_ns: 0,
+            pushed: 0,
             dropped_injected: 0,
             dropped_full: 0,
         }
@@ -91,7 +100,10 @@ impl DelayLine {
             return;
         };
         slot.used = true;
-        slot.release_ns = now_ns + after_ns;
+        slot.release_ns = (now_ns + after_ns).max(self.last_release_ns);
+        self.last_release_ns = slot.release_ns;
+        slot.order = self.pushed;
+        self.pushed += 1;
         slot.bytes.clear();
         slot.bytes.extend_from_slice(frame);
     }
@@ -111,7 +123,7 @@ impl DelayLine {
             .slots
             .iter_mut()
             .filter(|s| s.used && s.release_ns <= now_ns)
-            .min_by_key(|s| s.release_ns);
+            .min_by_key(|s| (s.release_ns, s.order));
         match due {
             Some(s) => {
                 s.used = false;
@@ -170,8 +182,11 @@ mod tests {
         };
         let (lost, released) = run();
         assert!((900..1100).contains(&lost), "{lost} of 10000 lost at 10 %");
-        // 10 ms of spread at 1 ms spacing: some frames overtake others.
-        assert!(released.windows(2).any(|w| w[1] < w[0]));
+        // 10 ms of spread at 1 ms spacing: in order all the same (TCP), some held up.
+        assert!(released.windows(2).all(|w| w[1] > w[0]));
+        // The last ~10 ms are still on the line.
+        let through = released.len() as u64 + lost;
+        assert!((10_000 - 12..=10_000 - 4).contains(&through), "{through}");
         assert_eq!(run(), (lost, released), "seeded: the same every run");
     }
 

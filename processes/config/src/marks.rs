@@ -30,6 +30,9 @@ pub struct Marks {
     pub dib_released_after_shrink: bool,
     /// Every disturbance phase of `[disturbances]` is back within the settle bounds.
     pub disturbances_recovered: bool,
+    /// The feedback stays passive: the energy it put into the device never exceeds the energy
+    /// tank's bound (its initial level plus what it extracted).
+    pub passive: bool,
 }
 
 impl Marks {

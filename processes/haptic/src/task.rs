@@ -87,6 +87,8 @@ impl HapticTask {
                     .force;
                 cmd.feedback_force = f.into();
                 cmd.feedback_force_world = (self.axes * f).into();
+                cmd.tank_injected_j = feedback.tank().injected();
+                cmd.tank_bound_j = feedback.tank().bound();
                 cmd
             }
             Source::Device(d) => {
@@ -98,6 +100,9 @@ impl HapticTask {
                 let o = d.cycle(state.get().map(|x| &x.measured), age_s);
                 let mut cmd = o.command;
                 cmd.feedback_force_world = (self.axes * o.force).into();
+                let tank = d.feedback().tank();
+                cmd.tank_injected_j = tank.injected();
+                cmd.tank_bound_j = tank.bound();
                 if let Some(fault) = o.fault {
                     out.sample = cmd; // zeroed by the safety layer
                     return Err(Fault::Recoverable(HapticError::Driver(fault)));

@@ -100,6 +100,20 @@ pub fn judge(cfg: &Config, o: &Value, end_s: f64) -> Vec<Mark> {
             pass: e.is_some_and(|e| e < d),
         });
     }
+    if k.passive {
+        let e = num(o, "tank_excess_j");
+        out.push(Mark {
+            name: "energy into the device (J)",
+            value: format!(
+                "{} of bound {}",
+                show(num(o, "tank_injected_j")),
+                show(num(o, "tank_bound_j"))
+            ),
+            limit: "<= bound".into(),
+            // Rounding of the sums only: the tank's own test holds it to 1e-12.
+            pass: e.is_some_and(|e| e <= 1e-9),
+        });
+    }
     if k.no_collisions {
         let c = o["collisions"].as_u64();
         out.push(Mark {

@@ -79,6 +79,11 @@ pub struct Outcome {
     pub dib_intervals: Vec<(f64, f64)>,
     dib_open: Option<f64>,
     pub max_feedback_force_n: f64,
+    /// The feedback's energy tank at the last command: energy into the device and its bound
+    /// (J), and the largest excess of the one over the other seen (J; <= 0: passive).
+    pub tank_injected_j: f64,
+    pub tank_bound_j: f64,
+    pub tank_excess_j: Option<f64>,
     pub time_to_goal_s: Option<f64>,
     pub phases: Vec<PhaseRecovery>,
     pub first_time_s: Option<f64>,
@@ -139,6 +144,9 @@ impl Outcome {
             dib_intervals: Vec::new(),
             dib_open: None,
             max_feedback_force_n: 0.0,
+            tank_injected_j: 0.0,
+            tank_bound_j: 0.0,
+            tank_excess_j: None,
             time_to_goal_s: None,
             phases,
             first_time_s: None,
@@ -289,6 +297,13 @@ impl Outcome {
         let f = Vector3::from(c.feedback_force_world);
         if f.norm().is_finite() {
             self.max_feedback_force_n = self.max_feedback_force_n.max(f.norm());
+        }
+        let (injected, bound) = (c.tank_injected_j, c.tank_bound_j);
+        if injected.is_finite() && bound.is_finite() {
+            self.tank_injected_j = injected;
+            self.tank_bound_j = bound;
+            let excess = injected - bound;
+            self.tank_excess_j = Some(self.tank_excess_j.map_or(excess, |e| e.max(excess)));
         }
         if c.elevation_rate > 0.0 {
             self.shrink_s += self.dt;
@@ -500,6 +515,30 @@ mod tests {
         assert!((o.feedback_along_push_n().unwrap() + 1.5).abs() < 1e-12);
         assert!((o.shrink_s - 4.0 * cfg.plant.dt).abs() < 1e-12);
         assert!((o.max_feedback_force_n - (1.5f64.powi(2) + 0.04).sqrt()).abs() < 1e-12);
+    }
+
+    /// The tank's energy is followed to the last command, and its worst excess kept.
+    #[test]
+    fn the_energy_into_the_device_is_judged_against_the_tank_bound() {
+        let cfg = Config::default();
+        let mut o = Outcome::new(&cfg);
+        for (k, (inj, bound)) in [(0.0, 0.2), (0.15, 0.25), (0.3, 0.28), (0.3, 0.4)]
+            .into_iter()
+            .enumerate()
+        {
+            let c = acts_shm_types::HapticCommand {
+                tank_injected_j: inj,
+                tank_bound_j: bound,
+                ..Default::default()
+            };
+            o.on_command(k as u64, &c);
+        }
+        assert_eq!((o.tank_injected_j, o.tank_bound_j), (0.3, 0.4));
+        assert!(
+            (o.tank_excess_j.unwrap() - 0.02).abs() < 1e-12,
+            "{:?}",
+            o.tank_excess_j
+        );
     }
 
     #[test]

@@ -152,6 +152,9 @@ pub fn to_json(r: &ReportInput) -> Value {
             "dib_active_s": o.dib_active_s(),
             "dib_intervals_s": o.dib_intervals,
             "max_feedback_force_n": o.max_feedback_force_n,
+            "tank_injected_j": o.tank_injected_j,
+            "tank_bound_j": o.tank_bound_j,
+            "tank_excess_j": o.tank_excess_j,
             "feedback_along_push_during_dib_n": o.feedback_along_push_n(),
             "operator_shrink_s": o.shrink_s,
             "operator_open_s": o.open_s,
@@ -438,6 +441,8 @@ pub fn to_text(j: &Value) -> String {
         ("time_to_goal_s", "time to goal (s)"),
         ("dib_active_s", "DIB active (s)"),
         ("max_feedback_force_n", "max feedback force (N)"),
+        ("tank_injected_j", "energy into the device (J)"),
+        ("tank_bound_j", "its passivity bound (J)"),
     ] {
         s.push_str(&format!("  {label:<36} {}\n", f(&o[k])));
     }

@@ -392,6 +392,8 @@ message!(HapticCommand, "HapticCommand" {
     buttons: u32,
     device_ok: u32,
     _pad as "padding": u32,
+    tank_injected_j: f64,
+    tank_bound_j: f64,
 });
 
 message!(GeneratorDiagnostics, "GeneratorDiagnostics" {
