@@ -860,7 +860,8 @@ impl VirtualOperator {
         }
         let blocked = self.blocked_for >= self.p.block_time;
 
-        let guide = self.guide(&now);
+        // Nothing seen yet (a state still on its way over a link): nothing to judge by.
+        let guide = self.guide(&now).filter(|_| self.seen_any);
         let bent = guide.is_some_and(|g| g.bent);
         // Way made along the route: none for `stuck_time` while it tries is stuck.
         if let (Some(g), Some(_)) = (guide, self.replanner.as_ref()) {
@@ -1229,6 +1230,24 @@ mod tests {
         );
         assert_eq!(op.phase(), OperatorPhase::Done);
         assert!((op.open_time() - op.shrink_time()).abs() <= 2e-3);
+    }
+
+    /// Before it has seen the payload (its first state still on its way over a slow link)
+    /// it neither squeezes nor counts itself stuck: the UAVs it would judge are not there.
+    #[test]
+    fn before_the_first_sight_it_does_nothing() {
+        let (mut op, _) = planned(Section {
+            from: 3.0,
+            to: 9.0,
+            offset: 28f64.to_radians(),
+        });
+        for _ in 0..2_000 {
+            let a = op.step(&Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros(), None);
+            assert_eq!(a.buttons, 0);
+            assert_eq!(a.hand_force, Vector3::zeros());
+        }
+        assert_eq!(op.phase(), OperatorPhase::Steering);
+        assert_eq!(op.shrink_time(), 0.0);
     }
 
     /// Never stuck without a replanner, and no replanning while the way is made.
