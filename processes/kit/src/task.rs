@@ -392,21 +392,8 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     p.barrier(&[&output, &stats], &ports)?;
 
     let stale_ns: Vec<u64> = (0..ports.len()).map(|i| task.stale_after_ns(i)).collect();
-    // Split across machines, a trigger from the other side would bring the link's jitter into
-    // this loop: pace on the local fallback instead (the generator on the plant state).
-    let side = p.args.role.side();
-    let remote = |i: usize| !side.runs(spec.inputs[i].publisher);
     let pacing = match (mode, spec.realtime, spec.lockstep) {
         (Mode::Realtime, topology::Pacing::Timer, _) => p.timer_pacing(),
-        (Mode::Realtime, topology::Pacing::OnInput(i), _)
-            if remote(i) && spec.fallback.is_some_and(|f| !remote(f)) =>
-        {
-            Pacing::OnInput {
-                trigger: ports[spec.fallback.unwrap_or(i)],
-                kick_first: spec.kick_first,
-                fallback: None,
-            }
-        }
         (Mode::Realtime, topology::Pacing::OnInput(i), _) => Pacing::OnInput {
             trigger: ports[i],
             kick_first: spec.kick_first,
