@@ -19,6 +19,8 @@ struct OldHapticCommand {
     buttons: u32,
     device_ok: u32,
     _pad: u32,
+    tank_injected_j: f64,
+    tank_bound_j: f64,
 }
 
 #[test]
