@@ -1242,7 +1242,12 @@ mod tests {
             offset: 28f64.to_radians(),
         });
         for _ in 0..2_000 {
-            let a = op.step(&Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros(), None);
+            let a = op.step(
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+                None,
+            );
             assert_eq!(a.buttons, 0);
             assert_eq!(a.hand_force, Vector3::zeros());
         }
