@@ -29,6 +29,9 @@ fn a_station_and_a_vehicle_over_zenoh_fly_one_session() {
         c.marks.goal_reached = true;
     });
     let cfg = cfg.to_str().unwrap();
+    // Built before either side starts: two launchers building at once would start the sides
+    // minutes apart (the second waits on cargo's lock), and the vehicle does not wait.
+    assert!(launch(&["--help"]).status.success());
     let port = 17_000 + std::process::id() % 1000;
     let (listen, connect) = (
         format!("tcp/127.0.0.1:{port}"),

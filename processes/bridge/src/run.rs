@@ -38,6 +38,8 @@ pub const SILENCE_MS: f64 = 20.0;
 const DELAY_LINE_FRAMES: usize = 2048;
 /// How long each wait is at most, so that a shutdown is seen (ms).
 const POLL_MS: u64 = 1;
+/// How often the vehicle's bridge sends the plant's last state again.
+const END_REPEATS: usize = 5;
 /// How long the station's bridge waits for the haptic process's last statistics.
 const FINAL_GRACE: Duration = Duration::from_secs(2);
 
@@ -202,6 +204,12 @@ fn send(
     shared: &Shared,
 ) -> Result<(), BridgeError> {
     let publisher = |kind: Kind| {
+        // Statistics are few and the last of them is awaited: never dropped.
+        let congestion = if kind == Kind::Stats {
+            CongestionControl::Block
+        } else {
+            congestion
+        };
         z.declare_publisher(kind.key(link))
             .congestion_control(congestion)
             .priority(Priority::RealTime)
@@ -263,8 +271,8 @@ fn send(
             let state: Input<PlantState> = s.subscribe(topology::PLANT_STATE.name, 64)?;
             p.barrier(&[], &[&state])?;
             let zp = publisher(Kind::State)?;
-            let mut last = false;
-            while !p.shutdown.requested() && !last {
+            let mut last: Option<Box<(acts_shm_types::Header, PlantState)>> = None;
+            while !p.shutdown.requested() && last.is_none() {
                 state.wait_notified(Duration::from_millis(POLL_MS))?;
                 let mut failed = None;
                 state.drain(|st, h| {
@@ -273,15 +281,28 @@ fn send(
                     if let Err(e) = put(&buf, &zp) {
                         failed.get_or_insert(e);
                     }
-                    last |= h.flags & FLAG_END != 0;
+                    if h.flags & FLAG_END != 0 {
+                        last = Some(Box::new((*h, *st)));
+                    }
                 })?;
                 if let Some(e) = failed {
                     tracing::warn!("{e}");
                 }
             }
-            if last {
+            if let Some(end) = last {
                 tracing::info!("the plant's last state is on its way to the station");
-                // Let Zenoh flush it before the session closes.
+                // Sent again (fresh link sequence, so not taken for a duplicate): a frame lost
+                // on the way must not leave the station waiting for an end that never comes.
+                let (h, st) = *end;
+                for _ in 0..END_REPEATS {
+                    std::thread::sleep(Duration::from_millis(20));
+                    encode(&mut buf, Kind::State, shared.link_header(seq[3]), &h, &st);
+                    seq[3] += 1;
+                    if let Err(e) = put(&buf, &zp) {
+                        tracing::warn!("{e}");
+                    }
+                }
+                // Let Zenoh flush them before the session closes.
                 std::thread::sleep(Duration::from_millis(200));
             }
         }
@@ -316,32 +337,10 @@ fn receive(
     shutdown: &acts_kit::shutdown::Shutdown,
     out_file: Option<PathBuf>,
 ) -> Result<(), BridgeError> {
-    let s = Session::open(session, "bridge_in", mode)?;
-    let local = |spec: &topology::ServiceSpec| spec.readers.iter().filter(|r| side.runs(r)).count();
-    let (outs, keys) = match side {
-        Side::Station => (
-            Outs::Station {
-                state: s.publish(topology::PLANT_STATE.name, local(&topology::PLANT_STATE))?,
-            },
-            vec![Kind::State],
-        ),
-        _ => (
-            Outs::Vehicle {
-                command: s.publish(
-                    topology::HAPTIC_COMMAND.name,
-                    local(&topology::HAPTIC_COMMAND),
-                )?,
-                stats: s.publish(&format!("{}haptic", topology::STATS_PREFIX), 1)?,
-            },
-            vec![Kind::Command, Kind::Stats],
-        ),
+    let keys: &[Kind] = match side {
+        Side::Station => &[Kind::State],
+        _ => &[Kind::Command, Kind::Stats],
     };
-    match &outs {
-        Outs::Station { state } => ready_barrier(&[state], &[], Duration::from_secs(20), shutdown)?,
-        Outs::Vehicle { command, stats } => {
-            ready_barrier(&[command, stats], &[], Duration::from_secs(20), shutdown)?
-        }
-    }
     let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(256);
     let subs = keys
         .iter()
@@ -357,6 +356,26 @@ fn receive(
         })
         .collect::<Result<Vec<_>, _>>()?;
     drop(tx);
+    let s = Session::open(session, "bridge_in", mode)?;
+    let local = |spec: &topology::ServiceSpec| spec.readers.iter().filter(|r| side.runs(r)).count();
+    let outs = match side {
+        Side::Station => Outs::Station {
+            state: s.publish(topology::PLANT_STATE.name, local(&topology::PLANT_STATE))?,
+        },
+        _ => Outs::Vehicle {
+            command: s.publish(
+                topology::HAPTIC_COMMAND.name,
+                local(&topology::HAPTIC_COMMAND),
+            )?,
+            stats: s.publish(&format!("{}haptic", topology::STATS_PREFIX), 1)?,
+        },
+    };
+    match &outs {
+        Outs::Station { state } => ready_barrier(&[state], &[], Duration::from_secs(20), shutdown)?,
+        Outs::Vehicle { command, stats } => {
+            ready_barrier(&[command, stats], &[], Duration::from_secs(20), shutdown)?
+        }
+    }
     let mut line = DelayLine::new(
         impairment,
         DELAY_LINE_FRAMES,
@@ -368,7 +387,18 @@ fn receive(
     let mut next_write = now_ns();
     let mut end = false;
     let mut heard = false;
-    while !shutdown.requested() && !end && !shared.ended.load(Ordering::Acquire) {
+    // The vehicle keeps listening after the plant's end until the haptic process's last
+    // statistics have come (its monitor waits for them), for at most FINAL_GRACE.
+    let mut final_stats = false;
+    let mut ended_at: Option<std::time::Instant> = None;
+    let done = |ended_at: &mut Option<std::time::Instant>, final_stats: bool| {
+        if !shared.ended.load(Ordering::Acquire) {
+            return false;
+        }
+        let t = *ended_at.get_or_insert_with(std::time::Instant::now);
+        side == Side::Station || final_stats || t.elapsed() > FINAL_GRACE
+    };
+    while !shutdown.requested() && !end && !done(&mut ended_at, final_stats) {
         let now = now_ns();
         let wait = line
             .next_due()
@@ -386,7 +416,9 @@ fn receive(
         }
         let now = now_ns();
         while line.pop_due(now, |bytes| {
-            end |= pass_on(bytes, now, &mut stats, &mut outs, shared, &mut heard);
+            let (last, fin) = pass_on(bytes, now, &mut stats, &mut outs, shared, &mut heard);
+            end |= last;
+            final_stats |= fin;
         }) {}
         if let Some(Liveness::Silent { last_ns }) = stats.poll(now, silence_ns) {
             tracing::warn!(
@@ -411,7 +443,8 @@ fn receive(
     Ok(())
 }
 
-/// Decodes, counts and republishes one frame; true if it was the plant's last state.
+/// Decodes, counts and republishes one frame: whether it was the plant's last state, and
+/// whether it was the haptic process's last statistics.
 fn pass_on(
     bytes: &[u8],
     now: u64,
@@ -419,7 +452,7 @@ fn pass_on(
     outs: &mut Outs,
     shared: &Shared,
     heard: &mut bool,
-) -> bool {
+) -> (bool, bool) {
     let f = match decode(bytes) {
         Ok(f) => f,
         Err(e) => {
@@ -427,7 +460,7 @@ fn pass_on(
             if stats.refused <= 5 {
                 tracing::warn!("frame refused: {e}");
             }
-            return false;
+            return (false, false);
         }
     };
     let (verdict, back) = stats.on_frame(f.kind, &f.link, now);
@@ -439,7 +472,7 @@ fn pass_on(
         tracing::info!("first frame from the other side");
     }
     if verdict == Verdict::Overtaken {
-        return false;
+        return (false, false);
     }
     shared.echo_ns.store(f.link.sent_ns, Ordering::Release);
     shared.echo_at_ns.store(now, Ordering::Release);
@@ -459,7 +492,12 @@ fn pass_on(
     if let Some(Err(e)) = r {
         tracing::warn!("republish: {e}");
     }
-    f.kind == Kind::State && f.header.flags & FLAG_END != 0
+    let final_stats =
+        f.kind == Kind::Stats && f.sample::<CycleStats>().is_some_and(|c| c.final_ != 0);
+    (
+        f.kind == Kind::State && f.header.flags & FLAG_END != 0,
+        final_stats,
+    )
 }
 
 /// This side's view of the link, to `OUT/network-<role>.json` (write, then rename: a reader
