@@ -232,6 +232,7 @@ fn send(
             // Once the session has ended, the haptic process's last statistics (which the
             // vehicle's monitor waits for) still go out, for at most FINAL_GRACE.
             let mut final_sent = false;
+            let mut last_stats: Option<Box<(acts_shm_types::Header, CycleStats)>> = None;
             let mut ended_at: Option<std::time::Instant> = None;
             while !p.shutdown.requested() && !final_sent {
                 if shared.ended.load(Ordering::Acquire) {
@@ -253,7 +254,10 @@ fn send(
                 stats.drain(|c, h| {
                     encode(&mut buf, Kind::Stats, shared.link_header(seq[2]), h, c);
                     seq[2] += 1;
-                    final_sent |= c.final_ != 0;
+                    if c.final_ != 0 {
+                        final_sent = true;
+                        last_stats = Some(Box::new((*h, *c)));
+                    }
                     if let Err(e) = put(&buf, &zs) {
                         failed.get_or_insert(e);
                     }
@@ -262,8 +266,19 @@ fn send(
                     tracing::warn!("{e}");
                 }
             }
-            if final_sent {
-                // Let Zenoh flush it before the session closes.
+            if let Some(last) = last_stats {
+                // Sent again, as the plant's last state is (see below): the vehicle's monitor
+                // waits for it.
+                let (h, c) = *last;
+                for _ in 0..END_REPEATS {
+                    std::thread::sleep(Duration::from_millis(20));
+                    encode(&mut buf, Kind::Stats, shared.link_header(seq[2]), &h, &c);
+                    seq[2] += 1;
+                    if let Err(e) = put(&buf, &zs) {
+                        tracing::warn!("{e}");
+                    }
+                }
+                // Let Zenoh flush them before the session closes.
                 std::thread::sleep(Duration::from_millis(200));
             }
         }
