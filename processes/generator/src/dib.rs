@@ -40,7 +40,7 @@
 //! min_capability` counts as zero. The reported ratio is 1 when it is undefined: no command
 //! (`d = 0`, as the paper sets it for Fig. 15) or no desired capability along `d`.
 
-use acts_model::{GRAVITY, MAX_CABLES, ParamError, WrenchMatrix};
+use acts_model::{MAX_CABLES, ParamError, WrenchMatrix};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT,
@@ -130,7 +130,7 @@ impl DibParams {
 
     /// Gravity-compensation wrench the cables must supply, `[0, 0, m g, 0, 0, 0]`.
     pub fn gravity_wrench(&self) -> Vector6<f64> {
-        Vector6::new(0.0, 0.0, self.payload_mass * GRAVITY, 0.0, 0.0, 0.0)
+        acts_model::gravity_wrench(self.payload_mass)
     }
 }
 

@@ -220,14 +220,7 @@ impl Generator {
             &rotation_from_rpy(&rpy0),
         )?;
         // The payload's weight, held by the cables (the guard's wrench).
-        let weight = Vector6::new(
-            0.0,
-            0.0,
-            cfg.system.payload.mass * acts_model::GRAVITY,
-            0.0,
-            0.0,
-            0.0,
-        );
+        let weight = acts_model::gravity_wrench(cfg.system.payload.mass);
         let headroom = if g.tension_headroom_ratio > 0.0 {
             let p = TensionParams::uniform(m, l.tension_min, l.tension_max);
             let t = TensionDistributor::new(p).map_err(GeneratorError::Headroom)?;
@@ -739,14 +732,7 @@ mod tests {
                 let b: Vec<Vector3<f64>> = g.formation.pb[..8].to_vec();
                 let a = wrench_matrix(n, &b).unwrap();
                 let mut t = TensionDistributor::new(TensionParams::uniform(8, 0.1, 10.0)).unwrap();
-                let hold = Vector6::new(
-                    0.0,
-                    0.0,
-                    cfg.system.payload.mass * acts_model::GRAVITY,
-                    0.0,
-                    0.0,
-                    0.0,
-                );
+                let hold = acts_model::gravity_wrench(cfg.system.payload.mass);
                 let o = t.solve(&a, &hold);
                 (0..8)
                     .map(|i| (o.tensions[i] - 0.1).min(10.0 - o.tensions[i]))

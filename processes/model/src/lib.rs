@@ -59,6 +59,12 @@ pub const MAX_STACKED: usize = 3 * MAX_CABLES;
 /// Gravitational acceleration, m/s^2 (gravity is `-GRAVITY * e3`).
 pub const GRAVITY: f64 = 9.81;
 
+/// The wrench the cables apply to hold a payload of `mass` (kg) at rest, world frame:
+/// `[0, 0, m g, 0, 0, 0]` (N, N m).
+pub fn gravity_wrench(mass: f64) -> nalgebra::Vector6<f64> {
+    nalgebra::Vector6::new(0.0, 0.0, mass * GRAVITY, 0.0, 0.0, 0.0)
+}
+
 /// Wrench matrix `J_R^T N` of Eq. 21: column `i` is `[n_i; b_i x n_i]`, `m` active columns.
 pub type WrenchMatrix = SMatrix<f64, 6, MAX_CABLES>;
 

@@ -10,7 +10,7 @@ use acts_config::Config;
 use acts_model::tension::{TensionDistributor, TensionParamError, TensionParams};
 use acts_model::{Formation, ModelError, Obstacle, wrench_matrix};
 use acts_shm_types::SystemState;
-use nalgebra::{UnitQuaternion, Vector3, Vector6};
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// Why the session's initial state or disturbance schedule could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -88,14 +88,7 @@ pub fn initial_state(cfg: &Config, p: &PlantParams) -> Result<InitialState, Setu
     let hover = formation(cfg).hover(&pos, &rpy);
     let m = cfg.uavs();
     let a = wrench_matrix(hover.directions(), hover.attachments())?;
-    let w = Vector6::new(
-        0.0,
-        0.0,
-        cfg.system.payload.mass * acts_model::GRAVITY,
-        0.0,
-        0.0,
-        0.0,
-    );
+    let w = acts_model::gravity_wrench(cfg.system.payload.mass);
     let mut td = TensionDistributor::new(
         TensionParams::uniform(m, cfg.limits.tension_min, cfg.limits.tension_max)
             .with_alpha(cfg.controller.alpha),
