@@ -232,8 +232,14 @@ impl Side {
     /// How many subscribers a publisher of `readers` has on this side: the readers that run
     /// here, and the bridge for those that run on the other side.
     pub fn readers(self, readers: &[&str]) -> usize {
-        let here = readers.iter().filter(|r| self.runs(r)).count();
+        let here = self.local_readers(readers);
         here + usize::from(here < readers.len())
+    }
+
+    /// How many of `readers` run on this side (what the bridge, publishing for the other
+    /// side, waits for).
+    pub fn local_readers(self, readers: &[&str]) -> usize {
+        readers.iter().filter(|r| self.runs(r)).count()
     }
 }
 
@@ -271,6 +277,9 @@ mod tests {
         assert_eq!(Side::Vehicle.readers(PLANT_STATE.readers), 4);
         assert_eq!(Side::Station.readers(HAPTIC_COMMAND.readers), 1);
         assert_eq!(Side::Vehicle.readers(REFERENCE.readers), 2);
+        // What the bridge itself waits for when it publishes the other side's samples.
+        assert_eq!(Side::Vehicle.local_readers(HAPTIC_COMMAND.readers), 2);
+        assert_eq!(Side::Station.local_readers(PLANT_STATE.readers), 1);
         // The monitor, which reads every process's statistics, runs on the vehicle.
         assert_eq!(Side::Station.readers(&[MONITOR]), 1);
         assert_eq!(Side::Vehicle.readers(&[MONITOR]), 1);

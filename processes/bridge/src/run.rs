@@ -24,7 +24,7 @@ use acts_kit::clock::now_ns;
 use acts_kit::ipc::ready_barrier;
 use acts_kit::{Input, InputPort, KitError, Mode, Output, Process, Session};
 use acts_shm_types::topology::{self, Side};
-use acts_shm_types::{CycleStats, FLAG_END, HapticCommand, PlantState};
+use acts_shm_types::{CycleStats, FLAG_END, HapticCommand, Header, PlantState};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -194,6 +194,46 @@ pub fn run(a: BridgeArgs) -> Result<(), BridgeError> {
     sent.and(received)
 }
 
+/// One kind of frame going out: its Zenoh publisher and its link sequence.
+struct Outgoing<'a> {
+    kind: Kind,
+    zp: zenoh::pubsub::Publisher<'a>,
+    seq: u64,
+}
+
+impl Outgoing<'_> {
+    fn send<T: bytemuck::Pod>(
+        &mut self,
+        buf: &mut Vec<u8>,
+        shared: &Shared,
+        h: &Header,
+        sample: &T,
+    ) -> Result<(), BridgeError> {
+        encode(buf, self.kind, shared.link_header(self.seq), h, sample);
+        self.seq += 1;
+        self.zp.put(&buf[..]).wait().map_err(zerr("put"))
+    }
+
+    /// Sends a session's last sample again, [`END_REPEATS`] times (a fresh link sequence each,
+    /// so not taken for a duplicate): one frame lost on the way must not leave the other side
+    /// waiting for an end that never comes. Then lets Zenoh flush before the session closes.
+    fn send_again<T: bytemuck::Pod>(
+        &mut self,
+        buf: &mut Vec<u8>,
+        shared: &Shared,
+        h: &Header,
+        sample: &T,
+    ) {
+        for _ in 0..END_REPEATS {
+            std::thread::sleep(Duration::from_millis(20));
+            if let Err(e) = self.send(buf, shared, h, sample) {
+                tracing::warn!("{e}");
+            }
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
 /// Local samples out to the peer.
 fn send(
     side: Side,
@@ -203,7 +243,7 @@ fn send(
     congestion: CongestionControl,
     shared: &Shared,
 ) -> Result<(), BridgeError> {
-    let publisher = |kind: Kind| {
+    let outgoing = |kind: Kind| {
         // Statistics are few and the last of them is awaited: never dropped.
         let congestion = if kind == Kind::Stats {
             CongestionControl::Block
@@ -215,26 +255,23 @@ fn send(
             .priority(Priority::RealTime)
             .express(true)
             .wait()
+            .map(|zp| Outgoing { kind, zp, seq: 0 })
             .map_err(zerr("publisher"))
     };
     let s = &p.session;
     let mut buf = Vec::with_capacity(Kind::State.payload_len() + 256);
-    let mut seq = [0u64; 4];
-    let put =
-        |buf: &[u8], zp: &zenoh::pubsub::Publisher<'_>| zp.put(buf).wait().map_err(zerr("put"));
     match side {
         Side::Station => {
             let command: Input<HapticCommand> = s.subscribe(topology::HAPTIC_COMMAND.name, 64)?;
             let stats_name = format!("{}haptic", topology::STATS_PREFIX);
             let stats: Input<CycleStats> = s.subscribe(&stats_name, 64)?;
             p.barrier(&[], &[&command, &stats])?;
-            let (zc, zs) = (publisher(Kind::Command)?, publisher(Kind::Stats)?);
+            let (mut zc, mut zs) = (outgoing(Kind::Command)?, outgoing(Kind::Stats)?);
             // Once the session has ended, the haptic process's last statistics (which the
             // vehicle's monitor waits for) still go out, for at most FINAL_GRACE.
-            let mut final_sent = false;
-            let mut last_stats: Option<Box<(acts_shm_types::Header, CycleStats)>> = None;
+            let mut last_stats: Option<(Header, CycleStats)> = None;
             let mut ended_at: Option<std::time::Instant> = None;
-            while !p.shutdown.requested() && !final_sent {
+            while !p.shutdown.requested() && last_stats.is_none() {
                 if shared.ended.load(Ordering::Acquire) {
                     let t = *ended_at.get_or_insert_with(std::time::Instant::now);
                     if t.elapsed() > FINAL_GRACE {
@@ -245,80 +282,49 @@ fn send(
                 command.wait_notified(Duration::from_millis(POLL_MS))?;
                 let mut failed = None;
                 command.drain(|c, h| {
-                    encode(&mut buf, Kind::Command, shared.link_header(seq[1]), h, c);
-                    seq[1] += 1;
-                    if let Err(e) = put(&buf, &zc) {
+                    if let Err(e) = zc.send(&mut buf, shared, h, c) {
                         failed.get_or_insert(e);
                     }
                 })?;
                 stats.drain(|c, h| {
-                    encode(&mut buf, Kind::Stats, shared.link_header(seq[2]), h, c);
-                    seq[2] += 1;
-                    if c.final_ != 0 {
-                        final_sent = true;
-                        last_stats = Some(Box::new((*h, *c)));
-                    }
-                    if let Err(e) = put(&buf, &zs) {
+                    if let Err(e) = zs.send(&mut buf, shared, h, c) {
                         failed.get_or_insert(e);
+                    }
+                    if c.final_ != 0 {
+                        last_stats = Some((*h, *c));
                     }
                 })?;
                 if let Some(e) = failed {
                     tracing::warn!("{e}");
                 }
             }
-            if let Some(last) = last_stats {
-                // Sent again, as the plant's last state is (see below): the vehicle's monitor
-                // waits for it.
-                let (h, c) = *last;
-                for _ in 0..END_REPEATS {
-                    std::thread::sleep(Duration::from_millis(20));
-                    encode(&mut buf, Kind::Stats, shared.link_header(seq[2]), &h, &c);
-                    seq[2] += 1;
-                    if let Err(e) = put(&buf, &zs) {
-                        tracing::warn!("{e}");
-                    }
-                }
-                // Let Zenoh flush them before the session closes.
-                std::thread::sleep(Duration::from_millis(200));
+            if let Some((h, c)) = last_stats {
+                zs.send_again(&mut buf, shared, &h, &c);
             }
         }
         Side::Vehicle => {
             let state: Input<PlantState> = s.subscribe(topology::PLANT_STATE.name, 64)?;
             p.barrier(&[], &[&state])?;
-            let zp = publisher(Kind::State)?;
-            let mut last: Option<Box<(acts_shm_types::Header, PlantState)>> = None;
+            let mut zp = outgoing(Kind::State)?;
+            let mut last: Option<(Header, PlantState)> = None;
             while !p.shutdown.requested() && last.is_none() {
                 state.wait_notified(Duration::from_millis(POLL_MS))?;
                 let mut failed = None;
                 state.drain(|st, h| {
-                    encode(&mut buf, Kind::State, shared.link_header(seq[3]), h, st);
-                    seq[3] += 1;
-                    if let Err(e) = put(&buf, &zp) {
+                    if let Err(e) = zp.send(&mut buf, shared, h, st) {
                         failed.get_or_insert(e);
                     }
                     if h.flags & FLAG_END != 0 {
-                        last = Some(Box::new((*h, *st)));
+                        last = Some((*h, *st));
                     }
                 })?;
                 if let Some(e) = failed {
                     tracing::warn!("{e}");
                 }
             }
-            if let Some(end) = last {
+            if let Some((h, st)) = last {
                 tracing::info!("the plant's last state is on its way to the station");
-                // Sent again (fresh link sequence, so not taken for a duplicate): a frame lost
-                // on the way must not leave the station waiting for an end that never comes.
-                let (h, st) = *end;
-                for _ in 0..END_REPEATS {
-                    std::thread::sleep(Duration::from_millis(20));
-                    encode(&mut buf, Kind::State, shared.link_header(seq[3]), &h, &st);
-                    seq[3] += 1;
-                    if let Err(e) = put(&buf, &zp) {
-                        tracing::warn!("{e}");
-                    }
-                }
-                // Let Zenoh flush them before the session closes.
-                std::thread::sleep(Duration::from_millis(200));
+                zp.send_again(&mut buf, shared, &h, &st);
             }
         }
         Side::All => return Err(BridgeError::NoSide),
@@ -372,7 +378,7 @@ fn receive(
         .collect::<Result<Vec<_>, _>>()?;
     drop(tx);
     let s = Session::open(session, "bridge_in", mode)?;
-    let local = |spec: &topology::ServiceSpec| spec.readers.iter().filter(|r| side.runs(r)).count();
+    let local = |spec: &topology::ServiceSpec| side.local_readers(spec.readers);
     let outs = match side {
         Side::Station => Outs::Station {
             state: s.publish(topology::PLANT_STATE.name, local(&topology::PLANT_STATE))?,

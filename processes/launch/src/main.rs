@@ -67,8 +67,8 @@ struct Args {
     replay: Option<PathBuf>,
     /// Run one side of a session split across machines: station (the haptic process) or
     /// vehicle (generator, controller, plant, monitor); each with a bridge to the other.
-    #[arg(long, default_value = "all", value_parser = ["all", "station", "vehicle"])]
-    role: String,
+    #[arg(long, value_enum, default_value_t = acts_kit::cli::Role::All)]
+    role: acts_kit::cli::Role,
     /// Zenoh endpoint the bridge listens on (default for --role vehicle: tcp/127.0.0.1:7447).
     #[arg(long, value_name = "ENDPOINT")]
     listen: Vec<String>,
@@ -92,11 +92,7 @@ const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
 
 impl Args {
     fn side(&self) -> topology::Side {
-        match self.role.as_str() {
-            "station" => topology::Side::Station,
-            "vehicle" => topology::Side::Vehicle,
-            _ => topology::Side::All,
-        }
+        self.role.side()
     }
 
     /// The bridge's own flags (none on one machine).
@@ -204,7 +200,7 @@ struct Spawn<'a> {
     start_unix: u64,
     out: &'a Path,
     logs: &'a Path,
-    role: &'a str,
+    role: topology::Side,
     bridge: Vec<String>,
 }
 
@@ -231,7 +227,7 @@ impl Spawn<'_> {
             .env("ACTS_START_UNIX_S", self.start_unix.to_string())
             .stdin(Stdio::null())
             .stderr(log);
-        cmd.arg("--role").arg(self.role);
+        cmd.arg("--role").arg(self.role.as_str());
         if name == "monitor" {
             cmd.arg("--out").arg(self.out).stdout(Stdio::piped());
         } else if name == topology::BRIDGE {
@@ -396,7 +392,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         start_unix,
         out: &out,
         logs: &logs,
-        role: &args.role,
+        role: args.side(),
         bridge: args.bridge_args(),
     };
     for name in procs_here {
