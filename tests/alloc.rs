@@ -57,6 +57,7 @@ fn the_tasks_do_not_allocate_in_their_cycles() {
         mode: Mode::Lockstep,
         ticks: START_UP + CYCLES + 10,
         rejoin: false,
+        side: acts_shm_types::topology::Side::All,
     };
     let mut plant = Driven::<PlantTask>::new(&ctx);
     let mut haptic = Driven::<HapticTask>::new(&ctx);

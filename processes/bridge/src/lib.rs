@@ -1,8 +1,8 @@
 //! The bridge between an operator's station and the vehicle side of a session (two machines,
 //! or two iceoryx2 roots on one): frames on Zenoh ([`wire`]), what the link does
-//! ([`link`]), injected impairment for tests ([`impair`]) and the process ([`run`]).
+//! ([`link`]) and the process ([`run`]); the injected impairment (`[link]`) is
+//! [`acts_kit::impair`].
 
-pub mod impair;
 pub mod link;
 pub mod run;
 pub mod wire;

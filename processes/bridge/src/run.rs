@@ -17,10 +17,10 @@
 //! `OUT/network-<role>.json` every second and at exit. It ends once the plant's last state
 //! (`FLAG_END`) has passed, or on Ctrl-C / SIGTERM.
 
-use crate::impair::{DelayLine, Impairment};
 use crate::link::{LinkStats, Liveness, Verdict};
 use crate::wire::{Kind, LinkHeader, decode, encode};
 use acts_kit::clock::now_ns;
+use acts_kit::impair::{DelayLine, Impairment};
 use acts_kit::ipc::ready_barrier;
 use acts_kit::{Input, InputPort, KitError, Mode, Output, Process, Session};
 use acts_shm_types::topology::{self, Side};
@@ -34,8 +34,6 @@ use zenoh::qos::{CongestionControl, Priority};
 
 /// A link silent for longer than this (ms) is logged and counted.
 pub const SILENCE_MS: f64 = 20.0;
-/// Frames the injected delay line holds: 1 s of both streams at 1 kHz.
-const DELAY_LINE_FRAMES: usize = 2048;
 /// How long each wait is at most, so that a shutdown is seen (ms).
 const POLL_MS: u64 = 1;
 /// How often the vehicle's bridge sends the plant's last state again.
@@ -61,13 +59,6 @@ pub struct BridgeArgs {
     /// Name both sides share: the Zenoh keys are acts/<link>/... .
     #[arg(long, default_value = "acts")]
     pub link: String,
-    /// Injected on the frames this side receives: delay (ms), jitter (+-ms), loss (0..1).
-    #[arg(long, default_value_t = 0.0)]
-    pub delay_ms: f64,
-    #[arg(long, default_value_t = 0.0)]
-    pub jitter_ms: f64,
-    #[arg(long, default_value_t = 0.0)]
-    pub loss: f64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -137,13 +128,9 @@ pub fn run(a: BridgeArgs) -> Result<(), BridgeError> {
             "give --listen or --connect (a Zenoh endpoint such as tcp/127.0.0.1:7447)".into(),
         ));
     }
-    let impairment = Impairment {
-        delay_ms: a.delay_ms,
-        jitter_ms: a.jitter_ms,
-        loss: a.loss,
-        seed: 1,
-    };
-    impairment.validate().map_err(BridgeError::Args)?;
+    // The config's [link], injected on what this side receives.
+    let cfg = acts_config::Config::load(&a.kit.config).map_err(KitError::from)?;
+    let impairment = Impairment::of(&cfg.link, cfg.seed);
     // Zenoh's I/O threads start here, before the real-time options: they stay at the normal
     // policy, only the bridge's own two threads get its FIFO priority.
     let z = zenoh_session(&a)?;
@@ -397,9 +384,10 @@ fn receive(
             ready_barrier(&[command, stats], &[], Duration::from_secs(20), shutdown)?
         }
     }
+    // Both streams in flight over the whole delay, at 1 kHz each.
     let mut line = DelayLine::new(
         impairment,
-        DELAY_LINE_FRAMES,
+        2 * impairment.frames_in_flight(1000.0),
         Kind::State.payload_len() + 256,
     );
     let mut stats = LinkStats::default();

@@ -20,6 +20,7 @@ mod haptic;
 mod initial;
 mod inject;
 mod limits;
+mod link;
 mod marks;
 mod monitor;
 mod obstacles;
@@ -44,6 +45,7 @@ pub use haptic::{
 pub use initial::Initial;
 pub use inject::{Inject, InjectKind, MAX_INJECTIONS};
 pub use limits::Limits;
+pub use link::{Link, MAX_LINK_DELAY_MS};
 pub use marks::Marks;
 pub use monitor::Monitor;
 pub use obstacles::{MAX_MESH_TRIANGLES, MAX_MESH_VERTICES, MAX_OBSTACLES, Obstacle};
@@ -88,6 +90,9 @@ pub struct Config {
     /// What the session must achieve to pass (`outcome.verdict`); nothing by default.
     pub marks: Marks,
     pub generator: Generator,
+    /// The station-vehicle link, impaired on purpose (studies, tests); clean by default.
+    #[serde(skip_serializing_if = "Link::is_clean")]
+    pub link: Link,
     /// Static obstacles (world frame): the generator avoids them, the plant measures the
     /// clearance to them and makes them solid. At most [`MAX_OBSTACLES`].
     pub obstacles: Vec<Obstacle>,
@@ -115,6 +120,7 @@ impl Default for Config {
             goal: Goal::default(),
             marks: Marks::default(),
             generator: Generator::default(),
+            link: Link::default(),
             obstacles: Vec::new(),
             inject: Vec::new(),
         }
@@ -185,6 +191,7 @@ impl Config {
         self.monitor.validate(dt)?;
         self.generator.validate(dt)?;
         inject::validate(&self.inject)?;
+        self.link.validate()?;
         self.goal.validate()
     }
 

@@ -16,6 +16,7 @@ fn a_lost_command_is_held_for_hold_ms_then_the_payload_brakes() {
         mode: Mode::Lockstep,
         ticks: 10_000,
         rejoin: false,
+        side: acts_shm_types::topology::Side::All,
     };
     let mut g = GeneratorTask::new(&ctx).unwrap();
     let mut out = Out::<Reference>::default();

@@ -45,6 +45,7 @@ fn rejoin_and_rest(held: bool) -> (f64, f64) {
             mode: Mode::Lockstep,
             ticks: 10_000,
             rejoin: false,
+            side: acts_shm_types::topology::Side::All,
         };
         let mut out = Out::<Reference>::default();
         GeneratorTask::new(&ctx).unwrap().start(&mut out).unwrap();
@@ -55,6 +56,7 @@ fn rejoin_and_rest(held: bool) -> (f64, f64) {
         mode: Mode::Lockstep,
         ticks: 10_000,
         rejoin: true,
+        side: acts_shm_types::topology::Side::All,
     };
     let mut g = GeneratorTask::new(&ctx).unwrap();
     let mut out = Out::<Reference>::default();

@@ -4,6 +4,7 @@
 pub mod attitude;
 pub mod driver;
 pub mod feedback;
+pub mod link;
 pub mod mapping;
 pub mod operator;
 pub mod param;

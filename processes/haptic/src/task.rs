@@ -11,9 +11,13 @@
 //! a driver fault zeroes the command and the force. In realtime a device also gets the read
 //! budget and the watchdog thread (`haptic.read_budget_ms`, `haptic.watchdog_ms`); in lockstep
 //! the loop waits for the plant by design and wall time must not change the session.
+//!
+//! On one machine with an impaired `[link]`, the state the source sees and the command it
+//! sends pass through [`EmulatedLink`] (what the bridges do when the session is split).
 
 use crate::driver::HapticDriver;
 use crate::feedback::{ForceFeedback, MeasuredPayload};
+use crate::link::EmulatedLink;
 use crate::replay::Replay;
 use crate::safety::HapticLoop;
 use crate::script::ScriptDriver;
@@ -22,8 +26,8 @@ use acts_config::HapticDriver as Driver;
 use acts_kit::clock::now_ns;
 use acts_kit::task::{Context, Fault, HoldCause, Inputs, Latest, Out, Task};
 use acts_kit::{Cycle, Input, Mode};
-use acts_shm_types::topology::{self, ProcessSpec};
-use acts_shm_types::{HapticCommand, PlantState};
+use acts_shm_types::topology::{self, ProcessSpec, Side};
+use acts_shm_types::{HapticCommand, PlantState, SystemState};
 use nalgebra::{Matrix3, Vector3};
 
 #[derive(Debug, thiserror::Error)]
@@ -56,6 +60,8 @@ pub struct HapticTask {
     start_ns: u64,
     /// A plant state older than this fades the force (the safety monitor's limit).
     stale_ns: u64,
+    /// `[link]` emulated on one machine; `None` when clean or split (the bridges do it).
+    link: Option<EmulatedLink>,
 }
 
 impl HapticTask {
@@ -67,7 +73,35 @@ impl HapticTask {
         out: &mut Out<HapticCommand>,
     ) -> Result<(), Fault<HapticError>> {
         let tick = out.tick;
-        out.sample = match &mut self.source {
+        let now_ns = match self.mode {
+            Mode::Lockstep => (tick as f64 * self.dt * 1e9) as u64,
+            Mode::Realtime => c.wake_ns,
+        };
+        // What the station sees: the plant's state, through the emulated link if there is one.
+        // In lockstep the state is always the current tick's.
+        let (seen, age_ns, fresh): (Option<&SystemState>, Option<u64>, bool) = match &mut self.link
+        {
+            None => (
+                state.get().map(|x| &x.measured),
+                match self.mode {
+                    Mode::Lockstep => state.age_ns.map(|_| 0),
+                    Mode::Realtime => state.age_ns,
+                },
+                state.is_fresh(),
+            ),
+            Some(l) => {
+                let newest = state
+                    .get()
+                    .zip(state.header)
+                    .map(|(x, h)| (&x.measured, h.seq));
+                match l.state_at(now_ns, newest) {
+                    Some((s, age)) => (Some(s), Some(age), age <= self.stale_ns),
+                    None => (None, None, false),
+                }
+            }
+        };
+        let mut fault = None;
+        let cmd = match &mut self.source {
             // The recorded command of this tick, as it was; none recorded: no input.
             Source::Replay(r) => r.command(tick),
             Source::Script { script, feedback } => {
@@ -76,12 +110,10 @@ impl HapticTask {
                     Mode::Realtime => c.wake_ns.saturating_sub(self.start_ns) as f64 * 1e-9,
                 };
                 let mut cmd = script.command_at(t);
-                let measured = state
-                    .get()
-                    .map(|x| MeasuredPayload::from_system(&x.measured));
+                let measured = seen.map(MeasuredPayload::from_system);
                 // What a device would render: Eq. 47 saturated and through the tank, faded
                 // to zero while the plant state is stale (a scripted device does not move).
-                let gain = if state.is_fresh() { 1.0 } else { 0.0 };
+                let gain = if fresh { 1.0 } else { 0.0 };
                 let f = feedback
                     .render(&cmd, measured.as_ref(), &Vector3::zeros(), gain)
                     .force;
@@ -92,25 +124,31 @@ impl HapticTask {
                 cmd
             }
             Source::Device(d) => {
-                // In lockstep the state is always the current tick's.
-                let age_s = match self.mode {
-                    Mode::Lockstep => state.age_ns.map(|_| 0.0),
-                    Mode::Realtime => state.age_ns.map(|a| a as f64 * 1e-9),
-                };
-                let o = d.cycle(state.get().map(|x| &x.measured), age_s);
+                let o = d.cycle(seen, age_ns.map(|a| a as f64 * 1e-9));
                 let mut cmd = o.command;
                 cmd.feedback_force_world = (self.axes * o.force).into();
                 let tank = d.feedback().tank();
                 cmd.tank_injected_j = tank.injected();
                 cmd.tank_bound_j = tank.bound();
-                if let Some(fault) = o.fault {
-                    out.sample = cmd; // zeroed by the safety layer
-                    return Err(Fault::Recoverable(HapticError::Driver(fault)));
-                }
+                fault = o.fault; // the command is zeroed by the safety layer
                 cmd
             }
         };
-        Ok(())
+        // What the vehicle gets: through the link, nothing until the first command is through.
+        out.sample = match &mut self.link {
+            None => cmd,
+            Some(l) => match l.command_at(now_ns, &cmd) {
+                Some(through) => *through,
+                None => {
+                    out.withhold = true;
+                    HapticCommand::default()
+                }
+            },
+        };
+        match fault {
+            Some(f) => Err(Fault::Recoverable(HapticError::Driver(f))),
+            None => Ok(()),
+        }
     }
 }
 
@@ -160,6 +198,10 @@ impl Task for HapticTask {
             dt: cfg.plant.dt,
             start_ns: now_ns(),
             stale_ns: (cfg.haptic.stale_ms * 1e6) as u64,
+            link: match ctx.side {
+                Side::All => EmulatedLink::new(&cfg.link, cfg.seed, 1.0 / cfg.plant.dt),
+                Side::Station | Side::Vehicle => None,
+            },
         })
     }
 
@@ -242,6 +284,7 @@ mod tests {
             mode,
             ticks: 1000,
             rejoin: false,
+            side: acts_shm_types::topology::Side::All,
         };
         HapticTask::new(&ctx).unwrap()
     }

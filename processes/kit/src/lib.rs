@@ -8,6 +8,7 @@
 //! - [`cycle`]: the cycle loop in both clock modes (realtime and lockstep).
 //! - [`task`]: the [`Task`] trait and [`run_task`], the one runner of every control process.
 //! - [`shutdown`]: one shutdown path for Ctrl-C and SIGTERM.
+//! - [`impair`]: injected delay, jitter and loss on the station-vehicle link (`[link]`).
 //!
 //! A control process is a [`Task`] (its `main` is one call to [`run_task`]); the runner opens
 //! its ports from the topology (`acts_shm_types::topology`), passes the ready barrier and runs
@@ -18,6 +19,7 @@ pub mod cli;
 pub mod clock;
 pub mod cycle;
 mod error;
+pub mod impair;
 pub mod ipc;
 pub mod rt;
 pub mod shutdown;

@@ -297,6 +297,8 @@ pub struct Context<'a> {
     /// The process was restarted into a running session (`--rejoin`): start from the latest
     /// samples, not from the config's initial state.
     pub rejoin: bool,
+    /// Which side of a split session this process runs on (`All` on one machine).
+    pub side: topology::Side,
 }
 
 /// One process of the session, in the spirit of copper-rs's `CuTask`.
@@ -370,6 +372,7 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         mode,
         ticks: p.session_ticks().max(1),
         rejoin: p.args.rejoin,
+        side: p.args.role.side(),
     };
     let mut task = T::new(&ctx).map_err(|e| KitError::task(spec.name, e))?;
     let out_spec = spec.output.ok_or_else(|| {

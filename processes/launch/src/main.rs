@@ -78,13 +78,16 @@ struct Args {
     /// Name both sides share (their Zenoh keys are acts/<link>/...).
     #[arg(long, default_value = "acts")]
     link: String,
-    /// Injected by this side's bridge on what it receives: delay (ms), jitter (+-ms), loss (0..1).
-    #[arg(long, default_value_t = 0.0)]
-    delay_ms: f64,
-    #[arg(long, default_value_t = 0.0)]
-    jitter_ms: f64,
-    #[arg(long, default_value_t = 0.0)]
-    loss: f64,
+    /// Link delay each way (ms), overriding the config's [link]: injected by each side's
+    /// bridge on what it receives, or emulated by the haptic process on one machine.
+    #[arg(long, value_name = "MS")]
+    delay_ms: Option<f64>,
+    /// Link jitter, +- ms on each sample's delay (order kept), overriding [link].
+    #[arg(long, value_name = "MS")]
+    jitter_ms: Option<f64>,
+    /// Probability in [0, 1) that a sample is lost each way, overriding [link].
+    #[arg(long, value_name = "P")]
+    loss: Option<f64>,
 }
 
 /// Default endpoint of a vehicle's bridge: loopback only, unless told otherwise.
@@ -109,15 +112,29 @@ impl Args {
             v.extend(["--connect".into(), c.clone()]);
         }
         v.extend(["--link".into(), self.link.clone()]);
-        for (flag, x) in [
-            ("--delay-ms", self.delay_ms),
-            ("--jitter-ms", self.jitter_ms),
-            ("--loss", self.loss),
-        ] {
-            v.extend([flag.into(), x.to_string()]);
-        }
         v
     }
+
+    /// The config's [link] with the flags given over it; whether any was given.
+    fn link_over(&self, cfg: &mut acts_config::Config) -> Result<bool, String> {
+        let given = [self.delay_ms, self.jitter_ms, self.loss];
+        let l = &mut cfg.link;
+        l.delay_ms = self.delay_ms.unwrap_or(l.delay_ms);
+        l.jitter_ms = self.jitter_ms.unwrap_or(l.jitter_ms);
+        l.loss = self.loss.unwrap_or(l.loss);
+        l.validate()
+            .map_err(|e| format!("--delay-ms / --jitter-ms / --loss: {e}"))?;
+        Ok(given.iter().any(Option::is_some))
+    }
+}
+
+/// The session's config with the command line's link in it, beside the report (the recording
+/// and the report then hold what was flown).
+fn write_session_config(cfg: &acts_config::Config, out: &Path) -> Result<PathBuf, String> {
+    let path = out.join("session.toml");
+    let toml = toml::to_string(cfg).map_err(|e| format!("session config: {e}"))?;
+    std::fs::write(&path, toml).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(path)
 }
 
 /// The processes of this side, in start order: readers before publishers, the bridge last.
@@ -142,6 +159,8 @@ fn replay_config(recording: &Path, out: &Path) -> Result<PathBuf, String> {
         .map_err(|e| format!("--replay {}: {e}", recording.display()))?;
     cfg.haptic.driver = acts_config::HapticDriver::Replay;
     cfg.haptic.replay_path = abs.display().to_string();
+    // The recorded commands are those the generator got: the link is in them already.
+    cfg.link = acts_config::Link::default();
     std::fs::create_dir_all(out).map_err(|e| format!("--out {}: {e}", out.display()))?;
     let path = out.join("replay.toml");
     let toml = toml::to_string(&cfg).map_err(|e| format!("replay config: {e}"))?;
@@ -279,7 +298,8 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
             .clone();
         args.config = replay_config(&rec, &out)?;
     }
-    let cfg = acts_config::Config::load(&args.config).map_err(|e| e.to_string())?;
+    let mut cfg = acts_config::Config::load(&args.config).map_err(|e| e.to_string())?;
+    let link_given = args.link_over(&mut cfg)?;
     let duration = match args.duration {
         Some(d) if !(d.is_finite() && d > 0.0) => {
             return Err(format!(
@@ -338,6 +358,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     let _ = std::fs::remove_file(out.join("report.json"));
     let _ = std::fs::remove_file(out.join(restarts::FILE));
     let restart_log = RestartLog(out.join(restarts::FILE));
+    if link_given {
+        args.config = write_session_config(&cfg, &out)?;
+    }
     acts_kit::ipc::remove_session_entries(&session);
     // Machine-wide and for the whole session, both clock modes: every event wake-up of the
     // chain gets cheaper (lockstep's pace is four of them per tick).
@@ -359,10 +382,22 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         ctrlc::set_handler(move || s.store(true, Ordering::SeqCst))
             .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
     }
-    let on = match side {
+    let mut on = match side {
         topology::Side::All => String::new(),
         s => format!(", {} side", s.as_str()),
     };
+    if !cfg.link.is_clean() {
+        let l = &cfg.link;
+        let how = if side == topology::Side::All {
+            "emulated"
+        } else {
+            "injected"
+        };
+        on += &format!(
+            ", link {} ms +- {} ms, loss {} ({how})",
+            l.delay_ms, l.jitter_ms, l.loss
+        );
+    }
     eprintln!(
         "acts: session {session}{on}, scenario {} ({}), {} UAVs, mode {}, {duration} s -> {}",
         cfg.scenario,

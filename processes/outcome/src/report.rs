@@ -172,6 +172,18 @@ pub fn to_json(r: &ReportInput) -> Value {
     if !r.network.is_null() {
         report["network"] = r.network.clone();
     }
+    let l = &r.cfg.link;
+    if !l.is_clean() {
+        // On one machine the haptic process emulates it; split, each bridge injects it.
+        let by = if r.network.is_null() {
+            "emulated"
+        } else {
+            "bridges"
+        };
+        report["link"] = json!({
+            "delay_ms": l.delay_ms, "jitter_ms": l.jitter_ms, "loss": l.loss, "by": by,
+        });
+    }
     let marks = crate::marks::judge(r.cfg, &report["outcome"], o.last_time_s);
     report["outcome"]["marks"] = marks.iter().map(|m| m.to_json()).collect();
     report["outcome"]["verdict"] = json!(crate::marks::verdict(&marks));
@@ -417,6 +429,18 @@ pub fn to_text(j: &Value) -> String {
         s.push('\n');
     }
     s.push_str(&restarts_text(&j["faults"]));
+    if let Some(l) = j.get("link").filter(|l| l.is_object()) {
+        s.push_str(&format!(
+            "link: {} ms +- {} ms each way, loss {} ({})\n",
+            f(&l["delay_ms"]),
+            f(&l["jitter_ms"]),
+            f(&l["loss"]),
+            match l["by"].as_str() {
+                Some("emulated") => "emulated by the haptic process",
+                _ => "injected by the bridges",
+            }
+        ));
+    }
     if let Some(n) = j.get("network").filter(|n| n.is_object()) {
         s.push_str(&network_text(n));
     }

@@ -226,6 +226,7 @@ fn a_start_pose_in_an_obstacle_is_refused_naming_it() {
             mode: Mode::Lockstep,
             ticks: 1,
             rejoin: false,
+            side: acts_shm_types::topology::Side::All,
         };
         PlantTask::new(&ctx).err().map(|e| e.to_string())
     };

@@ -1,12 +1,14 @@
-//! Injected delay, jitter and loss on the frames a bridge receives, for tests and demos on a
-//! machine where `tc netem` is not permitted.
+//! Injected delay, jitter and loss on samples crossing the station-vehicle link (`[link]`):
+//! each side's bridge applies it to what it receives, and on one machine the haptic process
+//! applies it to its own input and output. For studies and tests where `tc netem` is not
+//! permitted, or where lockstep must stay deterministic.
 //!
-//! A frame taken off the link at `t` is lost with probability `loss`, else released at
+//! A frame taken in at `t` is lost with probability `loss`, else released at
 //! `t + delay + u` with `u` uniform in [-jitter, +jitter] (never before `t`), and never before
 //! the frame ahead of it: Zenoh runs on TCP, which delivers in order, so a late frame holds
 //! up the ones behind it rather than being overtaken (head-of-line blocking). Seeded, so a
 //! run is repeatable. The line holds at most `capacity` frames in buffers allocated at start;
-//! a frame arriving at a full line is lost (counted apart).
+//! a frame arriving at a full line is lost (counted apart). Times in ns on any one clock.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -21,24 +23,23 @@ pub struct Impairment {
 }
 
 impl Impairment {
+    /// The config's link (validated there), with the session's seed.
+    pub fn of(link: &acts_config::Link, seed: u64) -> Self {
+        Self {
+            delay_ms: link.delay_ms,
+            jitter_ms: link.jitter_ms,
+            loss: link.loss,
+            seed,
+        }
+    }
+
     pub fn is_none(&self) -> bool {
         self.delay_ms == 0.0 && self.jitter_ms == 0.0 && self.loss == 0.0
     }
 
-    /// Checks the values, naming the flag.
-    pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [
-            ("--delay-ms", self.delay_ms),
-            ("--jitter-ms", self.jitter_ms),
-        ] {
-            if !(v.is_finite() && (0.0..=10_000.0).contains(&v)) {
-                return Err(format!("{name} {v}: must be in [0, 10000] ms"));
-            }
-        }
-        if !(self.loss.is_finite() && (0.0..1.0).contains(&self.loss)) {
-            return Err(format!("--loss {}: must be in [0, 1)", self.loss));
-        }
-        Ok(())
+    /// Frames in flight at most, one stream of `rate_hz`, with room to spare.
+    pub fn frames_in_flight(&self, rate_hz: f64) -> usize {
+        ((self.delay_ms + self.jitter_ms) * 1e-3 * rate_hz).ceil() as usize + 64
     }
 }
 
@@ -201,20 +202,6 @@ mod tests {
             line.push(k, &[k as u8]);
         }
         assert_eq!(line.dropped_full, 1);
-        assert!(
-            Impairment { loss: 1.0, ..p }
-                .validate()
-                .unwrap_err()
-                .contains("--loss")
-        );
-        assert!(
-            Impairment {
-                delay_ms: -1.0,
-                ..p
-            }
-            .validate()
-            .unwrap_err()
-            .contains("--delay-ms")
-        );
+        assert!(p.frames_in_flight(1000.0) >= 100, "100 ms at 1 kHz");
     }
 }
