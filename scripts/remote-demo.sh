@@ -1,19 +1,20 @@
 #!/usr/bin/env bash
 # Both sides of a split session on this machine, joined only through Zenoh on loopback:
 #   scripts/remote-demo.sh [--config FILE] [--delay-ms D] [--jitter-ms J] [--loss P]
-#                          [--duration S] [--port N] [--out DIR] [--cut-at S --cut-for S]
+#                          [--duration S] [--port N] [--out DIR] [--cut-at S --cut-for S] [--tls]
 # The vehicle side (generator, controller, plant, monitor, bridge) and the station (haptic
 # process with its driver, bridge) run in realtime as two sessions, each with its own
 # iceoryx2 prefix, so that they share no shared memory (checked in /proc/<pid>/maps while they
 # run). Each bridge delays (D ms, +-J ms) and drops (P) what it receives: the round trip gets
 # 2 D. --cut-at S --cut-for T stops the station's bridge (SIGSTOP) S s into the session for T
-# s: the link goes silent, the vehicle holds, the force fades, then it resumes.
+# s: the link goes silent, the vehicle holds, the force fades, then it resumes. --tls: mutual
+# TLS with certificates made for this run in DIR/certs (scripts/make-certs.sh).
 # Default: config/translation.toml. Sessions: DIR/vehicle/ (report) and DIR/station/.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
-config=config/translation.toml delay=0 jitter=0 loss=0 port=7447 out="" duration=() cut_at="" cut_for=""
+usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
+config=config/translation.toml delay=0 jitter=0 loss=0 port=7447 out="" duration=() cut_at="" cut_for="" tls=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --config) config="${2:?--config needs a file}"; shift 2 ;;
@@ -25,6 +26,7 @@ while [[ $# -gt 0 ]]; do
     --out) out="${2:?--out needs a directory}"; shift 2 ;;
     --cut-at) cut_at="${2:?--cut-at needs seconds}"; shift 2 ;;
     --cut-for) cut_for="${2:?--cut-for needs seconds}"; shift 2 ;;
+    --tls) tls=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "remote-demo.sh: unknown option $1" >&2; usage >&2; exit 2 ;;
   esac
@@ -42,13 +44,20 @@ id=$$
 vs="rv${id}" ss="rs${id}" link="demo${id}"
 common=(--config "$config" --mode realtime "${duration[@]}" --quiet --link "$link"
         --delay-ms "$delay" --jitter-ms "$jitter" --loss "$loss")
+scheme=tcp
+if [[ -n $tls ]]; then
+  scripts/make-certs.sh --out "$out/certs" >/dev/null
+  common+=(--tls "$out/certs")
+  scheme=tls
+  echo "link: mutual TLS, certificates in $out/certs"
+fi
 "$bin/acts-launch" "${common[@]}" --role vehicle --session "$vs" --out "$out/vehicle" \
-  --listen "tcp/127.0.0.1:$port" > "$out/vehicle.out" 2>&1 &
+  --listen "$scheme/127.0.0.1:$port" > "$out/vehicle.out" 2>&1 &
 vehicle=$!
 trap 'kill "$vehicle" 2>/dev/null || true' EXIT
 sleep 0.5
 "$bin/acts-launch" "${common[@]}" --role station --session "$ss" --out "$out/station" \
-  --connect "tcp/127.0.0.1:$port" > "$out/station.out" 2>&1 &
+  --connect "$scheme/127.0.0.1:$port" > "$out/station.out" 2>&1 &
 station=$!
 
 # Each side's processes map only their own session's segments.

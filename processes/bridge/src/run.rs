@@ -18,6 +18,7 @@
 //! (`FLAG_END`) has passed, or on Ctrl-C / SIGTERM.
 
 use crate::link::{LinkStats, Liveness, Verdict};
+use crate::secure::{TlsFiles, check_endpoints};
 use crate::wire::{Kind, LinkHeader, decode, encode};
 use acts_kit::clock::now_ns;
 use acts_kit::impair::{DelayLine, Impairment};
@@ -59,6 +60,10 @@ pub struct BridgeArgs {
     /// Name both sides share: the Zenoh keys are acts/<link>/... .
     #[arg(long, default_value = "acts")]
     pub link: String,
+    /// Mutual TLS with the certificates in DIR (ca.pem, <role>.pem, <role>.key, made by
+    /// scripts/make-certs.sh); endpoints are then tls/HOST:PORT.
+    #[arg(long, value_name = "DIR")]
+    pub tls: Option<PathBuf>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -102,18 +107,40 @@ impl Shared {
     }
 }
 
-fn zenoh_session(a: &BridgeArgs) -> Result<zenoh::Session, BridgeError> {
+/// The Zenoh config of one side: a peer that goes only where told (`listen`, `connect`),
+/// with mutual TLS when given the certificates.
+pub fn zenoh_config(
+    listen: &[String],
+    connect: &[String],
+    tls: Option<&TlsFiles>,
+) -> Result<zenoh::Config, BridgeError> {
     let mut c = zenoh::Config::default();
     let set = |c: &mut zenoh::Config, key: &str, v: String| {
         c.insert_json5(key, &v)
             .map_err(|e| BridgeError::Zenoh(format!("config {key} = {v}: {e}")))
     };
+    let endpoints: Vec<String> = listen.iter().chain(connect).cloned().collect();
+    check_endpoints(&endpoints, tls.is_some()).map_err(BridgeError::Args)?;
+    if let Some(t) = tls {
+        for (k, v) in t.zenoh_entries() {
+            set(&mut c, &k, v)?;
+        }
+    }
     set(&mut c, "mode", "\"peer\"".into())?;
     // Only where told: no multicast scouting, no listening on every interface.
     set(&mut c, "scouting/multicast/enabled", "false".into())?;
     let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
-    set(&mut c, "listen/endpoints", list(&a.listen))?;
-    set(&mut c, "connect/endpoints", list(&a.connect))?;
+    set(&mut c, "listen/endpoints", list(listen))?;
+    set(&mut c, "connect/endpoints", list(connect))?;
+    Ok(c)
+}
+
+fn zenoh_session(a: &BridgeArgs, side: Side) -> Result<zenoh::Session, BridgeError> {
+    let tls = match &a.tls {
+        Some(dir) => Some(TlsFiles::of(dir, side).map_err(BridgeError::Args)?),
+        None => None,
+    };
+    let c = zenoh_config(&a.listen, &a.connect, tls.as_ref())?;
     zenoh::open(c).wait().map_err(zerr("open"))
 }
 
@@ -133,13 +160,14 @@ pub fn run(a: BridgeArgs) -> Result<(), BridgeError> {
     let impairment = Impairment::of(&cfg.link, cfg.seed);
     // Zenoh's I/O threads start here, before the real-time options: they stay at the normal
     // policy, only the bridge's own two threads get its FIFO priority.
-    let z = zenoh_session(&a)?;
+    let z = zenoh_session(&a, side)?;
     let p = Process::start(topology::BRIDGE, a.kit.clone(), false)?;
     tracing::info!(
         role = side.as_str(),
         listen = ?a.listen,
         connect = ?a.connect,
         link = %a.link,
+        tls = a.tls.is_some(),
         "bridge up; injected: {impairment:?}"
     );
     let shared = Arc::new(Shared::default());

@@ -78,6 +78,10 @@ struct Args {
     /// Name both sides share (their Zenoh keys are acts/<link>/...).
     #[arg(long, default_value = "acts")]
     link: String,
+    /// Mutual TLS between the sides, with the certificates in DIR (scripts/make-certs.sh);
+    /// endpoints are then tls/HOST:PORT (default for --role vehicle: tls/127.0.0.1:7447).
+    #[arg(long, value_name = "DIR")]
+    tls: Option<PathBuf>,
     /// Link delay each way (ms), overriding the config's [link]: injected by each side's
     /// bridge on what it receives, or emulated by the haptic process on one machine.
     #[arg(long, value_name = "MS")]
@@ -90,8 +94,8 @@ struct Args {
     loss: Option<f64>,
 }
 
-/// Default endpoint of a vehicle's bridge: loopback only, unless told otherwise.
-const DEFAULT_LISTEN: &str = "tcp/127.0.0.1:7447";
+/// Default address of a vehicle's bridge: loopback only, unless told otherwise.
+const DEFAULT_LISTEN: &str = "127.0.0.1:7447";
 
 impl Args {
     fn side(&self) -> topology::Side {
@@ -103,7 +107,8 @@ impl Args {
         let mut v = Vec::new();
         let mut listen = self.listen.clone();
         if listen.is_empty() && self.connect.is_empty() && self.side() == topology::Side::Vehicle {
-            listen.push(DEFAULT_LISTEN.into());
+            let scheme = if self.tls.is_some() { "tls" } else { "tcp" };
+            listen.push(format!("{scheme}/{DEFAULT_LISTEN}"));
         }
         for l in &listen {
             v.extend(["--listen".into(), l.clone()]);
@@ -112,6 +117,11 @@ impl Args {
             v.extend(["--connect".into(), c.clone()]);
         }
         v.extend(["--link".into(), self.link.clone()]);
+        if let Some(dir) = &self.tls {
+            // Absolute: the bridge may run from another directory.
+            let dir = std::path::absolute(dir).unwrap_or_else(|_| dir.clone());
+            v.extend(["--tls".into(), dir.display().to_string()]);
+        }
         v
     }
 
@@ -327,6 +337,11 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     }
     if side == topology::Side::All && !(args.listen.is_empty() && args.connect.is_empty()) {
         return Err("--listen and --connect join two sides: give --role station or vehicle".into());
+    }
+    if side == topology::Side::All && args.tls.is_some() {
+        return Err(
+            "--tls secures the link between two sides: give --role station or vehicle".into(),
+        );
     }
     let procs_here = processes_of(side);
     for name in &procs_here {
