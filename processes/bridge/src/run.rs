@@ -18,6 +18,7 @@
 //! (`FLAG_END`) has passed, or on Ctrl-C / SIGTERM.
 
 use crate::link::{LinkStats, Liveness, Verdict};
+use crate::playout::Playout;
 use crate::secure::{TlsFiles, check_endpoints};
 use crate::wire::{Kind, LinkHeader, decode, encode};
 use acts_kit::clock::now_ns;
@@ -37,6 +38,8 @@ use zenoh::qos::{CongestionControl, Priority};
 pub const SILENCE_MS: f64 = 20.0;
 /// How long each wait is at most, so that a shutdown is seen (ms).
 const POLL_MS: u64 = 1;
+/// Frames Zenoh's callback may queue for the receiving thread.
+const CHANNEL_FRAMES: usize = 256;
 /// How often the vehicle's bridge sends the plant's last state again.
 const END_REPEATS: usize = 5;
 /// How long the station's bridge waits for the haptic process's last statistics.
@@ -157,7 +160,13 @@ pub fn run(a: BridgeArgs) -> Result<(), BridgeError> {
     }
     // The config's [link], injected on what this side receives.
     let cfg = acts_config::Config::load(&a.kit.config).map_err(KitError::from)?;
-    let impairment = Impairment::of(&cfg.link, cfg.seed);
+    // Each direction its own draws.
+    let seed = match side {
+        Side::Vehicle => cfg.seed.wrapping_add(1),
+        _ => cfg.seed,
+    };
+    let impairment = Impairment::of(&cfg.link, seed);
+    let cycle_ns = (cfg.plant.dt * 1e9).round() as u64;
     // Zenoh's I/O threads start here, before the real-time options: they stay at the normal
     // policy, only the bridge's own two threads get its FIFO priority.
     let z = zenoh_session(&a, side)?;
@@ -193,7 +202,8 @@ pub fn run(a: BridgeArgs) -> Result<(), BridgeError> {
             .name("bridge-in".into())
             .spawn(move || {
                 let r = receive(
-                    side, &z, &session, mode, &link, impairment, &shared, &shutdown, out_file,
+                    side, &z, &session, mode, &link, impairment, cycle_ns, &shared, &shutdown,
+                    out_file,
                 );
                 shared.ended.store(true, Ordering::Release);
                 r
@@ -369,6 +379,7 @@ fn receive(
     mode: Mode,
     link: &str,
     impairment: Impairment,
+    cycle_ns: u64,
     shared: &Shared,
     shutdown: &acts_kit::shutdown::Shutdown,
     out_file: Option<PathBuf>,
@@ -377,7 +388,7 @@ fn receive(
         Side::Station => &[Kind::State],
         _ => &[Kind::Command, Kind::Stats],
     };
-    let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(256);
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<u8>>(CHANNEL_FRAMES);
     let subs = keys
         .iter()
         .map(|k| {
@@ -412,12 +423,19 @@ fn receive(
             ready_barrier(&[command, stats], &[], Duration::from_secs(20), shutdown)?
         }
     }
-    // Both streams in flight over the whole delay, at 1 kHz each.
+    // Both streams in flight over the whole delay, one frame per cycle each, and what the
+    // channel may hand over at once.
+    let rate_hz = 1e9 / cycle_ns.max(1) as f64;
     let mut line = DelayLine::new(
         impairment,
-        2 * impairment.frames_in_flight(1000.0),
+        CHANNEL_FRAMES + 2 * impairment.frames_in_flight(rate_hz),
         Kind::State.payload_len() + 256,
     );
+    // Commands reach the generator one per cycle, however they bunched on the way
+    // (crate::playout), a little faster than the station sends them so no backlog stands;
+    // 8 frames bound the delay it adds to 7 cycles.
+    let mut playout = (side == Side::Vehicle)
+        .then(|| Playout::new(8, Kind::Command.payload_len() + 256, cycle_ns * 9 / 10));
     let mut stats = LinkStats::default();
     let mut outs = outs;
     let silence_ns = (SILENCE_MS * 1e6) as u64;
@@ -437,8 +455,14 @@ fn receive(
     };
     while !shutdown.requested() && !end && !done(&mut ended_at, final_stats) {
         let now = now_ns();
-        let wait = line
-            .next_due()
+        let next = [
+            line.next_due(),
+            playout.as_ref().and_then(Playout::next_release),
+        ]
+        .into_iter()
+        .flatten()
+        .min();
+        let wait = next
             .map_or(POLL_MS * 1_000_000, |d| d.saturating_sub(now))
             .min(POLL_MS * 1_000_000);
         match rx.recv_timeout(Duration::from_nanos(wait)) {
@@ -453,10 +477,25 @@ fn receive(
         }
         let now = now_ns();
         while line.pop_due(now, |bytes| {
-            let (last, fin) = pass_on(bytes, now, &mut stats, &mut outs, shared, &mut heard);
+            // Counted as they arrive; commands then wait their turn in the playout.
+            let Some(kind) = account(bytes, now, &mut stats, shared, &mut heard) else {
+                return;
+            };
+            if let Some(p) = playout.as_mut()
+                && kind == Kind::Command
+            {
+                p.push(bytes);
+                return;
+            }
+            let (last, fin) = republish(bytes, &mut outs);
             end |= last;
             final_stats |= fin;
         }) {}
+        if let Some(p) = playout.as_mut() {
+            p.pop(now, |bytes| {
+                republish(bytes, &mut outs);
+            });
+        }
         if let Some(Liveness::Silent { last_ns }) = stats.poll(now, silence_ns) {
             tracing::warn!(
                 "link silent: no frame from the {} for {:.0} ms",
@@ -465,7 +504,14 @@ fn receive(
             );
         }
         if now >= next_write {
-            write_network(&out_file, side, &stats, &line, &impairment);
+            write_network(
+                &out_file,
+                side,
+                &stats,
+                playout.as_ref().map_or(0, |p| p.skipped),
+                &line,
+                &impairment,
+            );
             next_write = now + 1_000_000_000;
         }
     }
@@ -473,23 +519,29 @@ fn receive(
         tracing::info!("the plant's last state has passed: the session ends");
     }
     drop(subs);
-    write_network(&out_file, side, &stats, &line, &impairment);
+    write_network(
+        &out_file,
+        side,
+        &stats,
+        playout.as_ref().map_or(0, |p| p.skipped),
+        &line,
+        &impairment,
+    );
     if let Some(f) = &out_file {
         tracing::info!("link statistics in {}", f.display());
     }
     Ok(())
 }
 
-/// Decodes, counts and republishes one frame: whether it was the plant's last state, and
-/// whether it was the haptic process's last statistics.
-fn pass_on(
+/// Decodes and counts one frame as it arrives: its kind if it is to be passed on (not
+/// refused, not overtaken).
+fn account(
     bytes: &[u8],
     now: u64,
     stats: &mut LinkStats,
-    outs: &mut Outs,
     shared: &Shared,
     heard: &mut bool,
-) -> (bool, bool) {
+) -> Option<Kind> {
     let f = match decode(bytes) {
         Ok(f) => f,
         Err(e) => {
@@ -497,7 +549,7 @@ fn pass_on(
             if stats.refused <= 5 {
                 tracing::warn!("frame refused: {e}");
             }
-            return (false, false);
+            return None;
         }
     };
     let (verdict, back) = stats.on_frame(f.kind, &f.link, now);
@@ -509,10 +561,19 @@ fn pass_on(
         tracing::info!("first frame from the other side");
     }
     if verdict == Verdict::Overtaken {
-        return (false, false);
+        return None;
     }
     shared.echo_ns.store(f.link.sent_ns, Ordering::Release);
     shared.echo_at_ns.store(now, Ordering::Release);
+    Some(f.kind)
+}
+
+/// Republishes a frame [`account`] passed: whether it was the plant's last state, and
+/// whether it was the haptic process's last statistics.
+fn republish(bytes: &[u8], outs: &mut Outs) -> (bool, bool) {
+    let Ok(f) = decode(bytes) else {
+        return (false, false);
+    };
     let header = f.header;
     let r = match (outs, f.kind) {
         (Outs::Station { state }, Kind::State) => f
@@ -543,6 +604,7 @@ fn write_network(
     path: &Option<PathBuf>,
     side: Side,
     stats: &LinkStats,
+    playout_skipped: u64,
     line: &DelayLine,
     injected: &Impairment,
 ) {
@@ -557,6 +619,7 @@ fn write_network(
     v["silence_limit_ms"] = SILENCE_MS.into();
     v["injected_lost"] = line.dropped_injected.into();
     v["delay_line_full"] = line.dropped_full.into();
+    v["playout_skipped"] = playout_skipped.into();
     let tmp = path.with_extension("json.tmp");
     let text = serde_json::to_string_pretty(&v).unwrap_or_default();
     if std::fs::write(&tmp, text).is_ok() {

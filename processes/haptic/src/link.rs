@@ -6,16 +6,26 @@
 //! Time is the tick's simulated time in lockstep (a study of delay is then deterministic) and
 //! the wake-up time in realtime. As through a bridge, a state is as old as the time since it
 //! came through, and until the first command has come through the generator gets none
-//! (it holds). The chain latency the kit records does not include the emulated delay: it
-//! closes on the plant state as it arrives, before the line.
+//! (it holds). Unlike a bridge, a lost command leaves the last one through in force, sent
+//! again each cycle (split, the generator gets nothing and holds it for `generator.hold_ms`).
+//! The chain latency the kit records does not include the emulated delay (it closes on the
+//! plant state as it arrives, before the line); [`EmulatedLink::round_trip_ns`] does.
 
 use acts_config::Link;
 use acts_kit::impair::{DelayLine, Impairment};
 use acts_shm_types::{HapticCommand, SystemState};
 
+/// Bytes of the send time ahead of each frame on the lines.
+const STAMP: usize = size_of::<u64>();
+
 pub struct EmulatedLink {
     states: DelayLine,
     commands: DelayLine,
+    /// A frame being put together: its send time, then the sample.
+    frame: Vec<u8>,
+    /// How long the last state and the last command through were on their way (ns).
+    down_ns: u64,
+    up_ns: u64,
     /// The newest state through the line, and when it came through.
     seen: Option<(SystemState, u64)>,
     /// Sequence number of the last plant state taken in (each goes in once).
@@ -33,9 +43,13 @@ impl EmulatedLink {
         let down = Impairment::of(link, seed);
         let up = Impairment::of(link, seed.wrapping_add(1));
         let n = down.frames_in_flight(rate_hz);
+        let largest = size_of::<SystemState>().max(size_of::<HapticCommand>());
         Some(Self {
-            states: DelayLine::new(down, n, size_of::<SystemState>()),
-            commands: DelayLine::new(up, n, size_of::<HapticCommand>()),
+            states: DelayLine::new(down, n, STAMP + size_of::<SystemState>()),
+            commands: DelayLine::new(up, n, STAMP + size_of::<HapticCommand>()),
+            frame: Vec::with_capacity(STAMP + largest),
+            down_ns: 0,
+            up_ns: 0,
             seen: None,
             last_in: None,
             released: None,
@@ -53,11 +67,14 @@ impl EmulatedLink {
             && self.last_in != Some(seq)
         {
             self.last_in = Some(seq);
-            self.states.push(now_ns, bytemuck::bytes_of(s));
+            stamp(&mut self.frame, now_ns, bytemuck::bytes_of(s));
+            self.states.push(now_ns, &self.frame);
         }
-        let seen = &mut self.seen;
+        let (seen, down) = (&mut self.seen, &mut self.down_ns);
         while self.states.pop_due(now_ns, |b| {
-            *seen = Some((bytemuck::pod_read_unaligned(b), now_ns))
+            let (sent, s) = unstamp(b);
+            *down = now_ns.saturating_sub(sent);
+            *seen = Some((bytemuck::pod_read_unaligned(s), now_ns));
         }) {}
         self.seen
             .as_ref()
@@ -67,18 +84,42 @@ impl EmulatedLink {
     /// Sends the station's command of `now_ns`; returns the newest that has come through
     /// (`None`: none yet).
     pub fn command_at(&mut self, now_ns: u64, cmd: &HapticCommand) -> Option<&HapticCommand> {
-        self.commands.push(now_ns, bytemuck::bytes_of(cmd));
-        let released = &mut self.released;
+        stamp(&mut self.frame, now_ns, bytemuck::bytes_of(cmd));
+        self.commands.push(now_ns, &self.frame);
+        let (released, up) = (&mut self.released, &mut self.up_ns);
         while self.commands.pop_due(now_ns, |b| {
-            *released = Some(bytemuck::pod_read_unaligned(b))
+            let (sent, c) = unstamp(b);
+            *up = now_ns.saturating_sub(sent);
+            *released = Some(bytemuck::pod_read_unaligned(c));
         }) {}
         self.released.as_ref()
+    }
+
+    /// The link's part of the round trip: how long the last command and the last state
+    /// through were on their way (ns).
+    pub fn round_trip_ns(&self) -> u64 {
+        self.up_ns + self.down_ns
     }
 
     /// Samples lost on purpose so far: (states, commands).
     pub fn lost(&self) -> (u64, u64) {
         (self.states.dropped_injected, self.commands.dropped_injected)
     }
+}
+
+/// `frame` := the send time, then `sample` (no allocation: the capacity is the largest).
+fn stamp(frame: &mut Vec<u8>, sent_ns: u64, sample: &[u8]) {
+    frame.clear();
+    frame.extend_from_slice(&sent_ns.to_le_bytes());
+    frame.extend_from_slice(sample);
+}
+
+/// The send time and the sample of a frame made by [`stamp`].
+fn unstamp(frame: &[u8]) -> (u64, &[u8]) {
+    let (t, sample) = frame.split_at(STAMP);
+    let mut b = [0u8; STAMP];
+    b.copy_from_slice(t);
+    (u64::from_le_bytes(b), sample)
 }
 
 #[cfg(test)]
@@ -129,6 +170,7 @@ mod tests {
                 assert_eq!(through, Some((k - 20) as f64), "tick {k}");
             }
         }
+        assert_eq!(l.round_trip_ns(), 40 * MS, "20 ms each way");
         // A repeated sample goes in once; the last one through ages.
         let s = state(0.0);
         let (_, age) = l.state_at(200 * MS, Some((&s, 99))).unwrap();

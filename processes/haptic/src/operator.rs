@@ -15,7 +15,9 @@
 //!   so a rendered force pushes the hand away by f / `hand_stiffness`.
 //! - Buttons, as the person in 5.1.1/5.1.2 did: when the payload stops following the push
 //!   (rate toward the goal < `follow_fraction` of the command while pushing) for `block_time`
-//!   (>= the reaction time), it holds "shrink" (+0.1 rad/s) for at least `min_shrink_time` and
+//!   (>= the reaction time) after the link's round trip from the push's start (a push cannot
+//!   show sooner; the station shows the round trip, [`SeenPayload::round_trip_s`]), it holds
+//!   "shrink" (+0.1 rad/s) for at least `min_shrink_time` and
 //!   until it sees the payload move again; once the payload has moved on by `moved_on` (m or
 //!   rad) from where it got free, or it has not been blocked for `clear_time`, or a waypoint is
 //!   reached, it holds "open" for as long as it shrank; at an intermediate waypoint it holds still meanwhile (it restores the
@@ -295,6 +297,11 @@ pub struct VirtualOperator {
     /// it has not since (s).
     progress_mark: f64,
     stalled_for: f64,
+    /// Its own clock (s), when it started the push under way, and the round trip the
+    /// station shows (s).
+    clock: f64,
+    push_since: Option<f64>,
+    round_trip: f64,
     /// Backing off: the point it backs off to, the time left for it (s) and the spot it
     /// marks impassable once there, with its radius (m).
     back_to: Vector3<f64>,
@@ -405,6 +412,9 @@ impl VirtualOperator {
             replanner: None,
             progress_mark: 0.0,
             stalled_for: 0.0,
+            clock: 0.0,
+            push_since: None,
+            round_trip: 0.0,
             back_to: Vector3::zeros(),
             back_time: 0.0,
             stuck_spot: Vector3::zeros(),
@@ -776,9 +786,11 @@ impl VirtualOperator {
         seen: Option<&SeenPayload>,
     ) -> OperatorAction {
         let dt = self.p.dt;
+        self.clock += dt;
         let mut resumed = false;
         if let Some(s) = seen.filter(|s| s.is_finite()) {
             self.last_seen = *s;
+            self.round_trip = s.round_trip_s;
             if !self.seen_any {
                 // First sight: the past looks like now.
                 let c = self.coordinate(s);
@@ -845,12 +857,23 @@ impl VirtualOperator {
                 let push_world = self.p.mapping.axes * felt_force;
                 -push_world.dot(&u) >= r
             });
-            if pushing && !following && felt_ok {
+            // A new push cannot show before the link's round trip: within it, not
+            // following is no block (a person at a station reads the latency off it).
+            if !pushing {
+                self.push_since = None;
+            } else if self.push_since.is_none() {
+                self.push_since = Some(self.clock);
+            }
+            let waiting = self
+                .push_since
+                .is_some_and(|t0| self.clock - t0 < self.round_trip);
+            if pushing && !following && felt_ok && !waiting {
                 self.blocked_for += dt;
             } else {
                 self.blocked_for = 0.0;
             }
         } else {
+            self.push_since = None;
             self.blocked_for = 0.0;
         }
         if self.blocked_for > 0.0 {
@@ -1450,6 +1473,45 @@ mod tests {
             );
         }
         assert_eq!(op.seen_rate().x, 0.0);
+    }
+
+    /// Behind a slow link the payload answers a push only a round trip later: the operator,
+    /// shown the round trip, does not take that wait for a block, while a payload that stops
+    /// under a push it answered is blocked after block_time, as on a fast link.
+    #[test]
+    fn it_does_not_take_the_round_trip_for_a_block() {
+        let p = OperatorParams::translation(vec![Vector3::new(100.0, 0.0, 0.0)]);
+        let block = p.block_time;
+        let push = Vector3::new(0.043, 0.0, 0.0); // commands 0.4 m/s along +x
+        // The payload answers 1.2 s after the push starts (1 s round trip, the shaping),
+        // then moves at 0.4 m/s; then it stops while still pushed.
+        let run = |round_trip_s: f64| {
+            let mut op = VirtualOperator::new(p.clone()).unwrap();
+            let (mut x, mut shrank_at) = (0.0, None);
+            for k in 0..8000 {
+                if (1200..5000).contains(&k) {
+                    x += 0.4e-3;
+                }
+                let s = SeenPayload {
+                    position: Vector3::new(x, 0.0, 0.0),
+                    round_trip_s,
+                    ..Default::default()
+                };
+                let a = op.step(&push, &Vector3::zeros(), &Vector3::zeros(), Some(&s));
+                if a.buttons == BUTTON_SHRINK {
+                    shrank_at.get_or_insert(k);
+                }
+            }
+            shrank_at
+        };
+        // Not shown the round trip, it takes the wait for a block after block_time.
+        let k = run(0.0).expect("shrank");
+        assert!(k < 1200, "shrank at {k} ms, before the payload answered");
+        assert!(block < 1.2);
+        // Shown it, the first squeeze is for the real stop at 5 s (block_time after it, and
+        // its eyes' 0.25 s).
+        let k = run(1.0).expect("shrank");
+        assert!((6000..6600).contains(&k), "shrank at {k} ms");
     }
 
     #[test]

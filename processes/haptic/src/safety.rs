@@ -397,6 +397,8 @@ pub struct HapticLoop<D: HapticDriver> {
     safety: SafetyMonitor,
     mapper: CommandMapper,
     feedback: ForceFeedback,
+    /// The round trip the station measures (s), shown with the payload.
+    round_trip_s: f64,
 }
 
 impl<D: HapticDriver> HapticLoop<D> {
@@ -417,7 +419,15 @@ impl<D: HapticDriver> HapticLoop<D> {
             safety,
             mapper: CommandMapper::new(mapping)?,
             feedback: ForceFeedback::new(feedback)?,
+            round_trip_s: 0.0,
         })
+    }
+
+    /// The round trip the station measures (s; shown to the device with the payload).
+    pub fn set_round_trip(&mut self, s: f64) {
+        if s.is_finite() && s >= 0.0 {
+            self.round_trip_s = s;
+        }
     }
 
     /// See [`SafetyMonitor::continue_session`].
@@ -487,7 +497,11 @@ impl<D: HapticDriver> HapticLoop<D> {
 
     fn run_cycle(&mut self, plant: Option<&SystemState>, plant_age_s: Option<f64>) -> CycleOutput {
         if let Some(s) = plant {
-            self.driver.show_payload(&SeenPayload::from_system(s));
+            let seen = SeenPayload {
+                round_trip_s: self.round_trip_s,
+                ..SeenPayload::from_system(s)
+            };
+            self.driver.show_payload(&seen);
         }
         let t0 = Instant::now();
         let read = self.driver.read();

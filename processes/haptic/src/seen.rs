@@ -15,6 +15,9 @@ pub struct SeenPayload {
     /// The UAVs' positions (m; entries beyond the formation's count are unused): what blocks
     /// the system is on the screen too.
     pub uav: [Vector3<f64>; MAX_UAVS],
+    /// The round trip from a command to the plant state that shows it (s), as the station
+    /// measures it: one plant tick on one machine, more behind a link.
+    pub round_trip_s: f64,
 }
 
 impl SeenPayload {
@@ -24,6 +27,7 @@ impl SeenPayload {
             position: Vector3::from(s.payload_position),
             rpy: rpy_from_quaternion(&s.payload_orientation),
             uav: s.uav_position.map(Vector3::from),
+            round_trip_s: 0.0,
         }
     }
 
@@ -32,5 +36,6 @@ impl SeenPayload {
             .iter()
             .chain(self.rpy.iter())
             .all(|x| x.is_finite())
+            && self.round_trip_s.is_finite()
     }
 }

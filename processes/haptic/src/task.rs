@@ -73,9 +73,20 @@ impl HapticTask {
         out: &mut Out<HapticCommand>,
     ) -> Result<(), Fault<HapticError>> {
         let tick = out.tick;
+        let dt_ns = (self.dt * 1e9).round() as u64;
         let now_ns = match self.mode {
-            Mode::Lockstep => (tick as f64 * self.dt * 1e9) as u64,
+            Mode::Lockstep => tick * dt_ns,
             Mode::Realtime => c.wake_ns,
+        };
+        // The round trip the station measures: through the emulated link, or from the stamp
+        // of the command the newest state carries (on our clock, whatever crossed between).
+        let round_trip_ns = match (&self.link, self.mode) {
+            (Some(l), _) => l.round_trip_ns() + dt_ns,
+            (None, Mode::Realtime) => state
+                .header
+                .filter(|h| h.origin_ns > 0)
+                .map_or(dt_ns, |h| c.wake_ns.saturating_sub(h.origin_ns)),
+            (None, Mode::Lockstep) => dt_ns,
         };
         // What the station sees: the plant's state, through the emulated link if there is one.
         // In lockstep the state is always the current tick's.
@@ -124,6 +135,7 @@ impl HapticTask {
                 cmd
             }
             Source::Device(d) => {
+                d.set_round_trip(round_trip_ns as f64 * 1e-9);
                 let o = d.cycle(seen, age_ns.map(|a| a as f64 * 1e-9));
                 let mut cmd = o.command;
                 cmd.feedback_force_world = (self.axes * o.force).into();
