@@ -14,13 +14,11 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
-config=config/translation.toml delay=0 jitter=0 loss=0 port=7447 out="" duration=() cut_at="" cut_for="" tls=""
+config=config/translation.toml link=() port=7447 out="" duration=() cut_at="" cut_for="" tls=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --config) config="${2:?--config needs a file}"; shift 2 ;;
-    --delay-ms) delay="${2:?--delay-ms needs ms}"; shift 2 ;;
-    --jitter-ms) jitter="${2:?--jitter-ms needs ms}"; shift 2 ;;
-    --loss) loss="${2:?--loss needs a probability}"; shift 2 ;;
+    --delay-ms|--jitter-ms|--loss) link+=("$1" "${2:?$1 needs a value}"); shift 2 ;;
     --duration) duration=(--duration "${2:?--duration needs seconds}"); shift 2 ;;
     --port) port="${2:?--port needs a number}"; shift 2 ;;
     --out) out="${2:?--out needs a directory}"; shift 2 ;;
@@ -41,9 +39,9 @@ export ACTS_GIT_REV="${ACTS_GIT_REV:-$(git -C "$root" rev-parse --short HEAD 2>/
 out="${out:-runs/remote-$(date +%s)}"
 mkdir -p "$out"
 id=$$
-vs="rv${id}" ss="rs${id}" link="demo${id}"
-common=(--config "$config" --mode realtime "${duration[@]}" --quiet --link "$link"
-        --delay-ms "$delay" --jitter-ms "$jitter" --loss "$loss")
+vs="rv${id}" ss="rs${id}" name="demo${id}"
+# The link flags only when given: otherwise the config's [link] holds.
+common=(--config "$config" --mode realtime "${duration[@]}" --quiet --link "$name" "${link[@]}")
 scheme=tcp
 if [[ -n $tls ]]; then
   scripts/make-certs.sh --out "$out/certs" >/dev/null

@@ -57,10 +57,11 @@ fn translation_over_a_100_ms_link_meets_every_mark() {
 }
 
 /// 500 ms each way, +-5 ms jitter, 10 % of the samples lost each way: the energy tank keeps
-/// the device passive (what it put into the hand stays under its bound), and nothing
-/// touches an obstacle.
+/// the device passive (what it put into the hand stays under its bound), the automation keeps
+/// the tensions within their bounds and the UAVs off the walls, and the operator, who has
+/// felt the 1 s round trip, does not take it for a block: every mark holds.
 #[test]
-fn translation_over_a_500_ms_lossy_link_stays_passive_and_clear_of_the_walls() {
+fn translation_over_a_500_ms_lossy_link_stays_passive_and_safe() {
     let _g = serial();
     let r = over_link(
         "link-500",
@@ -76,4 +77,10 @@ fn translation_over_a_500_ms_lossy_link_stays_passive_and_clear_of_the_walls() {
     let clearance =
         num(&r, "outcome.min_clearance_cable_m").min(num(&r, "outcome.min_clearance_uav_m"));
     assert!(clearance >= 0.3, "clearance {clearance} m");
+    let (lo, hi) = (
+        num(&r, "outcome.tension_min_n"),
+        num(&r, "outcome.tension_max_n"),
+    );
+    assert!(lo >= 0.1 && hi <= 10.0, "tensions {lo}..{hi} N");
+    assert_eq!(r["outcome"]["verdict"], "pass", "missed: {:?}", missed(&r));
 }

@@ -309,6 +309,17 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         args.config = replay_config(&rec, &out)?;
     }
     let mut cfg = acts_config::Config::load(&args.config).map_err(|e| e.to_string())?;
+    if args.replay.is_some()
+        && [args.delay_ms, args.jitter_ms, args.loss]
+            .iter()
+            .any(Option::is_some)
+    {
+        return Err(
+            "--replay: the recorded commands already went through the recorded link; drop \
+             --delay-ms, --jitter-ms and --loss"
+                .into(),
+        );
+    }
     let link_given = args.link_over(&mut cfg)?;
     let duration = match args.duration {
         Some(d) if !(d.is_finite() && d > 0.0) => {
