@@ -46,7 +46,7 @@ scheme=tcp
 if [[ -n $tls ]]; then
   scripts/make-certs.sh --out "$out/certs" >/dev/null
   common+=(--tls "$out/certs")
-  scheme=tls
+  scheme=quic
   echo "link: mutual TLS, certificates in $out/certs"
 fi
 "$bin/acts-launch" "${common[@]}" --role vehicle --session "$vs" --out "$out/vehicle" \

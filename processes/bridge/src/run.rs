@@ -64,7 +64,7 @@ pub struct BridgeArgs {
     #[arg(long, default_value = "acts")]
     pub link: String,
     /// Mutual TLS with the certificates in DIR (ca.pem, <role>.pem, <role>.key, made by
-    /// scripts/make-certs.sh); endpoints are then tls/HOST:PORT.
+    /// scripts/make-certs.sh); endpoints are then quic/HOST:PORT (QUIC carries the TLS).
     #[arg(long, value_name = "DIR")]
     pub tls: Option<PathBuf>,
 }

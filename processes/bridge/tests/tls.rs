@@ -1,5 +1,5 @@
-//! Who may join a session: with `--tls`, only a peer whose certificate the session's own
-//! authority signed. Three peers try to publish into a listening vehicle's Zenoh session
+//! Who may join a session: with `--tls` (mutual TLS inside QUIC), only a peer whose
+//! certificate the session's own authority signed. Three peers try to publish into a listening vehicle's Zenoh session
 //! built by the bridge's own config: the station (its certificate), a stranger that trusts
 //! the session's authority but shows a certificate from another, and a plain-TCP peer. Only
 //! the station is heard.
@@ -59,7 +59,7 @@ fn only_a_peer_with_the_sessions_certificate_can_publish_into_it() {
     make_certs(&ours);
     make_certs(&theirs);
     let port = free_port();
-    let listen = format!("tls/127.0.0.1:{port}");
+    let listen = format!("quic/127.0.0.1:{port}");
     let vehicle_tls = TlsFiles::of(&ours, Side::Vehicle).unwrap();
     let vehicle =
         zenoh::open(zenoh_config(std::slice::from_ref(&listen), &[], Some(&vehicle_tls)).unwrap())

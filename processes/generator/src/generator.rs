@@ -327,7 +327,13 @@ impl Generator {
                 e.reset(eta, eta_dot).map_err(StepError::Rejoin)?;
             }
         }
-        self.internal.reset(&n[..self.m])?;
+        // A restarted process starts its obstacle ramp again (its state is gone); one that
+        // kept its state goes on with the obstacle rates it had.
+        if restarted {
+            self.internal.reset(&n[..self.m])?;
+        } else {
+            self.internal.redirect(&n[..self.m])?;
+        }
         Ok(())
     }
 

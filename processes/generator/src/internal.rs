@@ -362,6 +362,25 @@ impl InternalMotions {
         )
     }
 
+    /// Goes on from the directions `n_ref` (normalised) with the obstacle rates as they
+    /// were: a rejoin while the obstacles act (the vehicles held for a moment) must not
+    /// start their ramp again from zero, which leaves a cable in a passage without its
+    /// avoidance for as long as the ramp takes. Unchanged on error.
+    pub fn redirect(&mut self, n_ref: &[Vector3<f64>]) -> Result<(), InternalError> {
+        let (prev, dot, has, caught) = (
+            self.omega_obs_prev,
+            self.omega_obs_dot,
+            self.has_prev,
+            self.obs_caught_up,
+        );
+        self.reset(n_ref)?;
+        self.omega_obs_prev = prev;
+        self.omega_obs_dot = dot;
+        self.has_prev = has;
+        self.obs_caught_up = caught;
+        Ok(())
+    }
+
     /// Restarts from the directions `n_ref` (normalised), zero rates, and clears the
     /// obstacle-rate differentiator. Unchanged on error.
     pub fn reset(&mut self, n_ref: &[Vector3<f64>]) -> Result<(), InternalError> {
@@ -736,6 +755,37 @@ mod tests {
     }
 
     const NO_OBS: [Vector3<f64>; M] = [ZERO3; M];
+
+    /// A rejoin of a running generator (the vehicles held for a moment) keeps the obstacle
+    /// rates in force; only a start or a restart ramps them in again from zero.
+    #[test]
+    fn a_redirect_keeps_the_obstacle_rates_a_reset_ramps_them_again() {
+        let r = Matrix3::identity();
+        let mut g = gen_with(InternalParams::default(), &r);
+        let pm = at_rest(r);
+        let sp = hold(40f64.to_radians());
+        let mut obs = NO_OBS;
+        obs[0] = Vector3::new(0.0, 0.3, 0.0);
+        let step = |g: &mut InternalMotions| {
+            let inputs = InternalInputs {
+                payload: &pm,
+                elevation: &sp,
+                omega_obs: &obs,
+            };
+            g.step(&inputs).unwrap();
+            g.omega_obs_prev[0]
+        };
+        for _ in 0..2000 {
+            step(&mut g);
+        }
+        assert_eq!(step(&mut g), obs[0], "caught up with Eq. 28");
+        let n: Vec<Vector3<f64>> = g.n_ref().to_vec();
+        g.redirect(&n).unwrap();
+        assert_eq!(step(&mut g), obs[0], "a rejoin keeps it");
+        g.reset(&n).unwrap();
+        let w = step(&mut g);
+        assert!(w.norm() < 0.01, "a restart ramps from zero: {w:?}");
+    }
 
     #[test]
     fn an_obstacle_rate_at_a_start_ramps_in_then_follows_eq_28_exactly() {

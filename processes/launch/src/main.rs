@@ -79,7 +79,7 @@ struct Args {
     #[arg(long, default_value = "acts")]
     link: String,
     /// Mutual TLS between the sides, with the certificates in DIR (scripts/make-certs.sh);
-    /// endpoints are then tls/HOST:PORT (default for --role vehicle: tls/127.0.0.1:7447).
+    /// endpoints are then quic/HOST:PORT (default for --role vehicle: quic/127.0.0.1:7447).
     #[arg(long, value_name = "DIR")]
     tls: Option<PathBuf>,
     /// Link delay each way (ms), overriding the config's [link]: injected by each side's
@@ -107,7 +107,7 @@ impl Args {
         let mut v = Vec::new();
         let mut listen = self.listen.clone();
         if listen.is_empty() && self.connect.is_empty() && self.side() == topology::Side::Vehicle {
-            let scheme = if self.tls.is_some() { "tls" } else { "tcp" };
+            let scheme = if self.tls.is_some() { "quic" } else { "tcp" };
             listen.push(format!("{scheme}/{DEFAULT_LISTEN}"));
         }
         for l in &listen {
