@@ -13,6 +13,11 @@
 //! Validation: every received sample is checked ([`Validate`]); one that fails is counted and
 //! never latched, so a consumer keeps the last valid sample and sees the input as invalid.
 //! A wait interrupted by a signal (SIGSTOP/SIGCONT, EINTR) is a wake-up, not an error.
+//!
+//! Waking: a reader waits with one `ppoll` on its listener's socket, then drains it without
+//! blocking. iceoryx2's own `timed_wait` switches the socket to blocking, sets its receive
+//! timeout and switches it back on every call: five system calls more per wake-up, each
+//! ~1 us on a VM (docs/measurements.md, "Lockstep speed and tick cost").
 
 use crate::clock::now_ns;
 use crate::{KitError, Mode};
@@ -266,11 +271,15 @@ impl Session {
             .listener_builder()
             .create()
             .map_err(|e| KitError::ipc(format!("listener of {service}"), e))?;
+        // SAFETY: the descriptor belongs to `listener`, which the Input owns for as long as
+        // it polls the descriptor; iceoryx2 never replaces a listener's descriptor.
+        let listener_fd = unsafe { listener.file_descriptor().native_handle() };
         Ok(Input {
             service: service.to_string(),
             factory: ps,
             subscriber,
             listener,
+            listener_fd,
             latest: RefCell::new(None),
             arrival: Cell::new(None),
             newest_invalid: Cell::new(false),
@@ -477,6 +486,8 @@ pub struct Input<T: Debug + ZeroCopySend + 'static> {
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
     subscriber: Subscriber<ipc::Service, T, Header>,
     listener: Listener<ipc::Service>,
+    /// The listener's socket: polled, then drained by `try_wait` (see the module's "Waking").
+    listener_fd: std::os::fd::RawFd,
     latest: RefCell<Option<Sample<ipc::Service, T, Header>>>,
     /// Header of the newest sample received, valid or not (what paces an input-driven cycle).
     arrival: Cell<Option<Header>>,
@@ -618,8 +629,26 @@ impl<T: Debug + ZeroCopySend + Validate + 'static> InputPort for Input<T> {
     }
 
     fn wait_notified(&self, timeout: Duration) -> Result<(), KitError> {
-        match self.listener.timed_wait(|_| {}, timeout) {
+        let mut fd = libc::pollfd {
+            fd: self.listener_fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ts = libc::timespec {
+            tv_sec: timeout.as_secs() as libc::time_t,
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: one valid pollfd and a valid timespec for the call; no signal mask.
+        let rc = unsafe { libc::ppoll(&mut fd, 1, &ts, std::ptr::null()) };
+        if rc < 0 {
+            let e = std::io::Error::last_os_error();
             // SIGSTOP/SIGCONT and other signals: wake up and look again.
+            if e.kind() != std::io::ErrorKind::Interrupted {
+                return Err(KitError::ipc(format!("wait on {}", self.service), e));
+            }
+        }
+        // Drains the notification (non-blocking); a timeout leaves nothing to drain.
+        match self.listener.try_wait(|_| {}) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
             Err(e) => Err(KitError::ipc(format!("wait on {}", self.service), e)),
         }
