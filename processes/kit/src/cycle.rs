@@ -57,8 +57,9 @@ pub struct Cycle {
     pub index: u64,
     pub release_ns: u64,
     pub wake_ns: u64,
-    /// The thread's CPU clock at wake ([`crate::clock::thread_cpu_ns`]).
-    pub wake_cpu_ns: u64,
+    /// The thread's CPU clock at wake ([`crate::clock::thread_cpu_ns`]) on the cycles that
+    /// sample it (one in [`CPU_SAMPLE_EVERY`]).
+    pub wake_cpu_ns: Option<u64>,
     /// Some input carries the end-of-session flag: run this cycle, then stop.
     pub end: bool,
 }
@@ -71,7 +72,7 @@ impl Cycle {
             index: tick,
             release_ns: tick * 1_000_000,
             wake_ns: tick * 1_000_000,
-            wake_cpu_ns: 0,
+            wake_cpu_ns: None,
             end: false,
         }
     }
@@ -81,6 +82,12 @@ pub enum Wake {
     Cycle(Cycle),
     Shutdown,
 }
+
+/// The thread's CPU clock is read on one cycle in this many, at wake and at finish, and at
+/// the next cycle's wake (the whole cycle's CPU time). Each read is a system call (not in the
+/// vDSO), ~2 us on a VM: read on every cycle, the four processes' reads cost a lockstep tick
+/// more than the generator's step.
+pub const CPU_SAMPLE_EVERY: u64 = 16;
 
 /// A wait for the trigger this long without input counts as idle.
 const IDLE: Duration = Duration::from_millis(50);
@@ -102,7 +109,8 @@ pub struct CycleLoop<'a> {
     last_fallback_seq: Option<u64>,
     kicked: bool,
     index: u64,
-    /// The thread's CPU clock at the previous wake-up (for the whole cycle's CPU time).
+    /// The thread's CPU clock at the wake-up of the last sampled cycle (for the whole cycle's
+    /// CPU time, read again at the next wake-up).
     last_wake_cpu_ns: Option<u64>,
     heartbeat: Option<HeartbeatWriter>,
     pid: u32,
@@ -271,12 +279,22 @@ impl<'a> CycleLoop<'a> {
             }
         };
         let wake_ns = now_ns();
-        let wake_cpu_ns = thread_cpu_ns();
-        if let Some(prev) = self.last_wake_cpu_ns.replace(wake_cpu_ns) {
-            self.recorder
-                .cycle_cpu
-                .record_ns(wake_cpu_ns.saturating_sub(prev));
-        }
+        let wake_cpu_ns = match self.index % CPU_SAMPLE_EVERY {
+            0 => {
+                let cpu = thread_cpu_ns();
+                self.last_wake_cpu_ns = Some(cpu);
+                Some(cpu)
+            }
+            1 => {
+                if let Some(prev) = self.last_wake_cpu_ns.take() {
+                    self.recorder
+                        .cycle_cpu
+                        .record_ns(thread_cpu_ns().saturating_sub(prev));
+                }
+                None
+            }
+            _ => None,
+        };
         // The trigger is drained already; refreshing it again takes nothing new.
         for i in &self.inputs {
             i.refresh()?;
@@ -330,7 +348,7 @@ impl<'a> CycleLoop<'a> {
     /// Closes a cycle: records its figures and publishes a snapshot when one is due.
     pub fn finish(&mut self, c: &Cycle, outcome: Outcome) {
         let done = now_ns();
-        let cpu = thread_cpu_ns().saturating_sub(c.wake_cpu_ns);
+        let cpu = c.wake_cpu_ns.map(|w| thread_cpu_ns().saturating_sub(w));
         let age = self.input_age_ns(c);
         self.recorder
             .record(c.release_ns, c.wake_ns, done, cpu, age);

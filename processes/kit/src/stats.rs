@@ -94,19 +94,21 @@ impl CycleRecorder {
 
     /// One finished cycle: `release_ns` is when it was due (timer instant or the publish time
     /// of its trigger), `wake_ns` when it started, `done_ns` when its output was sent;
-    /// `cpu_ns` the thread's CPU time between wake and done.
+    /// `cpu_ns` the thread's CPU time between wake and done, on the cycles that sample it.
     pub fn record(
         &mut self,
         release_ns: u64,
         wake_ns: u64,
         done_ns: u64,
-        cpu_ns: u64,
+        cpu_ns: Option<u64>,
         input_age_ns: Option<u64>,
     ) {
         self.cycles += 1;
         self.lateness.record_ns(wake_ns.saturating_sub(release_ns));
         self.compute.record_ns(done_ns.saturating_sub(wake_ns));
-        self.compute_cpu.record_ns(cpu_ns);
+        if let Some(cpu) = cpu_ns {
+            self.compute_cpu.record_ns(cpu);
+        }
         if let Some(a) = input_age_ns {
             self.input_age.record_ns(a);
         }
@@ -158,8 +160,8 @@ mod tests {
     #[test]
     fn deadline_misses_count_from_release() {
         let mut r = CycleRecorder::new("t", 1000.0, 500.0);
-        r.record(0, 100_000, 400_000, 250_000, None); // done 400 us after release: on time
-        r.record(0, 450_000, 600_000, 150_000, Some(10)); // 600 us: miss
+        r.record(0, 100_000, 400_000, Some(250_000), None); // done 400 us after release: on time
+        r.record(0, 450_000, 600_000, Some(150_000), Some(10)); // 600 us: miss
         assert_eq!(r.cycles, 2);
         assert_eq!(r.deadline_misses, 1);
         let s = r.snapshot(true);

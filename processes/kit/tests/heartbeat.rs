@@ -19,7 +19,7 @@ fn cycle(index: u64) -> Cycle {
         index,
         release_ns: now,
         wake_ns: now,
-        wake_cpu_ns: acts_kit::clock::thread_cpu_ns(),
+        wake_cpu_ns: Some(acts_kit::clock::thread_cpu_ns()),
         end: false,
     }
 }
