@@ -324,6 +324,7 @@ pub const RT_AFFINITY: u32 = 4;
 pub const RT_TIMER_SLACK: u32 = 8;
 pub const RT_CPU_DMA_LATENCY: u32 = 16;
 pub const RT_SPIN: u32 = 32;
+pub const RT_SCHED_BATCH: u32 = 64;
 
 impl CycleStats {
     /// The process name as a string (up to the first NUL).

@@ -20,8 +20,8 @@ pub struct Realtime {
     pub cpu_dma_latency: bool,
     /// Sleep until this long before the deadline, then spin (us); 0 disables.
     pub spin_us: f64,
-    /// Lockstep: the chain's processes on one CPU, the monitor on the others (with two CPUs
-    /// or more).
+    /// Lockstep: the chain's processes on one CPU under SCHED_BATCH, the monitor on the
+    /// others (with two CPUs or more).
     pub lockstep_pin: bool,
 }
 

@@ -110,6 +110,11 @@ pub fn hold_cpu_dma_latency() -> Result<std::fs::File, String> {
 /// so on one CPU each hand-off is a local wake-up onto a CPU whose caches hold the samples, and
 /// the monitor's recording no longer takes that CPU from the chain. With fewer than two CPUs
 /// nothing is pinned.
+///
+/// The chain's processes also run SCHED_BATCH (no privilege needed): a woken batch task does
+/// not preempt the one that woke it, so a process publishes, finishes its cycle and blocks
+/// before its successor runs: one context switch per hand-off instead of two, and a step's
+/// wall time no longer counts the successor's.
 pub fn pin_for_lockstep(chain: bool) -> RtGuard {
     let mut g = RtGuard::default();
     // SAFETY: cpu_set_t is plain data; the CPU_* macros read and write only the sets passed,
@@ -137,6 +142,13 @@ pub fn pin_for_lockstep(chain: bool) -> RtGuard {
     if pinned {
         g.flags |= shm::RT_AFFINITY;
     }
+    if chain {
+        let param = libc::sched_param { sched_priority: 0 };
+        // SAFETY: sets the calling thread's policy from a valid sched_param.
+        if unsafe { libc::sched_setscheduler(0, libc::SCHED_BATCH, &param) } == 0 {
+            g.flags |= shm::RT_SCHED_BATCH;
+        }
+    }
     g
 }
 
@@ -149,6 +161,7 @@ pub fn describe(flags: u32) -> Vec<&'static str> {
         (shm::RT_TIMER_SLACK, "timer_slack"),
         (shm::RT_CPU_DMA_LATENCY, "cpu_dma_latency"),
         (shm::RT_SPIN, "spin"),
+        (shm::RT_SCHED_BATCH, "sched_batch"),
     ]
     .into_iter()
     .filter(|(b, _)| flags & b != 0)

@@ -254,7 +254,15 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
             ended = "incomplete";
             break;
         }
-        let _ = state.wait_notified(Duration::from_millis(1));
+        match p.args.mode {
+            // Every millisecond, not on every state: waking on each one is a system call and
+            // a wake-up of another CPU on the plant's path, once a tick (the buffers hold
+            // 1,024 samples, the chain ~20 a millisecond).
+            acts_kit::Mode::Lockstep => std::thread::sleep(Duration::from_millis(1)),
+            acts_kit::Mode::Realtime => {
+                let _ = state.wait_notified(Duration::from_millis(1));
+            }
+        }
     }
     floor_stop.store(true, Ordering::Relaxed);
     let floor = floor.join().map_err(|_| MonitorError::FloorPanicked)?;
