@@ -10,7 +10,7 @@
 use crate::{Actuation, HapticCommand, PlantState, Reference};
 use iceoryx2::prelude::ZeroCopySend;
 
-/// One publish-subscribe service (plus the event service of the same name that wakes readers).
+/// One publish-subscribe service (plus the wake word of the same name that wakes its readers).
 #[derive(Debug)]
 pub struct ServiceSpec {
     pub name: &'static str,

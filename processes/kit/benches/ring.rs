@@ -223,7 +223,7 @@ fn main() {
         "ring of {MEMBERS} processes, {rounds} rounds (a round: one lockstep tick's hand-offs)"
     );
     for (what, us, options) in [
-        ("kit (iceoryx2 sample + event)", kit_us, kit_options),
+        ("kit (iceoryx2 sample + wake word)", kit_us, kit_options),
         ("futex in a shared page", futex_us, futex_options),
     ] {
         let round = us / rounds as f64;

@@ -1,8 +1,8 @@
 //! iceoryx2 ports under a per-session prefix.
 //!
-//! Every service is a publish-subscribe service with [`Header`] as user header plus an event
-//! service of the same name: the publisher notifies after each send so that input-driven
-//! processes sleep in the kernel instead of polling. QoS depends on the clock mode:
+//! Every service is a publish-subscribe service with [`Header`] as user header plus a wake word
+//! of the same name ([`crate::wake`]): the publisher wakes it after each send so that
+//! input-driven processes sleep in the kernel instead of polling. QoS depends on the clock mode:
 //! - lockstep: no safe overflow and `RetryUntilDelivered`: a slow monitor slows the session
 //!   down instead of losing samples, which keeps recordings and outcomes deterministic;
 //! - realtime: safe overflow: a slow reader loses its oldest samples, a writer never blocks.
@@ -14,16 +14,13 @@
 //! never latched, so a consumer keeps the last valid sample and sees the input as invalid.
 //! A wait interrupted by a signal (SIGSTOP/SIGCONT, EINTR) is a wake-up, not an error.
 //!
-//! Waking: a reader waits with one `ppoll` on its listener's socket, then drains it without
-//! blocking. iceoryx2's own `timed_wait` switches the socket to blocking, sets its receive
-//! timeout and switches it back on every call: five system calls more per wake-up, each
-//! ~1 us on a VM (docs/measurements.md, "Lockstep speed and tick cost").
+//! Waking: a reader arms its wake word when it looks at its subscriber ([`InputPort::refresh`])
+//! and sleeps on the armed value ([`InputPort::wait_notified`]): a sample sent in between
+//! changed the word, so the sleep returns at once.
 
 use crate::clock::now_ns;
 use crate::{KitError, Mode};
 use acts_shm_types::{Header, InputStamp, Validate};
-use iceoryx2::port::listener::{Listener, ListenerWaitError};
-use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -37,9 +34,6 @@ use std::time::Duration;
 const MAX_BUFFER: usize = 1024;
 /// Buffer of a control process's subscriber: it only ever needs the latest sample.
 pub const CONTROL_BUFFER: usize = 4;
-
-/// Largest event id of an event service: every notification uses the default id 0.
-const EVENT_ID_MAX: usize = 1;
 
 /// The iceoryx2 prefix of a session.
 pub fn session_prefix(session: &str) -> String {
@@ -105,6 +99,8 @@ pub struct Session {
     pub node: Node<ipc::Service>,
     pub mode: Mode,
     pub name: String,
+    /// The session's wake words ([`crate::wake`]).
+    wake: std::sync::Arc<crate::wake::WakePage>,
 }
 
 impl Session {
@@ -134,10 +130,12 @@ impl Session {
                 "removed the resources of dead nodes"
             );
         }
+        let wake = crate::wake::WakePage::open(session)?;
         Ok(Self {
             node,
             mode,
             name: process.to_string(),
+            wake,
         })
     }
 
@@ -223,36 +221,6 @@ impl Session {
         }
     }
 
-    fn event(
-        &self,
-        service: &str,
-    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, KitError> {
-        let name: ServiceName = service
-            .try_into()
-            .map_err(|e| KitError::ipc(format!("event name {service:?}"), e))?;
-        retry_racing(
-            || {
-                self.node
-                    .service_builder(&name)
-                    .event()
-                    .max_nodes(16)
-                    .max_listeners(8)
-                    .max_notifiers(4)
-                    // Only the default id is ever sent; a listener's wake drains the counters
-                    // of every id up to this bound (iceoryx2's default is 255).
-                    .event_id_max_value(EVENT_ID_MAX)
-                    .open_or_create()
-            },
-            |e| {
-                use iceoryx2::service::builder::event::{
-                    EventOpenError as O, EventOpenOrCreateError as E,
-                };
-                matches!(e, E::EventOpenError(O::DoesNotExist) | E::SystemInFlux)
-            },
-        )
-        .map_err(|e| KitError::ipc(format!("event service {service}"), e))
-    }
-
     /// Subscribes to `service`; `buffer` samples are kept (take [`CONTROL_BUFFER`] unless you
     /// must see every sample, as the monitor does).
     pub fn subscribe<T: Debug + ZeroCopySend + 'static>(
@@ -266,20 +234,12 @@ impl Session {
             .buffer_size(buffer.clamp(1, MAX_BUFFER))
             .create()
             .map_err(|e| KitError::ipc(format!("subscriber of {service}"), e))?;
-        let listener = self
-            .event(service)?
-            .listener_builder()
-            .create()
-            .map_err(|e| KitError::ipc(format!("listener of {service}"), e))?;
-        // SAFETY: the descriptor belongs to `listener`, which the Input owns for as long as
-        // it polls the descriptor; iceoryx2 never replaces a listener's descriptor.
-        let listener_fd = unsafe { listener.file_descriptor().native_handle() };
         Ok(Input {
             service: service.to_string(),
             factory: ps,
             subscriber,
-            listener,
-            listener_fd,
+            wake: self.wake.word(service),
+            armed: Cell::new(0),
             latest: RefCell::new(None),
             arrival: Cell::new(None),
             newest_invalid: Cell::new(false),
@@ -306,16 +266,11 @@ impl Session {
             .backpressure_strategy(strategy)
             .create()
             .map_err(|e| KitError::ipc(format!("publisher of {service}"), e))?;
-        let notifier = self
-            .event(service)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| KitError::ipc(format!("notifier of {service}"), e))?;
         Ok(Output {
             service: service.to_string(),
             factory: ps,
             publisher,
-            notifier,
+            wake: self.wake.word(service),
             expected_subscribers: subscribers,
             seq: 0,
             known_subscribers: std::cell::Cell::new(0),
@@ -485,9 +440,9 @@ pub struct Input<T: Debug + ZeroCopySend + 'static> {
     factory:
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
     subscriber: Subscriber<ipc::Service, T, Header>,
-    listener: Listener<ipc::Service>,
-    /// The listener's socket: polled, then drained by `try_wait` (see the module's "Waking").
-    listener_fd: std::os::fd::RawFd,
+    wake: crate::wake::Word,
+    /// The wake word's value when the subscriber was last looked at (see "Waking").
+    armed: Cell<u32>,
     latest: RefCell<Option<Sample<ipc::Service, T, Header>>>,
     /// Header of the newest sample received, valid or not (what paces an input-driven cycle).
     arrival: Cell<Option<Header>>,
@@ -510,7 +465,8 @@ pub trait InputPort {
     fn header(&self) -> Option<Header>;
     /// Header of the newest sample received, valid or not.
     fn arrival(&self) -> Option<Header>;
-    /// Waits up to `timeout` for the publisher's notification; a signal ends the wait early.
+    /// Waits up to `timeout` for a sample sent since the last `refresh` (the publisher wakes the
+    /// service's word); a signal ends the wait early.
     fn wait_notified(&self, timeout: Duration) -> Result<(), KitError>;
     fn has_publisher(&self) -> bool;
 }
@@ -540,6 +496,7 @@ impl<T: Debug + ZeroCopySend + 'static> Input<T> {
 
     /// Takes every queued sample in order (the monitor sees each one).
     pub fn drain(&self, mut f: impl FnMut(&T, &Header)) -> Result<usize, KitError> {
+        self.armed.set(self.wake.arm());
         let mut n = 0;
         loop {
             match self.subscriber.receive() {
@@ -570,6 +527,7 @@ impl<T: Debug + ZeroCopySend + Validate + 'static> InputPort for Input<T> {
     }
 
     fn refresh(&self) -> Result<bool, KitError> {
+        self.armed.set(self.wake.arm());
         let mut fresh = false;
         loop {
             match self.subscriber.receive() {
@@ -629,29 +587,10 @@ impl<T: Debug + ZeroCopySend + Validate + 'static> InputPort for Input<T> {
     }
 
     fn wait_notified(&self, timeout: Duration) -> Result<(), KitError> {
-        let mut fd = libc::pollfd {
-            fd: self.listener_fd,
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        let ts = libc::timespec {
-            tv_sec: timeout.as_secs() as libc::time_t,
-            tv_nsec: timeout.subsec_nanos() as libc::c_long,
-        };
-        // SAFETY: one valid pollfd and a valid timespec for the call; no signal mask.
-        let rc = unsafe { libc::ppoll(&mut fd, 1, &ts, std::ptr::null()) };
-        if rc < 0 {
-            let e = std::io::Error::last_os_error();
-            // SIGSTOP/SIGCONT and other signals: wake up and look again.
-            if e.kind() != std::io::ErrorKind::Interrupted {
-                return Err(KitError::ipc(format!("wait on {}", self.service), e));
-            }
-        }
-        // Drains the notification (non-blocking); a timeout leaves nothing to drain.
-        match self.listener.try_wait(|_| {}) {
-            Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
-            Err(e) => Err(KitError::ipc(format!("wait on {}", self.service), e)),
-        }
+        // A signal (SIGSTOP/SIGCONT) or a changed word ends the sleep: the caller looks again.
+        self.wake
+            .wait(self.armed.get(), timeout)
+            .map_err(|e| KitError::ipc(format!("wait on {}", self.service), e))
     }
 
     fn has_publisher(&self) -> bool {
@@ -665,7 +604,7 @@ pub struct Output<T: Debug + ZeroCopySend + Default + 'static> {
     factory:
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, Header>,
     publisher: Publisher<ipc::Service, T, Header>,
-    notifier: Notifier<ipc::Service>,
+    wake: crate::wake::Word,
     expected_subscribers: usize,
     seq: u64,
     /// Subscribers seen at the last look at the connections.
@@ -698,7 +637,7 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
             .send()
             .map_err(|e| KitError::ipc(format!("send on {}", self.service), e))?;
         self.seq += 1;
-        let _ = self.notifier.notify();
+        self.wake.wake();
         Ok(())
     }
 
@@ -723,7 +662,7 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
         let before = self.known_subscribers.get();
         self.connect()?;
         if self.subscribers() > before {
-            let _ = self.notifier.notify();
+            self.wake.wake();
         }
         Ok(())
     }
