@@ -1,13 +1,14 @@
-//! Per-hop latency of a realtime session beside a bare iceoryx2 hop, measured in the same run.
+//! Per-hop latency of a realtime session beside a bare hop of the kit's ports, measured in the
+//! same run.
 //!
 //! 1. A realtime hover session (`scripts/launch.sh`, the config's `[realtime]` options): each
-//!    service's publish -> reader, from the report. Event-woken readers (generator,
+//!    service's publish -> reader, from the report. Woken readers (generator,
 //!    controller) report it as their wake-up lateness (wake-up minus the trigger's publish
 //!    stamp); the timed readers (plant, haptic) read their input at their own tick, so theirs
 //!    is the input's age there.
-//! 2. The bare hop: this binary publishes a PlantState (the chain's largest sample) with an
-//!    event notification at 1 kHz, and a child process of its own wakes on the event and
-//!    takes the sample: publish -> wake-up, with no task around it.
+//! 2. The bare hop: this binary publishes a PlantState (the chain's largest sample) and wakes
+//!    its word at 1 kHz, and a child process of its own wakes on the word and takes the
+//!    sample: publish -> wake-up, with no task around it.
 //!
 //!   cargo bench -p acts-kit --bench hops [-- --seconds N]    (default 10 s each)
 
@@ -29,7 +30,7 @@ fn fail(what: &str) -> ! {
     std::process::exit(1)
 }
 
-/// The child: wakes on every sample's event and records publish -> wake-up; prints
+/// The child: wakes on every sample's word and records publish -> wake-up; prints
 /// `p50 p99 p999 max count` (us) when `n` arrived or the writer went quiet.
 fn reader(session: &str, n: u64) {
     let _rt = acts_kit::rt::apply(&Realtime::default(), false);
@@ -165,11 +166,11 @@ fn main() {
         "hop: publish -> reader (us)", "p50", "p99", "p99.9", "max"
     );
     row(
-        "haptic_command -> generator (event wake-up)",
+        "haptic_command -> generator (woken)",
         &p["generator"]["wake_lateness_us"],
     );
     row(
-        "reference -> controller (event wake-up)",
+        "reference -> controller (woken)",
         &p["controller"]["wake_lateness_us"],
     );
     row(
@@ -190,7 +191,7 @@ fn main() {
         }
         _ => fail("the bare hop's reader printed nothing"),
     };
-    row("bare iceoryx2 hop (PlantState, event, 1 kHz)", &bare);
+    row("bare hop (PlantState, sample + wake word, 1 kHz)", &bare);
     let opts = p["generator"]["rt_options"].clone();
     println!("real-time options in force (generator): {opts}");
 }
