@@ -7,9 +7,9 @@
 //! session costs beyond the four steps' compute (`scripts/bench-lockstep.sh`) set beside this
 //! says how much of it the kit adds above the IPC.
 //!
-//! Then the same ring with the cheapest wake-up the kernel has: a futex per member in one
-//! shared page (wait while its counter is unchanged, the previous member adds one and wakes
-//! it). The gap between the two rings is what any event mechanism could still save.
+//! Then the same ring with the wake words alone (`acts_kit::wake`: a futex per member in one
+//! shared page), no sample: the kernel's floor. The gap between the two rings is what the
+//! sample path (iceoryx2's loan, send, receive and the kit's validation) costs.
 //!
 //!   cargo bench -p acts-kit --bench ring [-- --rounds N]    (default 20,000)
 
@@ -76,68 +76,28 @@ fn member(session: &str, me: usize, rounds: u64) {
     }
 }
 
-/// A member of the futex ring: member `i`'s counter at word `i * 16` of the shared page.
-fn futex_member(path: &str, me: usize, rounds: u64) {
-    use std::sync::atomic::{AtomicU32, Ordering};
+/// A member of the bare ring: the kit's wake words alone (`acts_kit::wake`), no sample.
+fn futex_member(session: &str, me: usize, rounds: u64) {
     let rt = acts_kit::rt::pin_for_lockstep(true);
-    let file = std::fs::OpenOptions::new()
-        .read(true)
-        .write(true)
-        .open(path)
-        .unwrap_or_else(|e| fail(&format!("member {me}: {path}: {e}")));
-    let fd = std::os::fd::AsRawFd::as_raw_fd(&file);
-    // SAFETY: maps one page of a file that is at least a page long, shared, read-write; the
-    // mapping lives until the process exits and is only accessed through atomics.
-    let base = unsafe {
-        libc::mmap(
-            std::ptr::null_mut(),
-            4096,
-            libc::PROT_READ | libc::PROT_WRITE,
-            libc::MAP_SHARED,
-            fd,
-            0,
-        )
-    };
-    if base == libc::MAP_FAILED {
-        fail(&format!(
-            "member {me}: mmap: {}",
-            std::io::Error::last_os_error()
-        ));
-    }
-    // SAFETY: word `i * 16` lies inside the page for i < MEMBERS; AtomicU32 has u32's layout.
-    let word = |i: usize| unsafe { &*(base as *const AtomicU32).add((i % MEMBERS) * 16) };
-    let (mine, next) = (word(me), word(me + 1));
+    let page = acts_kit::wake::WakePage::open(session)
+        .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
+    // The four names hash to four words (a shared word would merge two counters).
+    let (mine, next) = (page.word(&service(me)), page.word(&service(me + 1)));
+    // A new session's page is zero; each member counts the wakes of its own word.
     let mut seen = 0u32;
     let wait = |seen: &mut u32| {
-        while mine.load(Ordering::Acquire) == *seen {
-            let timeout = libc::timespec {
-                tv_sec: 0,
-                tv_nsec: 50_000_000,
-            };
-            // SAFETY: FUTEX_WAIT on a valid, aligned u32 of the shared page, with a timeout.
-            unsafe {
-                libc::syscall(
-                    libc::SYS_futex,
-                    mine.as_ptr(),
-                    libc::FUTEX_WAIT,
-                    *seen,
-                    &timeout,
-                )
-            };
+        while mine.arm() == *seen {
+            mine.wait(*seen, Duration::from_millis(50))
+                .unwrap_or_else(|e| fail(&format!("member {me}: futex wait: {e}")));
         }
-        *seen += 1;
-    };
-    let pass = || {
-        next.fetch_add(1, Ordering::Release);
-        // SAFETY: FUTEX_WAKE of one waiter on a valid, aligned u32 of the shared page.
-        unsafe { libc::syscall(libc::SYS_futex, next.as_ptr(), libc::FUTEX_WAKE, 1) };
+        *seen = seen.wrapping_add(1);
     };
     let t0 = Instant::now();
     for round in 0..rounds {
         if me != 0 || round > 0 {
             wait(&mut seen);
         }
-        pass();
+        next.wake();
     }
     if me == 0 {
         wait(&mut seen);
@@ -213,22 +173,19 @@ fn main() {
     let session = format!("ring{}", std::process::id());
     let (kit_us, kit_options) = ring("kit", &session, rounds);
     acts_kit::ipc::remove_session_entries(&session);
-    let page = format!("/dev/shm/acts_ring_futex_{}", std::process::id());
-    std::fs::File::create(&page)
-        .and_then(|f| f.set_len(4096))
-        .unwrap_or_else(|e| fail(&format!("{page}: {e}")));
-    let (futex_us, futex_options) = ring("futex", &page, rounds);
-    let _ = std::fs::remove_file(&page);
+    let bare = format!("ringfutex{}", std::process::id());
+    let (futex_us, futex_options) = ring("futex", &bare, rounds);
+    acts_kit::ipc::remove_session_entries(&bare);
     println!(
         "ring of {MEMBERS} processes, {rounds} rounds (a round: one lockstep tick's hand-offs)"
     );
     for (what, us, options) in [
         ("kit (iceoryx2 sample + wake word)", kit_us, kit_options),
-        ("futex in a shared page", futex_us, futex_options),
+        ("wake words alone (futex)", futex_us, futex_options),
     ] {
         let round = us / rounds as f64;
         println!(
-            "  {what:<30} {round:7.1} us per round {:6.2} us per hand-off  (in force: {options})",
+            "  {what:<34} {round:7.1} us per round {:6.2} us per hand-off  (in force: {options})",
             round / MEMBERS as f64
         );
     }
