@@ -34,7 +34,7 @@ fn service(i: usize) -> String {
 /// One member: `rounds` times, waits for the previous member's sample, then passes it on.
 /// The first member sends first and prints the wall time of the rounds (us).
 fn member(session: &str, me: usize, rounds: u64) {
-    let rt = acts_kit::rt::pin_for_lockstep(true);
+    let rt = acts_kit::rt::pin_for_lockstep(true, None);
     let s = Session::open(session, &format!("ring-{me}"), Mode::Lockstep)
         .unwrap_or_else(|e| fail(&format!("member {me}: session: {e}")));
     let mut out = s
@@ -78,7 +78,7 @@ fn member(session: &str, me: usize, rounds: u64) {
 
 /// A member of the bare ring: the kit's wake words alone (`acts_kit::wake`), no sample.
 fn futex_member(session: &str, me: usize, rounds: u64) {
-    let rt = acts_kit::rt::pin_for_lockstep(true);
+    let rt = acts_kit::rt::pin_for_lockstep(true, None);
     let page = acts_kit::wake::WakePage::open(session)
         .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
     // The four names hash to four words (a shared word would merge two counters).

@@ -49,6 +49,10 @@ pub struct Args {
     /// side count as one, the bridge).
     #[arg(long, value_enum, default_value_t = Role::All)]
     pub role: Role,
+    /// Lockstep: the CPU the chain runs on (the launcher claims one per session; default: the
+    /// last CPU this process may use).
+    #[arg(long)]
+    pub cpu: Option<usize>,
 }
 
 /// `--role`: see [`acts_shm_types::topology::Side`].

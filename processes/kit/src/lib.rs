@@ -85,9 +85,10 @@ impl Process {
         let session = Session::open(&args.session, name, args.mode)?;
         let rt = match args.mode {
             Mode::Realtime => rt::apply(&config.realtime, timed),
-            // The chain's processes share one CPU, the monitor gets the others.
+            // The chain's processes share one CPU (the launcher's claim), the monitor gets the
+            // others.
             Mode::Lockstep if config.realtime.lockstep_pin => {
-                rt::pin_for_lockstep(name != acts_shm_types::topology::MONITOR)
+                rt::pin_for_lockstep(name != acts_shm_types::topology::MONITOR, args.cpu)
             }
             Mode::Lockstep => rt::RtGuard::default(),
         };

@@ -105,42 +105,92 @@ pub fn hold_cpu_dma_latency() -> Result<std::fs::File, String> {
     Ok(f)
 }
 
-/// Lockstep: pins the chain's processes (`chain`) to the last CPU this process may use and
-/// anything else (the monitor) to the others. Only one process of the chain works at a time,
-/// so on one CPU each hand-off is a local wake-up onto a CPU whose caches hold the samples, and
-/// the monitor's recording no longer takes that CPU from the chain. With fewer than two CPUs
-/// nothing is pinned.
+/// The CPUs this process may run on (`sched_getaffinity`), in ascending order.
+fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: cpu_set_t is plain data; sched_getaffinity writes only the set passed and
+    // CPU_ISSET only reads it.
+    unsafe {
+        let mut allowed: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut allowed) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &allowed))
+            .collect()
+    }
+}
+
+/// A lockstep session's CPU: the one its chain runs on, held for the session's life so that
+/// another lockstep session on this machine (`evaluate.sh --suite --jobs 2`, a second user)
+/// takes a different one. The claim is an abstract Unix socket named after the CPU: the kernel
+/// frees it when the launcher exits, however it exits, and it leaves no file behind.
+#[derive(Debug)]
+pub struct CpuClaim {
+    pub cpu: usize,
+    /// `None`: every CPU was taken, this session shares `cpu` with another one.
+    held: Option<std::os::unix::net::UnixListener>,
+}
+
+impl CpuClaim {
+    pub fn shared(&self) -> bool {
+        self.held.is_none()
+    }
+}
+
+/// Claims a free CPU for a lockstep chain, the last allowed one first (the kernel puts other
+/// work on low CPUs first). `None` with fewer than two CPUs: nothing is pinned then.
+pub fn claim_lockstep_cpu() -> Option<CpuClaim> {
+    use std::os::linux::net::SocketAddrExt;
+    use std::os::unix::net::{SocketAddr, UnixListener};
+    let cpus = allowed_cpus();
+    if cpus.len() < 2 {
+        return None;
+    }
+    for &cpu in cpus.iter().rev() {
+        let name = format!("acts-lockstep-cpu-{cpu}");
+        if let Ok(l) = SocketAddr::from_abstract_name(name.as_bytes())
+            .and_then(|a| UnixListener::bind_addr(&a))
+        {
+            return Some(CpuClaim { cpu, held: Some(l) });
+        }
+    }
+    Some(CpuClaim {
+        cpu: *cpus.last()?,
+        held: None,
+    })
+}
+
+/// Lockstep: pins the chain's processes (`chain`) to `cpu` (the session's claim, else the last
+/// CPU this process may use) and anything else (the monitor) to the other CPUs. Only one
+/// process of the chain works at a time, so on one CPU each hand-off is a local wake-up onto a
+/// CPU whose caches hold the samples, and the monitor's recording no longer takes that CPU from
+/// the chain. With fewer than two CPUs nothing is pinned.
 ///
 /// The chain's processes also run SCHED_BATCH (no privilege needed): a woken batch task does
 /// not preempt the one that woke it, so a process publishes, finishes its cycle and blocks
 /// before its successor runs: one context switch per hand-off instead of two, and a step's
 /// wall time no longer counts the successor's.
-pub fn pin_for_lockstep(chain: bool) -> RtGuard {
+pub fn pin_for_lockstep(chain: bool, cpu: Option<usize>) -> RtGuard {
     let mut g = RtGuard::default();
-    // SAFETY: cpu_set_t is plain data; the CPU_* macros read and write only the sets passed,
-    // and sched_{get,set}affinity read or write the set for the calling thread.
-    let pinned = unsafe {
-        let size = std::mem::size_of::<libc::cpu_set_t>();
-        let mut allowed: libc::cpu_set_t = std::mem::zeroed();
-        if libc::sched_getaffinity(0, size, &mut allowed) != 0 || libc::CPU_COUNT(&allowed) < 2 {
-            false
-        } else {
-            let last = (0..libc::CPU_SETSIZE as usize)
-                .rev()
-                .find(|&c| libc::CPU_ISSET(c, &allowed))
-                .unwrap_or(0);
+    let cpus = allowed_cpus();
+    let target = cpu
+        .filter(|c| cpus.contains(c))
+        .or_else(|| cpus.last().copied());
+    if let Some(target) = target.filter(|_| cpus.len() >= 2) {
+        // SAFETY: cpu_set_t is plain data; CPU_SET writes only the set passed and
+        // sched_setaffinity reads it for the calling thread.
+        let pinned = unsafe {
             let mut set: libc::cpu_set_t = std::mem::zeroed();
-            if chain {
-                libc::CPU_SET(last, &mut set);
-            } else {
-                set = allowed;
-                libc::CPU_CLR(last, &mut set);
+            for &c in &cpus {
+                if (c == target) == chain {
+                    libc::CPU_SET(c, &mut set);
+                }
             }
-            libc::sched_setaffinity(0, size, &set) == 0
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+        };
+        if pinned {
+            g.flags |= shm::RT_AFFINITY;
         }
-    };
-    if pinned {
-        g.flags |= shm::RT_AFFINITY;
     }
     if chain {
         let param = libc::sched_param { sched_priority: 0 };
@@ -346,4 +396,47 @@ pub fn timer_floor(rt: &Realtime, cycles: u64) -> (crate::stats::Hist, u32) {
     })
     .join()
     .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_lockstep_session_claims_its_own_cpu_until_none_is_left() {
+        let n = allowed_cpus().len();
+        let Some(first) = claim_lockstep_cpu() else {
+            assert!(n < 2, "{n} CPUs but no claim");
+            return;
+        };
+        // Other sessions on this machine may hold some CPUs: claim until one is shared.
+        let mut claims = vec![first];
+        while !claims.last().expect("one claim").shared() {
+            assert!(claims.len() <= n, "more claims than CPUs ({n})");
+            claims.push(claim_lockstep_cpu().expect("a claim"));
+        }
+        let mut held: Vec<usize> = claims
+            .iter()
+            .filter(|c| !c.shared())
+            .map(|c| c.cpu)
+            .collect();
+        held.sort_unstable();
+        held.dedup();
+        assert_eq!(
+            held.len(),
+            claims.len() - 1,
+            "a CPU claimed twice: {claims:?}"
+        );
+        // A session's end frees its CPU for the next one.
+        let freed = claims.remove(0);
+        if !freed.shared() {
+            let cpu = freed.cpu;
+            drop(freed);
+            let again = claim_lockstep_cpu().expect("a claim");
+            assert!(
+                !again.shared() && again.cpu == cpu,
+                "{again:?} after freeing {cpu}"
+            );
+        }
+    }
 }

@@ -231,6 +231,7 @@ struct Spawn<'a> {
     logs: &'a Path,
     role: topology::Side,
     bridge: Vec<String>,
+    cpu: Option<usize>,
 }
 
 impl Spawn<'_> {
@@ -257,6 +258,9 @@ impl Spawn<'_> {
             .stdin(Stdio::null())
             .stderr(log);
         cmd.arg("--role").arg(self.role.as_str());
+        if let Some(cpu) = self.cpu {
+            cmd.arg("--cpu").arg(cpu.to_string());
+        }
         if name == "monitor" {
             cmd.arg("--out").arg(self.out).stdout(Stdio::piped());
         } else if name == topology::BRIDGE {
@@ -402,6 +406,20 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         None
     };
 
+    // Lockstep: one CPU for this session's chain, a different one for each lockstep session
+    // running beside it (held until the launcher exits).
+    let cpu_claim = if args.mode == "lockstep" && cfg.realtime.lockstep_pin {
+        acts_kit::rt::claim_lockstep_cpu()
+    } else {
+        None
+    };
+    if let Some(c) = cpu_claim.as_ref().filter(|c| c.shared()) {
+        eprintln!(
+            "acts: every CPU runs another lockstep session; this one shares CPU {} (slower)",
+            c.cpu
+        );
+    }
+
     let stop = Arc::new(AtomicBool::new(false));
     {
         let s = stop.clone();
@@ -455,6 +473,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         logs: &logs,
         role: args.side(),
         bridge: args.bridge_args(),
+        cpu: cpu_claim.as_ref().map(|c| c.cpu),
     };
     for name in procs_here {
         let mut child = spawn.start(name, false)?;
