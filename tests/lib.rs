@@ -1,16 +1,48 @@
 //! Helpers for the end-to-end tests: run a session through `scripts/launch.sh` and read its
-//! report. Sessions run one at a time (the machine has two cores).
+//! report. A realtime session has the machine alone ([`serial`]); lockstep sessions run on
+//! virtual time, so up to one per CPU may run at once ([`lockstep`]: each launcher claims a CPU
+//! of its own for its chain).
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Once, RwLock, RwLockReadGuard, RwLockWriteGuard};
 
-static SERIAL: Mutex<()> = Mutex::new(());
+static MACHINE: RwLock<()> = RwLock::new(());
+static BUILT: Once = Once::new();
 
-/// Holds the machine for one session at a time.
-pub fn serial() -> MutexGuard<'static, ()> {
-    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+/// Holds the machine alone: realtime sessions, whose figures are the wall clock's, and runs
+/// that use every CPU themselves (`evaluate.sh --suite`).
+pub fn serial() -> RwLockWriteGuard<'static, ()> {
+    MACHINE.write().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Shares the machine with other lockstep sessions (cargo runs one test per CPU at most).
+/// What a lockstep session reports does not depend on the load beside it.
+pub fn lockstep() -> RwLockReadGuard<'static, ()> {
+    MACHINE.read().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Builds the release binaries once per test binary, before any test starts a session and its
+/// clock: a fresh checkout's first session would otherwise build them under the tests' timeouts.
+/// `launch.sh` still builds what is stale (then a no-op).
+pub fn built() {
+    BUILT.call_once(|| {
+        let t0 = std::time::Instant::now();
+        let status = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
+            .args(["build", "--release", "--quiet", "--workspace", "--bins"])
+            .current_dir(repo())
+            .status()
+            .expect("run cargo build");
+        assert!(
+            status.success(),
+            "cargo build --release --workspace --bins failed"
+        );
+        let took = t0.elapsed();
+        if took > std::time::Duration::from_secs(5) {
+            eprintln!("acts-tests: built the release binaries in {took:.0?}");
+        }
+    });
 }
 
 pub fn repo() -> PathBuf {
@@ -50,6 +82,7 @@ pub fn config_variant(
 /// Starts `scripts/launch.sh` with `args` and `--out out`, as a user would, without waiting.
 /// `piped`: capture stdout and stderr (for `wait_with_output`); otherwise discard them.
 pub fn spawn_launch(args: &[&str], out: &Path, piped: bool) -> std::process::Child {
+    built();
     let io = || {
         if piped {
             std::process::Stdio::piped()
@@ -102,6 +135,7 @@ pub fn wait_for_pid(name: &str, session: &str, timeout: std::time::Duration) -> 
 }
 
 pub fn launch(args: &[&str]) -> Output {
+    built();
     Command::new(repo().join("scripts/launch.sh"))
         .args(args)
         .arg("--quiet")

@@ -1,7 +1,7 @@
 //! Clearance: known distances of the payload box, cable segments and UAV spheres to obstacles;
 //! physical contact with the obstacles.
 
-mod common;
+use crate::common;
 
 use acts_plant::{
     Actuation, CableParams, ExternalForces, InitialState, Obstacle, ObstacleSet, Plant,

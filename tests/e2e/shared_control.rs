@@ -4,7 +4,7 @@ use acts_tests::*;
 
 #[test]
 fn a_push_toward_a_wall_stops_short_of_it_with_clearance() {
-    let _g = serial();
+    let _g = lockstep();
     let cfg = repo().join("config/wall.toml");
     let r = session(&cfg, "lockstep", Some(20.0), &out_dir("wall"));
     assert_eq!(r["ended"], "completed");
@@ -33,7 +33,7 @@ fn a_push_toward_a_wall_stops_short_of_it_with_clearance() {
 
 #[test]
 fn a_5_n_push_toward_a_wall_0_8_m_away_keeps_the_clearance_mark() {
-    let _g = serial();
+    let _g = lockstep();
     // config/push.toml: the hover, a wall 0.8 m from the nearest UAV, a 5 N step on the
     // payload toward it from 2 s to 12 s ([[disturbances.events]]).
     let cfg = repo().join("config/push.toml");

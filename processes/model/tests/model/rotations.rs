@@ -1,7 +1,7 @@
 //! Properties of the rotation helpers: rpy round trips, rate maps E(v) and T(v) by finite
 //! differences, exp/log.
 
-mod common;
+use crate::common;
 
 use acts_model::{
     body_rates_from_rpy_rates, rotation_exp, rotation_from_rpy, rotation_log, rpy_from_rotation,

@@ -1,6 +1,6 @@
 //! Properties of the polar coordinates of a cable (Eq. 26) and their derivatives.
 
-mod common;
+use crate::common;
 
 use acts_model::{angle_rates, angles_from_direction, direction_from_angles, polar_kinematics};
 use common::config;

@@ -1,6 +1,6 @@
 //! Two identical runs are bit-identical (rapier single-threaded, seeded noise).
 
-mod common;
+use crate::common;
 
 use acts_plant::{
     Actuation, DisturbanceSchedule, Obstacle, PaperScheduleParams, Plant, PlantParams, SensorParams,

@@ -4,7 +4,7 @@ use acts_tests::*;
 
 #[test]
 fn a_plugin_driver_that_returns_nan_leaves_the_payload_held() {
-    let _g = serial();
+    let _g = lockstep();
     let build = std::process::Command::new("cargo")
         .args([
             "build",

@@ -98,7 +98,7 @@ fn png_size(path: &Path) -> (u32, u32) {
 
 #[test]
 fn lockstep_recording_holds_every_sample_and_regenerates_the_report() {
-    let _g = serial();
+    let _g = lockstep();
     let out = out_dir("recording");
     let secs = 3.0;
     let r = session(&hover(), "lockstep", Some(secs), &out);
@@ -171,6 +171,7 @@ fn lockstep_recording_holds_every_sample_and_regenerates_the_report() {
 
     // scripts/report.sh regenerates the same report from the recording alone.
     let again = out_dir("recording_report");
+    built();
     let o = Command::new(repo().join("scripts/report.sh"))
         .arg(&file)
         .arg("--out")
@@ -212,7 +213,7 @@ fn lockstep_recording_holds_every_sample_and_regenerates_the_report() {
 
 #[test]
 fn sigkill_of_the_monitor_leaves_a_readable_recording() {
-    let _g = serial();
+    let _g = lockstep();
     let session = format!("reckill{}", std::process::id());
     let out = out_dir("recording_kill");
     let file = out.join(recording::FILE_NAME);
@@ -269,7 +270,7 @@ fn sigkill_of_the_monitor_leaves_a_readable_recording() {
 
 #[test]
 fn ctrl_c_closes_the_recording() {
-    let _g = serial();
+    let _g = lockstep();
     let out = out_dir("recording_ctrl_c");
     let file = out.join(recording::FILE_NAME);
     // launch.sh execs acts-launch: the child's pid is the launcher's.
@@ -311,7 +312,7 @@ fn ctrl_c_closes_the_recording() {
 
 #[test]
 fn live_view_serves_the_scene_and_recording_can_be_off() {
-    let _g = serial();
+    let _g = lockstep();
     let port = 20_000 + (std::process::id() % 20_000) as u16;
     let cfg = config_variant("hover.toml", "live_no_record", |c| {
         c.monitor.record = false;

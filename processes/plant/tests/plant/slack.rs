@@ -1,6 +1,6 @@
 //! Slack cables: exactly zero tension; the taut ones carry the load.
 
-mod common;
+use crate::common;
 
 use acts_plant::{Actuation, ExternalForces};
 use nalgebra::Vector3;

@@ -1,6 +1,6 @@
 //! Free pendulum: payload on one cable from a held anchor.
 
-mod common;
+use crate::common;
 
 use acts_plant::{Actuation, CableParams, ExternalForces, InitialState, Plant, PlantParams};
 use nalgebra::{UnitQuaternion, Vector3};

@@ -17,7 +17,7 @@ fn last_truth(recording: &std::path::Path) -> acts_shm_types::SystemState {
 
 #[test]
 fn replay_reproduces_a_session_with_the_virtual_operator() {
-    let _g = serial();
+    let _g = lockstep();
     // The operator's first push, the DIB and the shrink happen in the first 12 s.
     let cfg = repo().join("config/passage.toml");
     let a_dir = out_dir("replay_original");

@@ -1,6 +1,6 @@
 //! Sensor noise: sample standard deviations within 10% of the sigmas, zero mean, seeded.
 
-mod common;
+use crate::common;
 
 use acts_plant::{Actuation, ExternalForces, Plant, PlantParams, SensorParams};
 use nalgebra::Vector3;

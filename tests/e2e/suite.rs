@@ -11,6 +11,7 @@ use std::process::Command;
 fn one_scene_of_every_family_meets_its_marks() {
     let _g = serial();
     let out = out_dir("suite");
+    built();
     let run = Command::new(repo().join("scripts/evaluate.sh"))
         .args([
             "--suite", "--first", "7", "--seeds", "7", "--jobs", "1", "--out",

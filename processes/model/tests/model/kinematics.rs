@@ -1,7 +1,7 @@
 //! Properties of the cable kinematics (Eqs. 1-14, 21) and finite-difference checks of the
 //! forward kinematics (Eqs. 4-5, 9-12).
 
-mod common;
+use crate::common;
 
 use acts_model::{
     CableMotion, MAX_CABLES, PayloadMotion, anchor_positions, attachment_points, cable_directions,

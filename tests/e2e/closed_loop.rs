@@ -19,7 +19,7 @@ fn assert_tensions_in_bounds(r: &serde_json::Value) {
 
 #[test]
 fn hover_lockstep_holds_the_pose_and_is_deterministic() {
-    let _g = serial();
+    let _g = lockstep();
     let secs = 4.0;
     let a = session(&hover(), "lockstep", Some(secs), &out_dir("hover_a"));
     assert_eq!(a["ended"], "completed");
@@ -58,7 +58,7 @@ fn hover_lockstep_holds_the_pose_and_is_deterministic() {
 
 #[test]
 fn disturbances_are_rejected_and_the_payload_recovers() {
-    let _g = serial();
+    let _g = lockstep();
     // The paper's D1-D4 with shorter phases (3 s instead of 10 s); gaps stay 5 s.
     let cfg = config_variant("disturbances.toml", "disturbances_short", |c| {
         c.disturbances.start_s = 1.0;
@@ -150,7 +150,7 @@ fn realtime_session_reports_every_contract_field() {
 
 #[test]
 fn sigkill_of_a_process_that_cannot_restart_stops_the_session_and_leaves_nothing_behind() {
-    let _g = serial();
+    let _g = lockstep();
     // The plant is the world and the monitor the record: neither is restarted.
     for victim in ["plant", "monitor"] {
         let session = format!("killtest{victim}{}", std::process::id());
@@ -302,7 +302,7 @@ fn a_stalled_generator_or_controller_holds_the_payload_and_the_session_goes_on()
 /// does, and every process of the session exits.
 #[test]
 fn a_killed_launcher_takes_its_children_with_it() {
-    let _g = serial();
+    let _g = lockstep();
     let session = format!("orphans{}", std::process::id());
     let out = out_dir("killed_launcher");
     let mut child = spawn_long_hover(Some(&session), &out, false);
@@ -418,6 +418,7 @@ fn a_stalled_generator_is_killed_and_restarted() {
 fn twenty_kill_restart_cycles_leave_nothing_behind() {
     let _g = serial();
     let out = out_dir("restart_soak");
+    built();
     let o = std::process::Command::new(repo().join("scripts/restart-soak.sh"))
         .args(["--cycles", "20", "--victim", "generator", "--out"])
         .arg(&out)
@@ -453,7 +454,7 @@ fn held_episodes<'a>(r: &'a serde_json::Value, process: &str) -> Vec<&'a serde_j
 
 #[test]
 fn nan_and_garbage_samples_are_refused_counted_and_survived() {
-    let _g = serial();
+    let _g = lockstep();
     // Lockstep hover; one process publishes bad samples for 0.2 s at 3 s (config [[inject]]):
     // each of its readers refuses all 200 (and holds), the session goes on, the payload stays.
     let cases = [
@@ -533,7 +534,7 @@ fn nan_and_garbage_samples_are_refused_counted_and_survived() {
 /// realtime's business: see the test above.)
 #[test]
 fn a_stalled_controller_in_lockstep_pauses_virtual_time_and_changes_nothing() {
-    let _g = serial();
+    let _g = lockstep();
     let undisturbed = session(&hover(), "lockstep", Some(30.0), &out_dir("lockstep_calm"));
     let session_id = format!("lockstall{}", std::process::id());
     let out = out_dir("lockstep_stalled");
@@ -574,7 +575,7 @@ fn a_stalled_controller_in_lockstep_pauses_virtual_time_and_changes_nothing() {
 /// tilted UAVs' body z) below its reference; the cables stay taut and within bounds.
 #[test]
 fn under_assumption_1_the_payload_hangs_one_anchor_offset_low() {
-    let _g = serial();
+    let _g = lockstep();
     let cfg = config_variant("hover.toml", "hover_assumption_1", |c| {
         c.controller.anchor = acts_config::AnchorModel::CentreOfMass;
         c.marks.max_rms_position_error_m = None;

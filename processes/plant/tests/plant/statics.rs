@@ -1,7 +1,7 @@
 //! Tension extraction checked against statics: rope impulse * solver_iterations / dt_rapier
 //! must equal the static cable force.
 
-mod common;
+use crate::common;
 
 use acts_plant::{Actuation, CableParams, ExternalForces, InitialState, Plant, UavInitial};
 use nalgebra::{UnitQuaternion, Vector3};

@@ -44,7 +44,7 @@ fn missed(r: &Value) -> Vec<String> {
 /// DIB blocked it: it sees the stall 100 ms late, and its command takes 100 ms back.
 #[test]
 fn translation_over_a_100_ms_link_meets_every_mark() {
-    let _g = serial();
+    let _g = lockstep();
     let r = over_link("link-100", &["--delay-ms", "100"]);
     assert_eq!(num(&r, "link.delay_ms"), 100.0);
     assert_eq!(r["outcome"]["verdict"], "pass", "missed: {:?}", missed(&r));
@@ -62,7 +62,7 @@ fn translation_over_a_100_ms_link_meets_every_mark() {
 /// felt the 1 s round trip, does not take it for a block: every mark holds.
 #[test]
 fn translation_over_a_500_ms_lossy_link_stays_passive_and_safe() {
-    let _g = serial();
+    let _g = lockstep();
     let r = over_link(
         "link-500",
         &["--delay-ms", "500", "--jitter-ms", "5", "--loss", "0.1"],

@@ -1,7 +1,7 @@
 //! Quadrotor actuation: thrust along body +z, torque through the TRUE inertia (Eq. 24),
 //! clamping. One UAV whose cable is slack, the payload held.
 
-mod common;
+use crate::common;
 
 use acts_plant::{Actuation, CableParams, ExternalForces, InitialState, Plant, UavCommand};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};

@@ -1,7 +1,7 @@
 //! Parameter and input validation: errors name the field and the value; rejected steps leave
 //! the state unchanged.
 
-mod common;
+use crate::common;
 
 use acts_plant::{
     Actuation, CableParams, ExternalForces, InputChannel, Obstacle, Plant, PlantError, PlantParams,

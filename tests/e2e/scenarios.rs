@@ -29,7 +29,7 @@ fn first_dib(r: &Value) -> (f64, f64) {
 
 #[test]
 fn translation_is_blocked_at_the_passage_squeezes_through_and_reaches_the_goal() {
-    let _g = serial();
+    let _g = lockstep();
     let r = session(
         &repo().join("config/translation.toml"),
         "lockstep",
@@ -70,7 +70,7 @@ fn translation_is_blocked_at_the_passage_squeezes_through_and_reaches_the_goal()
 
 #[test]
 fn rotation_is_blocked_by_the_columns_squeezes_and_reaches_the_goal_orientation() {
-    let _g = serial();
+    let _g = lockstep();
     let r = session(
         &repo().join("config/rotation.toml"),
         "lockstep",
@@ -103,7 +103,7 @@ fn rotation_is_blocked_by_the_columns_squeezes_and_reaches_the_goal_orientation(
 /// obstacle rates ramp in from rest (unramped, a cable went slack and then took 44-166 N).
 #[test]
 fn a_12_cable_rotation_among_columns_keeps_its_tensions_within_bounds() {
-    let _g = serial();
+    let _g = lockstep();
     let cfg = config_variant("rotation.toml", "rotation_12", |c| {
         let (made, _) = acts_formation::make(c, 12, 2.0, 40.0).expect("a 12-cable formation");
         made.apply_to(c);
@@ -141,7 +141,7 @@ fn a_12_cable_rotation_among_columns_keeps_its_tensions_within_bounds() {
 /// restores the formation past it.
 #[test]
 fn under_a_low_ceiling_the_operator_opens_ahead_and_reaches_the_goal() {
-    let _g = serial();
+    let _g = lockstep();
     let r = session(
         &repo().join("config/low-ceiling.toml"),
         "lockstep",
@@ -171,7 +171,7 @@ fn under_a_low_ceiling_the_operator_opens_ahead_and_reaches_the_goal() {
 /// goal is reached with every cable taut and unsnapped and the clearance kept.
 #[test]
 fn through_a_pole_forest_the_planned_route_reaches_the_goal() {
-    let _g = serial();
+    let _g = lockstep();
     let r = session(
         &repo().join("config/pole-forest.toml"),
         "lockstep",
@@ -202,7 +202,7 @@ fn through_a_pole_forest_the_planned_route_reaches_the_goal() {
 /// reached only that way (the straight one is solid), with every mark kept.
 #[test]
 fn stuck_at_a_closed_door_the_operator_backs_off_and_goes_round_by_the_other_doorway() {
-    let _g = serial();
+    let _g = lockstep();
     let r = session(
         &repo().join("config/closed-door.toml"),
         "lockstep",
@@ -229,7 +229,7 @@ fn stuck_at_a_closed_door_the_operator_backs_off_and_goes_round_by_the_other_doo
 /// rejoins from the measured motion, and the scenario still meets every mark.
 #[test]
 fn translation_meets_its_marks_with_the_generator_crashed_and_restarted_in_lockstep() {
-    let _g = serial();
+    let _g = lockstep();
     let cfg = config_variant("translation.toml", "translation_crash", |c| {
         c.inject.push(acts_config::Inject {
             process: "generator".into(),

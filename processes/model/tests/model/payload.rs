@@ -1,7 +1,7 @@
 //! Properties of the payload dynamics (Eqs. 16-20): B_P symmetric positive definite, g_P is
 //! gravity at the CoM, and Eq. 16 agrees with Newton-Euler written about the CoM.
 
-mod common;
+use crate::common;
 
 use acts_model::{GRAVITY, PayloadInertia, rotation_from_rpy};
 use common::{config, rotation, vec3, vec6};

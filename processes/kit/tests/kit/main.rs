@@ -1,0 +1,5 @@
+//! The kit's integration tests, one binary (heartbeat.rs, with its counting allocator, is
+//! apart).
+
+mod layout;
+mod task;
