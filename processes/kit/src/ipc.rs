@@ -172,7 +172,9 @@ impl Session {
                 };
                 matches!(
                     e,
-                    E::PublishSubscribeOpenError(O::DoesNotExist) | E::SystemInFlux
+                    E::PublishSubscribeOpenError(
+                        O::DoesNotExist | O::HangsInCreation | O::IsMarkedForDestruction
+                    ) | E::SystemInFlux
                 )
             },
         )
@@ -278,14 +280,17 @@ impl Session {
     }
 }
 
-/// How long a service open that races another process's creation of it is retried.
-const OPEN_RACE_RETRY: Duration = Duration::from_secs(2);
+/// How long a service open that races another process's creation of it is retried (well
+/// inside the ready barrier's 20 s).
+const OPEN_RACE_RETRY: Duration = Duration::from_secs(10);
 
 /// Runs `open` again while it fails with an error `racing` calls a start-up race: iceoryx2's
 /// `open_or_create` can report a service that another process is creating at that moment as
-/// absent (seen half-made by the open, then taken by the create). Two sessions starting at
-/// once on a loaded machine hit it (`--jobs 2`: the monitor found `acts/stats/controller`
-/// "DoesNotExist"). Other errors, and the last one after [`OPEN_RACE_RETRY`], are returned.
+/// absent (seen half-made by the open, then taken by the create), or as hanging in creation
+/// when the creator was descheduled mid-way for longer than iceoryx2 waits. Two sessions
+/// starting at once on a loaded machine hit both (`--jobs 2`: the monitor found
+/// `acts/stats/controller` "DoesNotExist", and `acts/stats/haptic` "HangsInCreation"). Other
+/// errors, and the last one after [`OPEN_RACE_RETRY`], are returned.
 fn retry_racing<R, E>(
     mut open: impl FnMut() -> Result<R, E>,
     racing: impl Fn(&E) -> bool,
