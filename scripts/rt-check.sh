@@ -6,10 +6,10 @@
 # 1 kHz timer for N s (default 10) with the [realtime] options a session applies (acts's
 # defaults, or FILE's); --compare also measures it with every option off. Run it on an idle
 # machine: it is the floor the report's timed loops are judged against.
-# Builds acts-rt-check (release) when needed.
+# Builds the release binaries when needed (the same build as launch.sh).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-if ! cargo build --release --quiet -p acts-launch --bin acts-rt-check --manifest-path "$root/Cargo.toml"; then
+if ! cargo build --release --quiet --workspace --bins --manifest-path "$root/Cargo.toml"; then
   echo "rt-check.sh: build failed" >&2
   exit 1
 fi
