@@ -85,12 +85,10 @@ impl Process {
         let session = Session::open(&args.session, name, args.mode)?;
         let rt = match args.mode {
             Mode::Realtime => rt::apply(&config.realtime, timed),
-            // The monitor goes to the CPUs the chain leaves (the launcher's claim) at once; the
-            // chain's processes pin themselves once started ([`Process::pin_chain`]).
-            Mode::Lockstep
-                if config.realtime.lockstep_pin && name == acts_shm_types::topology::MONITOR =>
-            {
-                rt::pin_for_lockstep(false, args.cpu)
+            // The chain's processes share one CPU (the launcher's claim), the monitor gets the
+            // others.
+            Mode::Lockstep if config.realtime.lockstep_pin => {
+                rt::pin_for_lockstep(name != acts_shm_types::topology::MONITOR, args.cpu)
             }
             Mode::Lockstep => rt::RtGuard::default(),
         };
@@ -117,21 +115,6 @@ impl Process {
             "generator" => &p.generator,
             "controller" => &p.controller,
             _ => &p.plant,
-        }
-    }
-
-    /// Lockstep: moves every thread of this chain process onto the session's CPU, SCHED_BATCH
-    /// (`rt::pin_for_lockstep`). Called after the ready barrier: start-up (building the
-    /// scene, planning a route, creating services) spreads over every CPU at normal priority,
-    /// since four processes starting on one CPU behind each other, beside another session's
-    /// chain, left a service half-created for longer than iceoryx2's open waits.
-    pub fn pin_chain(&mut self) {
-        if self.args.mode == Mode::Lockstep
-            && self.config.realtime.lockstep_pin
-            && self.name != acts_shm_types::topology::MONITOR
-            && self.rt.flags == 0
-        {
-            self.rt = rt::pin_for_lockstep(true, self.args.cpu);
         }
     }
 

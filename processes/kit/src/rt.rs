@@ -176,8 +176,7 @@ pub fn pin_for_lockstep(chain: bool, cpu: Option<usize>) -> RtGuard {
     let target = cpu
         .filter(|c| cpus.contains(c))
         .or_else(|| cpus.last().copied());
-    // Every thread of the process: a chain process pins itself after start-up, when threads of
-    // its own (a driver's) or of a library may already run.
+    // Every thread of the process, in case a library or a driver started one already.
     let threads = this_process_threads();
     if let Some(target) = target.filter(|_| cpus.len() >= 2) {
         // SAFETY: cpu_set_t is plain data; CPU_SET writes only the set passed and

@@ -365,7 +365,7 @@ fn worth_logging(n: u64) -> bool {
 pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     let spec = T::SPEC;
     let timed = spec.realtime == topology::Pacing::Timer;
-    let mut p = Process::start(spec.name, args, timed)?;
+    let p = Process::start(spec.name, args, timed)?;
     let mode = p.args.mode;
     let ctx = Context {
         config: &p.config,
@@ -393,7 +393,6 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     let stats = p.stats_output()?;
     let ports = inputs.ports();
     p.barrier(&[&output, &stats], &ports)?;
-    p.pin_chain();
 
     let stale_ns: Vec<u64> = (0..ports.len()).map(|i| task.stale_after_ns(i)).collect();
     let pacing = match (mode, spec.realtime, spec.lockstep) {
