@@ -25,18 +25,20 @@ pub fn lockstep() -> RwLockReadGuard<'static, ()> {
 
 /// Builds the release binaries once per test binary, before any test starts a session and its
 /// clock: a fresh checkout's first session would otherwise build them under the tests' timeouts.
-/// `launch.sh` still builds what is stale (then a no-op).
+/// It runs `launch.sh --help`, so the build is launch.sh's own (same command, same
+/// environment), and every later session's build is a no-op.
 pub fn built() {
     BUILT.call_once(|| {
         let t0 = std::time::Instant::now();
-        let status = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()))
-            .args(["build", "--release", "--quiet", "--workspace", "--bins"])
+        let o = Command::new(repo().join("scripts/launch.sh"))
+            .arg("--help")
             .current_dir(repo())
-            .status()
-            .expect("run cargo build");
+            .output()
+            .expect("run scripts/launch.sh --help");
         assert!(
-            status.success(),
-            "cargo build --release --workspace --bins failed"
+            o.status.success(),
+            "scripts/launch.sh could not build the binaries: {}",
+            String::from_utf8_lossy(&o.stderr)
         );
         let took = t0.elapsed();
         if took > std::time::Duration::from_secs(5) {
