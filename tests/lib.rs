@@ -17,8 +17,9 @@ pub fn serial() -> RwLockWriteGuard<'static, ()> {
     MACHINE.write().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Shares the machine with other lockstep sessions (cargo runs one test per CPU at most).
-/// What a lockstep session reports does not depend on the load beside it.
+/// Shares the machine with other lockstep sessions (cargo runs one test per CPU at most):
+/// virtual time, so what they report does not depend on the load beside them. The lockstep
+/// crash-and-rejoin scene is the known exception and takes [`serial`].
 pub fn lockstep() -> RwLockReadGuard<'static, ()> {
     MACHINE.read().unwrap_or_else(|e| e.into_inner())
 }

@@ -176,11 +176,9 @@ pub fn pin_for_lockstep(chain: bool, cpu: Option<usize>) -> RtGuard {
     let target = cpu
         .filter(|c| cpus.contains(c))
         .or_else(|| cpus.last().copied());
-    // Every thread of the process, in case a library or a driver started one already.
-    let threads = this_process_threads();
     if let Some(target) = target.filter(|_| cpus.len() >= 2) {
         // SAFETY: cpu_set_t is plain data; CPU_SET writes only the set passed and
-        // sched_setaffinity reads it for a thread of this process.
+        // sched_setaffinity reads it for the calling thread (threads started later inherit it).
         let pinned = unsafe {
             let mut set: libc::cpu_set_t = std::mem::zeroed();
             for &c in &cpus {
@@ -188,12 +186,7 @@ pub fn pin_for_lockstep(chain: bool, cpu: Option<usize>) -> RtGuard {
                     libc::CPU_SET(c, &mut set);
                 }
             }
-            let mut all = true;
-            for &tid in &threads {
-                all &=
-                    libc::sched_setaffinity(tid, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0;
-            }
-            all
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
         };
         if pinned {
             g.flags |= shm::RT_AFFINITY;
@@ -201,27 +194,12 @@ pub fn pin_for_lockstep(chain: bool, cpu: Option<usize>) -> RtGuard {
     }
     if chain {
         let param = libc::sched_param { sched_priority: 0 };
-        let mut all = true;
-        for &tid in &threads {
-            // SAFETY: sets a thread's policy from a valid sched_param.
-            all &= unsafe { libc::sched_setscheduler(tid, libc::SCHED_BATCH, &param) } == 0;
-        }
-        if all {
+        // SAFETY: sets the calling thread's policy from a valid sched_param.
+        if unsafe { libc::sched_setscheduler(0, libc::SCHED_BATCH, &param) } == 0 {
             g.flags |= shm::RT_SCHED_BATCH;
         }
     }
     g
-}
-
-/// The thread ids of this process (`/proc/self/task`); this thread alone if that is unreadable.
-fn this_process_threads() -> Vec<libc::pid_t> {
-    let tids: Vec<libc::pid_t> = std::fs::read_dir("/proc/self/task")
-        .map(|d| {
-            d.filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
-                .collect()
-        })
-        .unwrap_or_default();
-    if tids.is_empty() { vec![0] } else { tids }
 }
 
 /// Names of the options in `flags`, for reports.
