@@ -149,6 +149,17 @@ pub fn launch(args: &[&str]) -> Output {
 
 /// Runs a session and returns its report; panics with the launcher's output on failure.
 pub fn session(config: &Path, mode: &str, duration: Option<f64>, out: &Path) -> Value {
+    session_with(config, mode, duration, out, &[])
+}
+
+/// [`session`] with more launcher arguments.
+pub fn session_with(
+    config: &Path,
+    mode: &str,
+    duration: Option<f64>,
+    out: &Path,
+    extra: &[&str],
+) -> Value {
     let d = duration.map(|d| d.to_string());
     let mut args = vec![
         "--config",
@@ -161,6 +172,7 @@ pub fn session(config: &Path, mode: &str, duration: Option<f64>, out: &Path) -> 
     if let Some(d) = &d {
         args.extend(["--duration", d.as_str()]);
     }
+    args.extend(extra);
     let o = launch(&args);
     assert!(
         o.status.success(),

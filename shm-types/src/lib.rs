@@ -325,6 +325,8 @@ pub const RT_TIMER_SLACK: u32 = 8;
 pub const RT_CPU_DMA_LATENCY: u32 = 16;
 pub const RT_SPIN: u32 = 32;
 pub const RT_SCHED_BATCH: u32 = 64;
+/// Lockstep on two CPUs: the chain's hand-offs spin (`acts_kit::cycle::SpinHandOff`).
+pub const RT_SPIN_HAND_OFF: u32 = 128;
 
 impl CycleStats {
     /// The process name as a string (up to the first NUL).

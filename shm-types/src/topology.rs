@@ -165,6 +165,18 @@ pub static PLANT: ProcessSpec = ProcessSpec {
 /// before publishers: the monitor first, then these in reverse ([`launch_order`]).
 pub static PROCESSES: [&ProcessSpec; 4] = [&HAPTIC, &GENERATOR, &CONTROLLER, &PLANT];
 
+/// Lockstep: the input that paces the process two places after `name` in the chain (the
+/// chain is a ring: the plant's state paces the haptic loop). On two CPUs that process runs
+/// on `name`'s CPU, and `name` announces its coming sample on this service's word.
+pub fn after_next_trigger(name: &str) -> Option<&'static ServiceSpec> {
+    let i = PROCESSES.iter().position(|p| p.name == name)?;
+    let p = PROCESSES[(i + 2) % PROCESSES.len()];
+    match p.lockstep {
+        Pacing::OnInput(k) => p.inputs.get(k).copied(),
+        Pacing::Timer => None,
+    }
+}
+
 /// Names of the control processes in chain order.
 pub fn process_names() -> [&'static str; 4] {
     PROCESSES.map(|p| p.name)
@@ -246,6 +258,28 @@ impl Side {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_process_announces_the_trigger_of_the_one_that_shares_its_cpu() {
+        let names = process_names();
+        let want = [
+            ("haptic", "acts/reference"),
+            ("generator", "acts/actuation"),
+            ("controller", "acts/plant_state"),
+            ("plant", "acts/haptic_command"),
+        ];
+        for (name, service) in want {
+            let s = after_next_trigger(name).expect(name);
+            assert_eq!(s.name, service, "{name}");
+            // Two places on in a ring of four: the same CPU of the two (chain index mod 2),
+            // and that process's lockstep trigger.
+            let me = names.iter().position(|n| *n == name).unwrap();
+            let it = PROCESSES[(me + 2) % 4];
+            assert_eq!(me % 2, ((me + 2) % 4) % 2);
+            assert!(matches!(it.lockstep, Pacing::OnInput(k) if it.inputs[k].name == service));
+        }
+        assert!(after_next_trigger(MONITOR).is_none());
+    }
 
     #[test]
     fn every_reader_reads_what_the_table_says() {

@@ -57,6 +57,39 @@ fn hover_lockstep_holds_the_pose_and_is_deterministic() {
 }
 
 #[test]
+fn the_chain_spinning_on_two_cpus_flies_the_same_hover_as_on_one() {
+    // Alone on the machine: the two-CPU layout needs both CPUs free.
+    let _g = serial();
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // Without a recording the launcher gives the chain two CPUs where there are two.
+    let cfg = config_variant("hover.toml", "hover_unrecorded", |c| {
+        c.monitor.record = false
+    });
+    let secs = Some(3.0);
+    let spun = session(&cfg, "lockstep", secs, &out_dir("hover_spun"));
+    let slept = session_with(
+        &cfg,
+        "lockstep",
+        secs,
+        &out_dir("hover_slept"),
+        &["--lockstep-cpus", "1"],
+    );
+    let spins = |r: &serde_json::Value, p: &str| {
+        r["processes"][p]["rt_options"]
+            .as_array()
+            .is_some_and(|o| o.iter().any(|x| x == "spin_hand_off"))
+    };
+    for p in ["haptic", "generator", "controller", "plant"] {
+        assert_eq!(spins(&spun, p), cpus >= 2, "{p}: {}", spun["processes"][p]);
+        assert!(!spins(&slept, p), "{p} spun on one CPU");
+        assert_eq!(spun["processes"][p]["cycles"].as_u64(), Some(3000), "{p}");
+    }
+    // How the chain hands off changes nothing of what it computes.
+    assert_eq!(spun["outcome"], slept["outcome"]);
+    assert_eq!(spun["outcome"]["verdict"], "pass", "{}", spun["outcome"]);
+}
+
+#[test]
 fn disturbances_are_rejected_and_the_payload_recovers() {
     let _g = lockstep();
     // The paper's D1-D4 with shorter phases (3 s instead of 10 s); gaps stay 5 s.

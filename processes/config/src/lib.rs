@@ -267,6 +267,10 @@ mod tests {
             field_of("[haptic.operator]\nstuck_s = 0.5\n"),
             "haptic.operator.stuck_s"
         );
+        assert_eq!(
+            field_of("[realtime]\nlockstep_cpus = 3\n"),
+            "realtime.lockstep_cpus"
+        );
     }
 
     #[test]

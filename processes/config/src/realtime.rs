@@ -20,9 +20,16 @@ pub struct Realtime {
     pub cpu_dma_latency: bool,
     /// Sleep until this long before the deadline, then spin (us); 0 disables.
     pub spin_us: f64,
-    /// Lockstep: the chain's processes on one CPU under SCHED_BATCH, the monitor on the
-    /// others (with two CPUs or more).
+    /// Lockstep: the chain's processes pinned under SCHED_BATCH, the monitor off their CPUs
+    /// where one is left (with two CPUs or more).
     pub lockstep_pin: bool,
+    /// Lockstep, pinned: CPUs the chain claims, 1 or 2; 0 (the default) chooses. With 2 (when
+    /// two are free) the chain alternates between them and each process spins for its sample
+    /// instead of sleeping: no kernel wake-up on the chain's path. With 1 the chain shares one
+    /// CPU and hand-offs sleep. 0: 2 where a CPU is left for a recording monitor (three CPUs
+    /// or more) or the monitor does not record, else 1. The launcher's `--lockstep-cpus`
+    /// overrides it (1 for lockstep sessions side by side).
+    pub lockstep_cpus: u32,
 }
 
 /// On by default: each option is applied where the machine permits it and left out (with an
@@ -37,6 +44,7 @@ impl Default for Realtime {
             cpu_dma_latency: true,
             spin_us: 50.0,
             lockstep_pin: true,
+            lockstep_cpus: 0,
         }
     }
 }
@@ -48,6 +56,13 @@ impl Realtime {
                 "realtime.fifo_priority",
                 self.fifo_priority,
                 "must be in 0..=99",
+            ));
+        }
+        if self.lockstep_cpus > 2 {
+            return Err(invalid(
+                "realtime.lockstep_cpus",
+                self.lockstep_cpus,
+                "must be 0 (choose), 1 or 2",
             ));
         }
         non_negative("realtime.spin_us", self.spin_us)

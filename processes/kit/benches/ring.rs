@@ -11,7 +11,15 @@
 //! shared page), no sample: the kernel's floor. The gap between the two rings is what the
 //! sample path (iceoryx2's loan, send, receive and the kit's validation) costs.
 //!
-//!   cargo bench -p acts-kit --bench ring [-- --rounds N]    (default 20,000)
+//! Then the spinning ring: the members alternate between two CPUs; each, after its hand-off,
+//! wakes the member after next (on its own CPU) to spin for the sample the next member is
+//! making (`Word::announce`, `Word::spin`): a hand-off without the kernel on its path.
+//!
+//! `--step-us W` makes every member work W us per round (a step's compute), so that the
+//! spinning ring's early wake-up has something to hide behind; the rows give the cost per
+//! hand-off beyond that work.
+//!
+//!   cargo bench -p acts-kit --bench ring [-- --rounds N --step-us W]    (20,000 and 0)
 
 use acts_kit::{InputPort, Mode, Session};
 use acts_shm_types::{Header, PlantState};
@@ -33,8 +41,8 @@ fn service(i: usize) -> String {
 
 /// One member: `rounds` times, waits for the previous member's sample, then passes it on.
 /// The first member sends first and prints the wall time of the rounds (us).
-fn member(session: &str, me: usize, rounds: u64) {
-    let rt = acts_kit::rt::pin_for_lockstep(true, None);
+fn member(session: &str, me: usize, rounds: u64, step: Duration) {
+    let rt = acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(0), &[]);
     let s = Session::open(session, &format!("ring-{me}"), Mode::Lockstep)
         .unwrap_or_else(|e| fail(&format!("member {me}: session: {e}")));
     let mut out = s
@@ -66,6 +74,7 @@ fn member(session: &str, me: usize, rounds: u64) {
         if me != 0 || round > 0 {
             next(&mut seen);
         }
+        busy(step);
         out.publish(Header::default(), |x| x.count = 8)
             .unwrap_or_else(|e| fail(&format!("member {me}: publish: {e}")));
     }
@@ -77,8 +86,8 @@ fn member(session: &str, me: usize, rounds: u64) {
 }
 
 /// A member of the bare ring: the kit's wake words alone (`acts_kit::wake`), no sample.
-fn futex_member(session: &str, me: usize, rounds: u64) {
-    let rt = acts_kit::rt::pin_for_lockstep(true, None);
+fn futex_member(session: &str, me: usize, rounds: u64, step: Duration) {
+    let rt = acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(0), &[]);
     let page = acts_kit::wake::WakePage::open(session)
         .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
     // The four names hash to four words (a shared word would merge two counters).
@@ -97,6 +106,7 @@ fn futex_member(session: &str, me: usize, rounds: u64) {
         if me != 0 || round > 0 {
             wait(&mut seen);
         }
+        busy(step);
         next.wake();
     }
     if me == 0 {
@@ -106,15 +116,70 @@ fn futex_member(session: &str, me: usize, rounds: u64) {
     }
 }
 
+/// Works (spins) for `d`: a step's compute.
+fn busy(d: Duration) {
+    let t = Instant::now();
+    while t.elapsed() < d {
+        std::hint::spin_loop();
+    }
+}
+
+/// A member of the spinning ring: member `i` runs on CPU `i % 2` (the chain's processes
+/// alternate between two CPUs). Having passed its sample on, it announces (`Word::announce`)
+/// to the member after next, which runs on its own CPU, that a sample for it is on the way;
+/// that member, woken, spins for it (`Word::spin`) while the next member works on the other
+/// CPU, and sleeps again when the spin runs out. The announcement's system call is made off
+/// the chain's path, after the hand-off.
+fn spin_member(session: &str, me: usize, rounds: u64, step: Duration) {
+    let cpus = acts_kit::rt::allowed_cpus();
+    if cpus.len() < 2 {
+        fail("the spinning ring needs two CPUs");
+    }
+    acts_kit::rt::pin_to(cpus[cpus.len() - 2 + me % 2]);
+    let page = acts_kit::wake::WakePage::open(session)
+        .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
+    let (mine, next) = (page.word(&service(me)), page.word(&service(me + 1)));
+    let after_next = page.word(&service(me + 2));
+    let mut seen = 0u32;
+    let wait = |seen: &mut u32| {
+        // Sleep until woken (announced, or the sample itself), then spin for the sample.
+        while mine.arm() == *seen {
+            mine.wait(*seen, Duration::from_millis(50))
+                .unwrap_or_else(|e| fail(&format!("member {me}: futex wait: {e}")));
+            mine.spin(*seen, Duration::from_micros(SPIN_US));
+        }
+        *seen = seen.wrapping_add(1);
+    };
+    let t0 = Instant::now();
+    for round in 0..rounds {
+        if me != 0 || round > 0 {
+            wait(&mut seen);
+        }
+        busy(step);
+        next.wake();
+        // The member after next runs on this CPU: it spins there, once this one sleeps,
+        // for the sample the next member is about to make.
+        after_next.announce();
+    }
+    if me == 0 {
+        wait(&mut seen);
+        println!("{} affinity", t0.elapsed().as_secs_f64() * 1e6);
+    }
+}
+
+/// How long an announced member spins before it sleeps (us).
+const SPIN_US: u64 = 500;
+
 /// Runs the ring of `kind` ("kit" or "futex") with four child processes of this binary and
 /// returns the wall time of `rounds` rounds (us) and the options in force.
-fn ring(kind: &str, session: &str, rounds: u64) -> (f64, String) {
+fn ring(kind: &str, session: &str, rounds: u64, step_us: u64) -> (f64, String) {
     let exe = std::env::current_exe().unwrap_or_else(|e| fail(&format!("own path: {e}")));
     let children: Vec<_> = (0..MEMBERS)
         .map(|me| {
             Command::new(&exe)
                 .env(MEMBER_ENV, format!("{kind}:{session}:{me}"))
                 .args(["--rounds", &rounds.to_string()])
+                .args(["--step-us", &step_us.to_string()])
                 .stdout(Stdio::piped())
                 .spawn()
                 .unwrap_or_else(|e| fail(&format!("member {me}: {e}")))
@@ -153,6 +218,18 @@ fn main() {
                 .unwrap_or_else(|| fail(&format!("--rounds {s}: a whole number in 1..=10000000")))
         })
         .unwrap_or(20_000);
+    let step_us = args
+        .iter()
+        .position(|a| a == "--step-us")
+        .and_then(|i| args.get(i + 1))
+        .map(|s| {
+            s.parse::<u64>()
+                .ok()
+                .filter(|&n| n <= 1_000)
+                .unwrap_or_else(|| fail(&format!("--step-us {s}: a whole number in 0..=1000")))
+        })
+        .unwrap_or(0);
+    let step = Duration::from_micros(step_us);
     if let Ok(v) = std::env::var(MEMBER_ENV) {
         let mut parts = v.splitn(3, ':');
         let (kind, session, me) = match (parts.next(), parts.next(), parts.next()) {
@@ -165,28 +242,33 @@ fn main() {
             _ => fail(&format!("{MEMBER_ENV}={v}: want KIND:SESSION:INDEX")),
         };
         match kind {
-            "futex" => futex_member(session, me, rounds),
-            _ => member(session, me, rounds),
+            "futex" => futex_member(session, me, rounds, step),
+            "spin" => spin_member(session, me, rounds, step),
+            _ => member(session, me, rounds, step),
         }
         return;
     }
-    let session = format!("ring{}", std::process::id());
-    let (kit_us, kit_options) = ring("kit", &session, rounds);
-    acts_kit::ipc::remove_session_entries(&session);
-    let bare = format!("ringfutex{}", std::process::id());
-    let (futex_us, futex_options) = ring("futex", &bare, rounds);
-    acts_kit::ipc::remove_session_entries(&bare);
-    println!(
-        "ring of {MEMBERS} processes, {rounds} rounds (a round: one lockstep tick's hand-offs)"
-    );
-    for (what, us, options) in [
-        ("kit (iceoryx2 sample + wake word)", kit_us, kit_options),
-        ("wake words alone (futex)", futex_us, futex_options),
+    let mut rows = Vec::new();
+    for (kind, what) in [
+        ("kit", "kit (iceoryx2 sample + wake word)"),
+        ("futex", "wake words alone (futex)"),
+        ("spin", "wake words, announced, spinning"),
     ] {
+        let session = format!("ring{kind}{}", std::process::id());
+        let (us, options) = ring(kind, &session, rounds, step_us);
+        acts_kit::ipc::remove_session_entries(&session);
+        rows.push((what, us, options));
+    }
+    println!(
+        "ring of {MEMBERS} processes, {rounds} rounds (a round: one lockstep tick's hand-offs), \
+         each member working {step_us} us per round"
+    );
+    for (what, us, options) in rows {
         let round = us / rounds as f64;
+        let beyond = round - (MEMBERS as u64 * step_us) as f64;
         println!(
-            "  {what:<34} {round:7.1} us per round {:6.2} us per hand-off  (in force: {options})",
-            round / MEMBERS as f64
+            "  {what:<34} {round:7.1} us per round, {:6.2} us per hand-off beyond the work  (in force: {options})",
+            beyond / MEMBERS as f64
         );
     }
 }

@@ -49,10 +49,11 @@ pub struct Args {
     /// side count as one, the bridge).
     #[arg(long, value_enum, default_value_t = Role::All)]
     pub role: Role,
-    /// Lockstep: the CPU the chain runs on (the launcher claims one per session; default: the
-    /// last CPU this process may use).
-    #[arg(long)]
-    pub cpu: Option<usize>,
+    /// Lockstep: the CPUs the chain runs on, one or two, comma-separated (the launcher claims
+    /// them per session; none: the last CPU this process may use). With two the chain
+    /// alternates between them and its hand-offs spin.
+    #[arg(long, value_delimiter = ',', num_args = 1)]
+    pub cpu: Vec<usize>,
 }
 
 /// `--role`: see [`acts_shm_types::topology::Side`].

@@ -116,6 +116,17 @@ pub struct CycleLoop<'a> {
     pid: u32,
     /// A heartbeat with [`HEARTBEAT_LAST`] went out.
     beat_last: bool,
+    /// Lockstep on two CPUs: see [`CycleLoop::spin_hand_off`].
+    spin: Option<SpinHandOff>,
+}
+
+/// Lockstep on two CPUs: how a chain process hands off without the kernel on the chain's path.
+pub struct SpinHandOff {
+    /// Woken before its sample (announced), the process spins this long for it, then sleeps.
+    pub limit: Duration,
+    /// The trigger of the process after next, which runs on this process's CPU: announced
+    /// once this cycle's output is out, so that it spins there while the next process works.
+    pub announce: crate::wake::Word,
 }
 
 /// How a cycle went, as the process saw it.
@@ -173,7 +184,15 @@ impl<'a> CycleLoop<'a> {
             heartbeat: None,
             pid: std::process::id(),
             beat_last: false,
+            spin: None,
         }
+    }
+
+    /// Lockstep on two CPUs (the chain alternating between them): after each cycle, announce
+    /// to the process after next; when woken before the trigger's sample, spin for it.
+    pub fn spin_hand_off(mut self, spin: SpinHandOff) -> Self {
+        self.spin = Some(spin);
+        self
     }
 
     /// Only the first `n` inputs count in the input age (the others are read on demand).
@@ -269,6 +288,10 @@ impl<'a> CycleLoop<'a> {
                             None => {
                                 let t0 = now_ns();
                                 trigger.wait_notified(IDLE)?;
+                                if let Some(s) = &self.spin {
+                                    // Woken by the announcement: the sample is on its way.
+                                    trigger.spin(s.limit);
+                                }
                                 if now_ns().saturating_sub(t0) >= IDLE.as_nanos() as u64 {
                                     idle();
                                 }
@@ -362,6 +385,10 @@ impl<'a> CycleLoop<'a> {
         if done.saturating_sub(self.last_stats_ns) >= self.stats_interval_ns {
             self.last_stats_ns = done;
             self.publish_stats(false);
+        }
+        if let Some(s) = &self.spin {
+            // After the hand-off, off the chain's path: the system call is this CPU's.
+            s.announce.announce();
         }
     }
 

@@ -104,6 +104,12 @@ pub struct Session {
 }
 
 impl Session {
+    /// The wake word of `service` ([`crate::wake`]): for a lockstep process that announces the
+    /// sample its successor is making to that sample's reader.
+    pub fn wake_word(&self, service: &str) -> crate::wake::Word {
+        self.wake.word(service)
+    }
+
     /// Creates this process's node with iceoryx2's signal handling disabled (ctrlc owns the
     /// signals) and the session prefix.
     pub fn open(session: &str, process: &str, mode: Mode) -> Result<Self, KitError> {
@@ -473,6 +479,9 @@ pub trait InputPort {
     /// Waits up to `timeout` for a sample sent since the last `refresh` (the publisher wakes the
     /// service's word); a signal ends the wait early.
     fn wait_notified(&self, timeout: Duration) -> Result<(), KitError>;
+    /// Spins up to `limit` for a sample sent since the last `refresh`; true when one was (see
+    /// [`crate::wake::Word::spin`]).
+    fn spin(&self, limit: Duration) -> bool;
     fn has_publisher(&self) -> bool;
 }
 
@@ -596,6 +605,10 @@ impl<T: Debug + ZeroCopySend + Validate + 'static> InputPort for Input<T> {
         self.wake
             .wait(self.armed.get(), timeout)
             .map_err(|e| KitError::ipc(format!("wait on {}", self.service), e))
+    }
+
+    fn spin(&self, limit: Duration) -> bool {
+        self.wake.spin(self.armed.get(), limit)
     }
 
     fn has_publisher(&self) -> bool {

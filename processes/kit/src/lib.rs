@@ -85,10 +85,14 @@ impl Process {
         let session = Session::open(&args.session, name, args.mode)?;
         let rt = match args.mode {
             Mode::Realtime => rt::apply(&config.realtime, timed),
-            // The chain's processes share one CPU (the launcher's claim), the monitor gets the
-            // others.
+            // The chain's processes run on the launcher's claim (one CPU, or two they
+            // alternate between), the monitor off it where a CPU is left.
             Mode::Lockstep if config.realtime.lockstep_pin => {
-                rt::pin_for_lockstep(name != acts_shm_types::topology::MONITOR, args.cpu)
+                let who = acts_shm_types::topology::PROCESSES
+                    .iter()
+                    .position(|s| s.name == name)
+                    .map_or(rt::LockstepPin::Monitor, rt::LockstepPin::Chain);
+                rt::pin_for_lockstep(who, &args.cpu)
             }
             Mode::Lockstep => rt::RtGuard::default(),
         };
@@ -106,6 +110,19 @@ impl Process {
             shutdown,
             rt,
         })
+    }
+
+    /// Lockstep with the chain pinned across two CPUs, on one machine: the service this
+    /// process announces after each cycle (the trigger of the process after next, which
+    /// shares its CPU). `None` otherwise (one CPU: every hand-off sleeps).
+    pub fn spin_hand_off(&self) -> Option<&'static acts_shm_types::topology::ServiceSpec> {
+        let pinned = self.rt.flags & acts_shm_types::RT_AFFINITY != 0;
+        (self.args.mode == Mode::Lockstep
+            && pinned
+            && self.args.cpu.len() >= 2
+            && self.args.role == cli::Role::All)
+            .then(|| acts_shm_types::topology::after_next_trigger(&self.name))
+            .flatten()
     }
 
     pub fn timing(&self) -> &acts_config::Timing {
@@ -145,6 +162,9 @@ impl Process {
         let t = self.timing();
         let mut rec = stats::CycleRecorder::new(&self.name, t.period_us, t.deadline_us);
         rec.rt_flags = self.rt.flags;
+        if self.spin_hand_off().is_some() {
+            rec.rt_flags |= acts_shm_types::RT_SPIN_HAND_OFF;
+        }
         CycleLoop::new(
             pacing,
             inputs,

@@ -106,7 +106,7 @@ pub fn hold_cpu_dma_latency() -> Result<std::fs::File, String> {
 }
 
 /// The CPUs this process may run on (`sched_getaffinity`), in ascending order.
-fn allowed_cpus() -> Vec<usize> {
+pub fn allowed_cpus() -> Vec<usize> {
     // SAFETY: cpu_set_t is plain data; sched_getaffinity writes only the set passed and
     // CPU_ISSET only reads it.
     unsafe {
@@ -120,79 +120,110 @@ fn allowed_cpus() -> Vec<usize> {
     }
 }
 
-/// A lockstep session's CPU: the one its chain runs on, held for the session's life so that
+/// Pins the calling thread (and the threads it starts later) to `cpu`; false when refused.
+pub fn pin_to(cpu: usize) -> bool {
+    cpu < libc::CPU_SETSIZE as usize && pin_to_set(&[cpu])
+}
+
+/// A lockstep session's CPUs: the ones its chain runs on, held for the session's life so that
 /// another lockstep session on this machine (`evaluate.sh --suite --jobs 2`, a second user)
-/// takes a different one. The claim is an abstract Unix socket named after the CPU: the kernel
+/// takes different ones. Each claim is an abstract Unix socket named after its CPU: the kernel
 /// frees it when the launcher exits, however it exits, and it leaves no file behind.
 #[derive(Debug)]
 pub struct CpuClaim {
-    pub cpu: usize,
-    /// `None`: every CPU was taken, this session shares `cpu` with another one.
-    held: Option<std::os::unix::net::UnixListener>,
+    /// One CPU (the chain shares it, hand-offs sleep) or two (the chain alternates between
+    /// them, hand-offs spin: [`LockstepPin`]).
+    pub cpus: Vec<usize>,
+    /// Empty: every CPU was taken, this session shares `cpus` with another one.
+    held: Vec<std::os::unix::net::UnixListener>,
 }
 
 impl CpuClaim {
     pub fn shared(&self) -> bool {
-        self.held.is_none()
+        self.held.is_empty()
     }
 }
 
-/// Claims a free CPU for a lockstep chain, the last allowed one first (the kernel puts other
-/// work on low CPUs first). `None` with fewer than two CPUs: nothing is pinned then.
-pub fn claim_lockstep_cpu() -> Option<CpuClaim> {
+/// Claims up to `want` (1 or 2) free CPUs for a lockstep chain, the last allowed ones first
+/// (the kernel puts other work on low CPUs first). Two only when two are free: a session that
+/// finds one takes that one. `None` with fewer than two CPUs: nothing is pinned then.
+pub fn claim_lockstep_cpus(want: usize) -> Option<CpuClaim> {
     use std::os::linux::net::SocketAddrExt;
     use std::os::unix::net::{SocketAddr, UnixListener};
     let cpus = allowed_cpus();
     if cpus.len() < 2 {
         return None;
     }
+    let mut claim = CpuClaim {
+        cpus: Vec::new(),
+        held: Vec::new(),
+    };
     for &cpu in cpus.iter().rev() {
+        if claim.cpus.len() == want.clamp(1, 2) {
+            break;
+        }
         let name = format!("acts-lockstep-cpu-{cpu}");
         if let Ok(l) = SocketAddr::from_abstract_name(name.as_bytes())
             .and_then(|a| UnixListener::bind_addr(&a))
         {
-            return Some(CpuClaim { cpu, held: Some(l) });
+            claim.cpus.push(cpu);
+            claim.held.push(l);
         }
     }
-    Some(CpuClaim {
-        cpu: *cpus.last()?,
-        held: None,
-    })
+    if claim.cpus.is_empty() {
+        claim.cpus.push(*cpus.last()?);
+    }
+    Some(claim)
 }
 
-/// Lockstep: pins the chain's processes (`chain`) to `cpu` (the session's claim, else the last
-/// CPU this process may use) and anything else (the monitor) to the other CPUs. Only one
-/// process of the chain works at a time, so on one CPU each hand-off is a local wake-up onto a
-/// CPU whose caches hold the samples, and the monitor's recording no longer takes that CPU from
-/// the chain. With fewer than two CPUs nothing is pinned.
+/// Where a lockstep process runs: a chain process by its place in the chain, the monitor off
+/// the chain's CPUs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LockstepPin {
+    /// The chain process at this index of `topology::PROCESSES`.
+    Chain(usize),
+    Monitor,
+}
+
+/// Lockstep: pins the chain's processes to the session's CPUs (`cpus`, the launcher's claim;
+/// none given: the last CPU this process may use) and the monitor to the other CPUs. With
+/// fewer than two CPUs nothing is pinned.
+///
+/// One CPU: only one process of the chain works at a time, so each hand-off is a local
+/// wake-up onto a CPU whose caches hold the samples, and the monitor's recording no longer
+/// takes that CPU from the chain. Two CPUs: the chain alternates between them (chain index
+/// modulo two), so that a process's successor can spin for its sample on the other CPU while
+/// it works (`wake::Word::announce`); the monitor then shares them.
 ///
 /// The chain's processes also run SCHED_BATCH (no privilege needed): a woken batch task does
 /// not preempt the one that woke it, so a process publishes, finishes its cycle and blocks
 /// before its successor runs: one context switch per hand-off instead of two, and a step's
 /// wall time no longer counts the successor's.
-pub fn pin_for_lockstep(chain: bool, cpu: Option<usize>) -> RtGuard {
+pub fn pin_for_lockstep(who: LockstepPin, cpus: &[usize]) -> RtGuard {
     let mut g = RtGuard::default();
-    let cpus = allowed_cpus();
-    let target = cpu
-        .filter(|c| cpus.contains(c))
-        .or_else(|| cpus.last().copied());
-    if let Some(target) = target.filter(|_| cpus.len() >= 2) {
-        // SAFETY: cpu_set_t is plain data; CPU_SET writes only the set passed and
-        // sched_setaffinity reads it for the calling thread (threads started later inherit it).
-        let pinned = unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            for &c in &cpus {
-                if (c == target) == chain {
-                    libc::CPU_SET(c, &mut set);
-                }
-            }
-            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    let allowed = allowed_cpus();
+    let mut chain: Vec<usize> = cpus
+        .iter()
+        .copied()
+        .filter(|c| allowed.contains(c))
+        .collect();
+    if chain.is_empty() {
+        chain.extend(allowed.last().copied());
+    }
+    if allowed.len() >= 2 && !chain.is_empty() {
+        let set: Vec<usize> = match who {
+            LockstepPin::Chain(i) => vec![chain[i % chain.len()]],
+            LockstepPin::Monitor => allowed
+                .iter()
+                .copied()
+                .filter(|c| !chain.contains(c))
+                .collect(),
         };
-        if pinned {
+        if !set.is_empty() && pin_to_set(&set) {
             g.flags |= shm::RT_AFFINITY;
         }
     }
-    if chain {
+    if matches!(who, LockstepPin::Chain(_)) {
         let param = libc::sched_param { sched_priority: 0 };
         // SAFETY: sets the calling thread's policy from a valid sched_param.
         if unsafe { libc::sched_setscheduler(0, libc::SCHED_BATCH, &param) } == 0 {
@@ -200,6 +231,19 @@ pub fn pin_for_lockstep(chain: bool, cpu: Option<usize>) -> RtGuard {
         }
     }
     g
+}
+
+/// Pins the calling thread (and the threads it starts later) to `cpus`; false when refused.
+fn pin_to_set(cpus: &[usize]) -> bool {
+    // SAFETY: cpu_set_t is plain data; CPU_SET writes only the set passed (each CPU checked
+    // below CPU_SETSIZE) and sched_setaffinity reads it for the calling thread.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        for &c in cpus.iter().filter(|&&c| c < libc::CPU_SETSIZE as usize) {
+            libc::CPU_SET(c, &mut set);
+        }
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    }
 }
 
 /// Names of the options in `flags`, for reports.
@@ -212,6 +256,7 @@ pub fn describe(flags: u32) -> Vec<&'static str> {
         (shm::RT_CPU_DMA_LATENCY, "cpu_dma_latency"),
         (shm::RT_SPIN, "spin"),
         (shm::RT_SCHED_BATCH, "sched_batch"),
+        (shm::RT_SPIN_HAND_OFF, "spin_hand_off"),
     ]
     .into_iter()
     .filter(|(b, _)| flags & b != 0)
@@ -405,7 +450,7 @@ mod tests {
     #[test]
     fn each_lockstep_session_claims_its_own_cpu_until_none_is_left() {
         let n = allowed_cpus().len();
-        let Some(first) = claim_lockstep_cpu() else {
+        let Some(first) = claim_lockstep_cpus(1) else {
             assert!(n < 2, "{n} CPUs but no claim");
             return;
         };
@@ -413,12 +458,12 @@ mod tests {
         let mut claims = vec![first];
         while !claims.last().expect("one claim").shared() {
             assert!(claims.len() <= n, "more claims than CPUs ({n})");
-            claims.push(claim_lockstep_cpu().expect("a claim"));
+            claims.push(claim_lockstep_cpus(1).expect("a claim"));
         }
         let mut held: Vec<usize> = claims
             .iter()
             .filter(|c| !c.shared())
-            .map(|c| c.cpu)
+            .flat_map(|c| c.cpus.clone())
             .collect();
         held.sort_unstable();
         held.dedup();
@@ -430,12 +475,35 @@ mod tests {
         // A session's end frees its CPU for the next one.
         let freed = claims.remove(0);
         if !freed.shared() {
-            let cpu = freed.cpu;
+            let cpu = freed.cpus[0];
             drop(freed);
-            let again = claim_lockstep_cpu().expect("a claim");
+            let again = claim_lockstep_cpus(1).expect("a claim");
             assert!(
-                !again.shared() && again.cpu == cpu,
+                !again.shared() && again.cpus == [cpu],
                 "{again:?} after freeing {cpu}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_session_that_wants_two_cpus_takes_two_free_ones_or_what_is_left() {
+        let n = allowed_cpus().len();
+        let Some(pair) = claim_lockstep_cpus(2) else {
+            assert!(n < 2, "{n} CPUs but no claim");
+            return;
+        };
+        if pair.shared() {
+            return; // every CPU is another session's now
+        }
+        let mut cpus = pair.cpus.clone();
+        cpus.dedup();
+        assert_eq!(cpus, pair.cpus, "one CPU twice in {pair:?}");
+        assert!(pair.cpus.len() <= 2);
+        // Nothing a second session wants is among the first one's CPUs.
+        if let Some(next) = claim_lockstep_cpus(2).filter(|c| !c.shared()) {
+            assert!(
+                next.cpus.iter().all(|c| !pair.cpus.contains(c)),
+                "{next:?} overlaps {pair:?}"
             );
         }
     }

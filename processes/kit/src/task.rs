@@ -14,7 +14,7 @@
 //! Staleness is judged on the wall clock in realtime only: in lockstep every input belongs to
 //! the current tick by construction, so an input there is fresh unless missing or invalid.
 
-use crate::cycle::{Cycle, CycleLoop, Fallback, Outcome, Pacing, Wake};
+use crate::cycle::{Cycle, CycleLoop, Fallback, Outcome, Pacing, SpinHandOff, Wake};
 use crate::ipc::{CONTROL_BUFFER, Input, InputPort, Session};
 use crate::stats::CycleRecorder;
 use crate::{Args, KitError, Mode, Process};
@@ -355,6 +355,10 @@ pub fn run_task<T: Task>() -> ExitCode {
     crate::main_with(T::SPEC.name, |args| run_task_with::<T>(args).map(drop))
 }
 
+/// Lockstep on two CPUs: how long an announced process spins for its sample before it sleeps
+/// (longer than any step of the shipped scenes; a longer step costs a kernel wake-up only).
+const SPIN_LIMIT: std::time::Duration = std::time::Duration::from_millis(1);
+
 /// Rate limit for repeated warnings: the first five, then every power of two.
 fn worth_logging(n: u64) -> bool {
     n <= 5 || n.is_power_of_two()
@@ -424,6 +428,12 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     if mode == Mode::Realtime {
         // The launcher's stall watch reads it (realtime only: lockstep pauses with a stall).
         lp = lp.heartbeat(p.heartbeat_output()?);
+    }
+    if let Some(announce) = p.spin_hand_off() {
+        lp = lp.spin_hand_off(SpinHandOff {
+            limit: SPIN_LIMIT,
+            announce: p.session.wake_word(announce.name),
+        });
     }
     let mut out = Out::<T::Output>::default();
     task.start(&mut out)

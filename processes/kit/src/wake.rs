@@ -8,6 +8,17 @@
 //! name; two services that share a word only wake each other's readers for nothing (a reader
 //! looks, finds nothing and sleeps again).
 //!
+//! Each word's line also counts the readers asleep on it: a publisher makes the `FUTEX_WAKE`
+//! system call only when one is (a reader that spins, or is busy, costs the publisher nothing).
+//! The count and the word are both sequentially consistent, so a reader that counts itself
+//! and then finds the word unchanged is seen by a publisher that changes the word and then
+//! reads the count.
+//!
+//! Announcing ([`Word::announce`]): in lockstep a process tells the reader of its output, as
+//! its cycle begins, that a sample is on the way; the reader, woken, spins on the word
+//! ([`Word::spin`]) instead of sleeping, on a CPU of its own, so the hand-off that follows
+//! costs no system call and no context switch on the chain's path.
+//!
 //! Why not iceoryx2's event service: its Unix-datagram socket costs a `sendto` (an skb
 //! allocated and charged), a `ppoll` and a `recvfrom` per hand-off, about twice a futex's
 //! wake and wait on a VM (`cargo bench -p acts-kit --bench ring`, docs/measurements.md).
@@ -121,42 +132,23 @@ impl Word {
         unsafe { &*self.page.base.as_ptr().add(self.offset).cast::<AtomicU32>() }
     }
 
-    /// The word's value now: take it before looking for a sample, sleep on it after.
-    pub fn arm(&self) -> u32 {
-        self.atomic().load(Ordering::SeqCst)
-    }
-
-    /// Sleeps up to `timeout` while the word still holds `armed`. Returns early on a wake-up,
-    /// on a changed word and on a signal; the caller looks again in every case.
-    pub fn wait(&self, armed: u32, timeout: Duration) -> std::io::Result<()> {
-        let ts = libc::timespec {
-            tv_sec: timeout.as_secs() as libc::time_t,
-            tv_nsec: timeout.subsec_nanos() as libc::c_long,
-        };
-        // SAFETY: FUTEX_WAIT on an aligned u32 of a shared mapping (not PRIVATE: other
-        // processes wake it), with a valid relative timeout.
-        let rc = unsafe {
-            libc::syscall(
-                libc::SYS_futex,
-                self.atomic().as_ptr(),
-                libc::FUTEX_WAIT,
-                armed,
-                &ts as *const libc::timespec,
-            )
-        };
-        if rc == 0 {
-            return Ok(());
-        }
-        let e = std::io::Error::last_os_error();
-        match e.raw_os_error() {
-            Some(libc::EAGAIN) | Some(libc::ETIMEDOUT) | Some(libc::EINTR) => Ok(()),
-            _ => Err(e),
+    /// The count of readers asleep on the word, in the word's line.
+    fn sleepers(&self) -> &AtomicU32 {
+        // SAFETY: offset + 4 is inside the same 64-byte line of the mapping, aligned to 4.
+        unsafe {
+            &*self
+                .page
+                .base
+                .as_ptr()
+                .add(self.offset + 4)
+                .cast::<AtomicU32>()
         }
     }
 
-    /// Marks a new sample and wakes every reader sleeping on the word.
-    pub fn wake(&self) {
-        self.atomic().fetch_add(1, Ordering::SeqCst);
+    fn futex_wake(&self) {
+        if self.sleepers().load(Ordering::SeqCst) == 0 {
+            return;
+        }
         // SAFETY: FUTEX_WAKE on an aligned u32 of a shared mapping.
         unsafe {
             libc::syscall(
@@ -166,6 +158,74 @@ impl Word {
                 i32::MAX,
             )
         };
+    }
+
+    /// The word's value now: take it before looking for a sample, sleep on it after.
+    pub fn arm(&self) -> u32 {
+        self.atomic().load(Ordering::SeqCst)
+    }
+
+    /// Sleeps up to `timeout` while the word still holds `armed`. Returns early on a wake-up
+    /// (a new sample or an announcement), on a changed word and on a signal; the caller looks
+    /// again in every case.
+    pub fn wait(&self, armed: u32, timeout: Duration) -> std::io::Result<()> {
+        let ts = libc::timespec {
+            tv_sec: timeout.as_secs() as libc::time_t,
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        self.sleepers().fetch_add(1, Ordering::SeqCst);
+        // SAFETY: FUTEX_WAIT on an aligned u32 of a shared mapping (not PRIVATE: other
+        // processes wake it), with a valid relative timeout. It returns at once when the word
+        // no longer holds `armed` (a publisher changed it before it could see this sleeper).
+        let rc = unsafe {
+            libc::syscall(
+                libc::SYS_futex,
+                self.atomic().as_ptr(),
+                libc::FUTEX_WAIT,
+                armed,
+                &ts as *const libc::timespec,
+            )
+        };
+        let e = std::io::Error::last_os_error();
+        self.sleepers().fetch_sub(1, Ordering::SeqCst);
+        if rc == 0 {
+            return Ok(());
+        }
+        match e.raw_os_error() {
+            Some(libc::EAGAIN) | Some(libc::ETIMEDOUT) | Some(libc::EINTR) => Ok(()),
+            _ => Err(e),
+        }
+    }
+
+    /// Spins up to `limit` while the word still holds `armed`; true when it changed. For a
+    /// reader that was told a sample is on the way ([`Word::announce`]) and has a CPU of its
+    /// own: the sample is seen within a cache line's transfer, with no system call.
+    pub fn spin(&self, armed: u32, limit: Duration) -> bool {
+        let start = std::time::Instant::now();
+        loop {
+            // Read the clock once in 64 polls: a poll is a load, the clock ~20 ns.
+            for _ in 0..64 {
+                if self.atomic().load(Ordering::SeqCst) != armed {
+                    return true;
+                }
+                std::hint::spin_loop();
+            }
+            if start.elapsed() >= limit {
+                return false;
+            }
+        }
+    }
+
+    /// Marks a new sample and wakes every reader sleeping on the word.
+    pub fn wake(&self) {
+        self.atomic().fetch_add(1, Ordering::SeqCst);
+        self.futex_wake();
+    }
+
+    /// Wakes the word's sleeping readers without a new sample: one is coming (lockstep, at the
+    /// start of the publisher's cycle), so a reader can spin for it instead of sleeping.
+    pub fn announce(&self) {
+        self.futex_wake();
     }
 }
 
@@ -210,6 +270,49 @@ mod tests {
         );
         t.join().unwrap();
         drop((reader, page));
+        let _ = std::fs::remove_file(WakePage::path(&session));
+    }
+
+    #[test]
+    fn an_announcement_wakes_a_sleeper_that_then_spins_for_the_sample() {
+        let session = format!("waketest3{}", std::process::id());
+        let page = WakePage::open(&session).unwrap();
+        let reader = page.word("acts/z");
+        let writer = page.word("acts/z");
+        let armed = reader.arm();
+        let t = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(20));
+            writer.announce();
+            std::thread::sleep(Duration::from_millis(20));
+            writer.wake();
+        });
+        let t0 = std::time::Instant::now();
+        reader.wait(armed, Duration::from_secs(5)).unwrap();
+        // Woken before the 5 s, with no sample yet (unless this thread slept past the wake).
+        assert!(
+            t0.elapsed() < Duration::from_secs(4),
+            "the announcement woke it"
+        );
+        assert!(
+            reader.spin(armed, Duration::from_secs(5)),
+            "the sample came"
+        );
+        assert!(t0.elapsed() < Duration::from_secs(4));
+        assert_eq!(reader.sleepers().load(Ordering::SeqCst), 0);
+        t.join().unwrap();
+        drop((reader, page));
+        let _ = std::fs::remove_file(WakePage::path(&session));
+    }
+
+    #[test]
+    fn a_spin_without_a_sample_gives_up_at_its_limit() {
+        let session = format!("waketest4{}", std::process::id());
+        let page = WakePage::open(&session).unwrap();
+        let w = page.word("acts/w");
+        let t0 = std::time::Instant::now();
+        assert!(!w.spin(w.arm(), Duration::from_millis(5)));
+        assert!(t0.elapsed() >= Duration::from_millis(5));
+        drop((w, page));
         let _ = std::fs::remove_file(WakePage::path(&session));
     }
 

@@ -92,6 +92,11 @@ struct Args {
     /// Probability in [0, 1) that a sample is lost each way, overriding [link].
     #[arg(long, value_name = "P")]
     loss: Option<f64>,
+    /// Lockstep: CPUs the chain may claim, 1 or 2, overriding [realtime] lockstep_cpus. With 2
+    /// (when free) the chain's hand-offs spin instead of sleeping; give 1 to run lockstep
+    /// sessions side by side.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(1..=2))]
+    lockstep_cpus: Option<u8>,
 }
 
 /// Default address of a vehicle's bridge: loopback only, unless told otherwise.
@@ -231,7 +236,7 @@ struct Spawn<'a> {
     logs: &'a Path,
     role: topology::Side,
     bridge: Vec<String>,
-    cpu: Option<usize>,
+    cpu: Vec<usize>,
 }
 
 impl Spawn<'_> {
@@ -258,8 +263,9 @@ impl Spawn<'_> {
             .stdin(Stdio::null())
             .stderr(log);
         cmd.arg("--role").arg(self.role.as_str());
-        if let Some(cpu) = self.cpu {
-            cmd.arg("--cpu").arg(cpu.to_string());
+        if !self.cpu.is_empty() {
+            let cpus: Vec<String> = self.cpu.iter().map(|c| c.to_string()).collect();
+            cmd.arg("--cpu").arg(cpus.join(","));
         }
         if name == "monitor" {
             cmd.arg("--out").arg(self.out).stdout(Stdio::piped());
@@ -406,17 +412,28 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         None
     };
 
-    // Lockstep: one CPU for this session's chain, a different one for each lockstep session
-    // running beside it (held until the launcher exits).
+    // Lockstep: CPUs of this session's chain, others for each lockstep session running beside
+    // it (held until the launcher exits). Two spin the hand-offs; one CPU per session when
+    // sessions run side by side.
     let cpu_claim = if args.mode == "lockstep" && cfg.realtime.lockstep_pin {
-        acts_kit::rt::claim_lockstep_cpu()
+        let want = match args
+            .lockstep_cpus
+            .map_or(cfg.realtime.lockstep_cpus, u32::from)
+        {
+            // A recording monitor takes about half a CPU in lockstep: spinning hand-offs pay
+            // only where it keeps a CPU of its own (docs/measurements.md).
+            0 if cfg.monitor.record && acts_kit::rt::allowed_cpus().len() < 3 => 1,
+            0 => 2,
+            n => n as usize,
+        };
+        acts_kit::rt::claim_lockstep_cpus(want)
     } else {
         None
     };
     if let Some(c) = cpu_claim.as_ref().filter(|c| c.shared()) {
         eprintln!(
-            "acts: every CPU runs another lockstep session; this one shares CPU {} (slower)",
-            c.cpu
+            "acts: every CPU runs another lockstep session; this one shares CPU {:?} (slower)",
+            c.cpus
         );
     }
 
@@ -473,7 +490,10 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         logs: &logs,
         role: args.side(),
         bridge: args.bridge_args(),
-        cpu: cpu_claim.as_ref().map(|c| c.cpu),
+        cpu: cpu_claim
+            .as_ref()
+            .map(|c| c.cpus.clone())
+            .unwrap_or_default(),
     };
     for name in procs_here {
         let mut child = spawn.start(name, false)?;

@@ -116,7 +116,7 @@ fn args(session: &str, mode: Mode) -> Args {
         out: None,
         rejoin: false,
         role: acts_kit::cli::Role::All,
-        cpu: None,
+        cpu: Vec::new(),
     }
 }
 

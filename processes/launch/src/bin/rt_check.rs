@@ -124,6 +124,7 @@ fn main() -> ExitCode {
             cpu_dma_latency: false,
             spin_us: 0.0,
             lockstep_pin: false,
+            lockstep_cpus: 1,
         };
         floor_line("default scheduling", &off, cycles);
     }
