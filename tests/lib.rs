@@ -18,8 +18,8 @@ pub fn serial() -> RwLockWriteGuard<'static, ()> {
 }
 
 /// Shares the machine with other lockstep sessions (cargo runs one test per CPU at most):
-/// virtual time, so what they report does not depend on the load beside them. The lockstep
-/// crash-and-rejoin scene is the known exception and takes [`serial`].
+/// virtual time, so what they report does not depend on the load beside them. A session that
+/// must spin its hand-offs on two CPUs takes [`serial`].
 pub fn lockstep() -> RwLockReadGuard<'static, ()> {
     MACHINE.read().unwrap_or_else(|e| e.into_inner())
 }

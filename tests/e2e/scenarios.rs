@@ -229,9 +229,10 @@ fn stuck_at_a_closed_door_the_operator_backs_off_and_goes_round_by_the_other_doo
 /// rejoins from the measured motion, and the scenario still meets every mark.
 #[test]
 fn translation_meets_its_marks_with_the_generator_crashed_and_restarted_in_lockstep() {
-    // Alone: once, beside another lockstep session, the rejoined generator lost the payload
-    // (tensions to 833 N); lockstep's rejoin is not yet load-independent.
-    let _g = serial();
+    // Beside another lockstep session as well: the restarted generator's first cycle waits for
+    // every input the stopped chain hands it, so the order of those hand-overs (a busy CPU's)
+    // changes nothing.
+    let _g = lockstep();
     let cfg = config_variant("translation.toml", "translation_crash", |c| {
         c.inject.push(acts_config::Inject {
             process: "generator".into(),
@@ -263,9 +264,21 @@ fn translation_meets_its_marks_with_the_generator_crashed_and_restarted_in_locks
         "no restart in: {stderr}"
     );
     let log = std::fs::read_to_string(out.join("logs/generator.log")).unwrap_or_default();
-    assert!(log.contains("rejoined"), "generator log: {log}");
+    assert!(
+        log.contains("rejoined the session at the controller's reference"),
+        "generator log: {log}"
+    );
     let r = report(&out);
     assert_eq!(r["ended"], "completed");
+    // The rejoined generator never ran short of an input, so the controller never held.
+    for p in ["generator", "controller"] {
+        assert_eq!(
+            r["processes"][p]["stale_cycles"].as_u64(),
+            Some(0),
+            "{p}: {}",
+            r["processes"][p]
+        );
+    }
     assert_eq!(r["faults"]["restarts"].as_array().map(Vec::len), Some(1));
     assert_passes(&r);
     assert!(leftovers(&session).is_empty());

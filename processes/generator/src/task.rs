@@ -83,6 +83,13 @@ impl GeneratorTask {
         actuation: &Latest<'_, Actuation>,
         out: &mut Out<Reference>,
     ) -> Result<(), Fault<GeneratorError>> {
+        if self.rejoin && state.get().is_none() {
+            // Restarted before any plant state: nothing to rejoin from, and the reference at
+            // rest (the config's initial pose) is not where the session is. Send nothing the
+            // controller would act on; it holds until we rejoin.
+            out.withhold = true;
+            return Ok(());
+        }
         let plant_held = state
             .header
             .is_some_and(|h| h.flags & FLAG_STALE_INPUT != 0);

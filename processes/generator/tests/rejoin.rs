@@ -116,3 +116,57 @@ fn without_a_tracked_reference_the_restart_rejoins_at_the_measured_pose() {
         "rejoined turning at {rate} rad/s"
     );
 }
+
+#[test]
+fn a_restart_before_any_plant_state_sends_nothing_to_act_on() {
+    // The reference at rest stands at the config's initial pose, not where a running session
+    // is: a restarted generator that has a command but no state yet withholds its output.
+    let cfg = Config::default();
+    let ctx = Context {
+        config: &cfg,
+        mode: Mode::Realtime,
+        ticks: 10_000,
+        rejoin: true,
+        side: acts_shm_types::topology::Side::All,
+    };
+    let mut g = GeneratorTask::new(&ctx).unwrap();
+    let mut out = Out::<Reference>::default();
+    g.start(&mut out).unwrap();
+    let command = RefCell::new(HapticCommand {
+        device_ok: 1,
+        ..Default::default()
+    });
+    out.tick = 5000;
+    let inputs = (
+        Latest::fresh_at(command.borrow(), 5000),
+        Latest::missing(),
+        Latest::missing(),
+    );
+    g.hold(
+        &Cycle::at_tick(5000),
+        &inputs,
+        &mut out,
+        acts_kit::task::HoldCause::Inputs,
+    )
+    .unwrap();
+    assert!(out.withhold, "a reference at rest went out");
+    // The state comes: the next cycle rejoins at it and sends a reference again.
+    let mut at = swinging(&cfg, &out.sample);
+    at.measured.payload_position = [3.0, -2.0, 1.5];
+    at.truth = at.measured;
+    let state = RefCell::new(at);
+    out.withhold = false;
+    out.tick = 5001;
+    let inputs = (
+        Latest::fresh_at(command.borrow(), 5001),
+        Latest::fresh_at(state.borrow(), 5001),
+        Latest::missing(),
+    );
+    g.step(&Cycle::at_tick(5001), &inputs, &mut out).unwrap();
+    assert!(!out.withhold);
+    let p = Vector3::from(out.sample.position);
+    assert!(
+        (p - Vector3::new(3.0, -2.0, 1.5)).norm() < 1e-3,
+        "rejoined at {p:?}, not at the measured payload"
+    );
+}

@@ -359,6 +359,46 @@ pub fn run_task<T: Task>() -> ExitCode {
 /// (longer than any step of the shipped scenes; a longer step costs a kernel wake-up only).
 const SPIN_LIMIT: std::time::Duration = std::time::Duration::from_millis(1);
 
+/// How long a restarted lockstep process waits for an input it does not require (its
+/// publisher may never have sent one); ten of the welcome periods of a waiting publisher.
+const REJOIN_GRACE: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// Lockstep, restarted: waits until every input has its latest sample (each live publisher,
+/// waiting on the stopped chain, hands it to a new reader: `Output::welcome_late_joiners`)
+/// before the first cycle. Else that cycle would run on whichever came first: it would hold
+/// for a missing state, or rejoin from less than it should, and the session's outcome would
+/// depend on the order of the welcomes. A required input is waited for while it has a
+/// publisher, one not required for up to [`REJOIN_GRACE`]; a shutdown ends the wait.
+fn await_inputs_to_rejoin<O: Sample>(
+    ports: &[&dyn InputPort],
+    required: usize,
+    output: &crate::ipc::Output<O>,
+    shutdown: &crate::shutdown::Shutdown,
+) -> Result<(), KitError> {
+    let t0 = std::time::Instant::now();
+    loop {
+        let mut missing = None;
+        for (i, port) in ports.iter().enumerate() {
+            port.refresh()?;
+            let waits = port.arrival().is_none()
+                && port.has_publisher()
+                && (i < required || t0.elapsed() < REJOIN_GRACE);
+            if waits && missing.is_none() {
+                missing = Some(*port);
+            }
+        }
+        let Some(port) = missing else {
+            return Ok(());
+        };
+        if shutdown.requested() {
+            return Ok(());
+        }
+        // Our own readers may be restarted too.
+        output.welcome_late_joiners()?;
+        port.wait_notified(std::time::Duration::from_millis(10))?;
+    }
+}
+
 /// Rate limit for repeated warnings: the first five, then every power of two.
 fn worth_logging(n: u64) -> bool {
     n <= 5 || n.is_power_of_two()
@@ -434,6 +474,9 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
             limit: SPIN_LIMIT,
             announce: p.session.wake_word(announce.name),
         });
+    }
+    if p.args.rejoin && mode == Mode::Lockstep {
+        await_inputs_to_rejoin(&ports, spec.required, &output, &p.shutdown)?;
     }
     let mut out = Out::<T::Output>::default();
     task.start(&mut out)

@@ -253,6 +253,44 @@ fn lockstep_steps_on_fresh_inputs_and_holds_on_missing_or_invalid_ones() {
 }
 
 #[test]
+fn a_restarted_lockstep_task_waits_for_every_input_before_its_first_cycle() {
+    let id = session_id("rejoin");
+    let runner = {
+        let id = id.clone();
+        let mut a = args(&id, Mode::Lockstep);
+        a.rejoin = true;
+        std::thread::spawn(move || run_task_with::<Sum>(a))
+    };
+    let mut runner = Some(runner);
+    let mut h = Harness::open_with(&id, Mode::Lockstep, &mut runner);
+    // The trigger comes first and b only later (as a stopped chain's publishers hand their
+    // latest to a restarted reader, in any order): the first cycle steps on both, it does
+    // not hold for b. c has a publisher that never sends: it holds the start up only for
+    // the grace period.
+    Harness::send(&mut h.a, 2.0, 0);
+    std::thread::sleep(Duration::from_millis(100));
+    Harness::send(&mut h.b, 1.0, 0);
+    let t0 = Instant::now();
+    let (v, flags) = loop {
+        h.sum.refresh().unwrap();
+        if let Some(hd) = h.sum.arrival() {
+            h.seen = Some(hd.seq);
+            break (h.sum.with(|s, _| s.v).unwrap(), hd.flags);
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "no answer");
+        h.sum.wait_notified(Duration::from_millis(50)).unwrap();
+    };
+    assert_eq!(v, 5.0, "the first cycle held");
+    assert_eq!(flags & FLAG_STALE_INPUT, 0);
+    let (v, _) = h.cycle(1.0, Some(0.5), FLAG_END);
+    assert_eq!(v, 2.5);
+    let s = runner.take().unwrap().join().unwrap().unwrap();
+    drop(h);
+    acts_kit::ipc::remove_session_entries(&id);
+    assert_eq!((s.cycles, s.stale_cycles), (2, 0));
+}
+
+#[test]
 fn realtime_holds_while_an_input_is_older_than_its_limit() {
     let id = session_id("realtime");
     let runner = {
