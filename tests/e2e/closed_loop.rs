@@ -60,7 +60,7 @@ fn hover_lockstep_holds_the_pose_and_is_deterministic() {
 fn the_chain_spinning_on_two_cpus_flies_the_same_hover_as_on_one() {
     // Alone on the machine: the two-CPU layout needs both CPUs free.
     let _g = serial();
-    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cpus = acts_kit::rt::allowed_cpus().len();
     // Without a recording the launcher gives the chain two CPUs where there are two.
     let cfg = config_variant("hover.toml", "hover_unrecorded", |c| {
         c.monitor.record = false

@@ -327,6 +327,9 @@ fn live_view_serves_the_scene_and_recording_can_be_off() {
             "lockstep",
             "--duration",
             "30",
+            // Unrecorded, it would take both CPUs and spin beside the other lockstep tests.
+            "--lockstep-cpus",
+            "1",
             "--quiet",
         ],
         &out,

@@ -288,8 +288,10 @@ impl<'a> CycleLoop<'a> {
                             None => {
                                 let t0 = now_ns();
                                 trigger.wait_notified(IDLE)?;
-                                if let Some(s) = &self.spin {
-                                    // Woken by the announcement: the sample is on its way.
+                                if let Some(s) = &self.spin
+                                    && now_ns().saturating_sub(t0) < IDLE.as_nanos() as u64
+                                {
+                                    // Woken (by the announcement): the sample is on its way.
                                     trigger.spin(s.limit);
                                 }
                                 if now_ns().saturating_sub(t0) >= IDLE.as_nanos() as u64 {

@@ -114,12 +114,11 @@ impl Process {
 
     /// Lockstep with the chain pinned across two CPUs, on one machine: the service this
     /// process announces after each cycle (the trigger of the process after next, which
-    /// shares its CPU). `None` otherwise (one CPU: every hand-off sleeps).
+    /// shares its CPU). `None` otherwise (one CPU: every hand-off sleeps; a spinner there
+    /// would hold the CPU its predecessor needs).
     pub fn spin_hand_off(&self) -> Option<&'static acts_shm_types::topology::ServiceSpec> {
-        let pinned = self.rt.flags & acts_shm_types::RT_AFFINITY != 0;
         (self.args.mode == Mode::Lockstep
-            && pinned
-            && self.args.cpu.len() >= 2
+            && self.rt.chain_cpus == 2
             && self.args.role == cli::Role::All)
             .then(|| acts_shm_types::topology::after_next_trigger(&self.name))
             .flatten()

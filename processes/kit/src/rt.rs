@@ -9,6 +9,8 @@ use acts_shm_types as shm;
 pub struct RtGuard {
     _dma: Option<std::fs::File>,
     pub flags: u32,
+    /// Lockstep: how many CPUs the chain was pinned across (0: not pinned).
+    pub chain_cpus: usize,
 }
 
 /// Applies the options for a timed loop (`timed` = haptic, plant, machine floor) or for an
@@ -207,6 +209,8 @@ pub fn pin_for_lockstep(who: LockstepPin, cpus: &[usize]) -> RtGuard {
         .copied()
         .filter(|c| allowed.contains(c))
         .collect();
+    chain.sort_unstable();
+    chain.dedup();
     if chain.is_empty() {
         chain.extend(allowed.last().copied());
     }
@@ -221,6 +225,7 @@ pub fn pin_for_lockstep(who: LockstepPin, cpus: &[usize]) -> RtGuard {
         };
         if !set.is_empty() && pin_to_set(&set) {
             g.flags |= shm::RT_AFFINITY;
+            g.chain_cpus = chain.len();
         }
     }
     if matches!(who, LockstepPin::Chain(_)) {
@@ -447,8 +452,12 @@ pub fn timer_floor(rt: &Realtime, cycles: u64) -> (crate::stats::Hist, u32) {
 mod tests {
     use super::*;
 
+    /// The claims are machine-wide: the tests that take them run one at a time.
+    static CLAIMS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
     #[test]
     fn each_lockstep_session_claims_its_own_cpu_until_none_is_left() {
+        let _g = CLAIMS.lock().unwrap_or_else(|e| e.into_inner());
         let n = allowed_cpus().len();
         let Some(first) = claim_lockstep_cpus(1) else {
             assert!(n < 2, "{n} CPUs but no claim");
@@ -487,6 +496,7 @@ mod tests {
 
     #[test]
     fn a_session_that_wants_two_cpus_takes_two_free_ones_or_what_is_left() {
+        let _g = CLAIMS.lock().unwrap_or_else(|e| e.into_inner());
         let n = allowed_cpus().len();
         let Some(pair) = claim_lockstep_cpus(2) else {
             assert!(n < 2, "{n} CPUs but no claim");

@@ -31,6 +31,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
+/// How long [`Word::spin`] polls between two yields of the CPU: longer than most steps, so
+/// that a spin for a sample on its way rarely makes the system call.
+const SPIN_YIELD: Duration = Duration::from_micros(50);
+
 /// Words in the page, one per 64-byte line (no two words share a cache line).
 const WORDS: usize = 1024;
 const LINE: usize = 64;
@@ -199,9 +203,13 @@ impl Word {
 
     /// Spins up to `limit` while the word still holds `armed`; true when it changed. For a
     /// reader that was told a sample is on the way ([`Word::announce`]) and has a CPU of its
-    /// own: the sample is seen within a cache line's transfer, with no system call.
+    /// own: the sample is seen within a cache line's transfer, with no system call. Every
+    /// [`SPIN_YIELD`] it yields the CPU to whatever else is runnable there: an announcement
+    /// that came late (its sender was preempted) wakes a reader for a sample that waits on
+    /// a process of this very CPU.
     pub fn spin(&self, armed: u32, limit: Duration) -> bool {
         let start = std::time::Instant::now();
+        let mut next_yield = SPIN_YIELD;
         loop {
             // Read the clock once in 64 polls: a poll is a load, the clock ~20 ns.
             for _ in 0..64 {
@@ -210,8 +218,13 @@ impl Word {
                 }
                 std::hint::spin_loop();
             }
-            if start.elapsed() >= limit {
+            let spun = start.elapsed();
+            if spun >= limit {
                 return false;
+            }
+            if spun >= next_yield {
+                next_yield = spun + SPIN_YIELD;
+                std::thread::yield_now();
             }
         }
     }
@@ -281,23 +294,27 @@ mod tests {
         let writer = page.word("acts/z");
         let armed = reader.arm();
         let t = std::thread::spawn(move || {
+            // Announce once the reader sleeps (an announcement to no sleeper is dropped).
+            let t0 = std::time::Instant::now();
+            while writer.sleepers().load(Ordering::SeqCst) == 0 && t0.elapsed().as_secs() < 5 {
+                std::thread::sleep(Duration::from_millis(1));
+            }
             std::thread::sleep(Duration::from_millis(20));
             writer.announce();
-            std::thread::sleep(Duration::from_millis(20));
+            std::thread::sleep(Duration::from_secs(2));
             writer.wake();
         });
-        let t0 = std::time::Instant::now();
-        reader.wait(armed, Duration::from_secs(5)).unwrap();
-        // Woken before the 5 s, with no sample yet (unless this thread slept past the wake).
-        assert!(
-            t0.elapsed() < Duration::from_secs(4),
-            "the announcement woke it"
+        reader.wait(armed, Duration::from_secs(10)).unwrap();
+        // Woken with no sample yet: by the announcement, 2 s before the sample.
+        assert_eq!(
+            reader.arm(),
+            armed,
+            "woken by the sample, not the announcement"
         );
         assert!(
-            reader.spin(armed, Duration::from_secs(5)),
+            reader.spin(armed, Duration::from_secs(10)),
             "the sample came"
         );
-        assert!(t0.elapsed() < Duration::from_secs(4));
         assert_eq!(reader.sleepers().load(Ordering::SeqCst), 0);
         t.join().unwrap();
         drop((reader, page));

@@ -421,7 +421,9 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
             .map_or(cfg.realtime.lockstep_cpus, u32::from)
         {
             // A recording monitor takes about half a CPU in lockstep: spinning hand-offs pay
-            // only where it keeps a CPU of its own (docs/measurements.md).
+            // only where it keeps a CPU of its own (docs/measurements.md). A split session's
+            // chain crosses the bridge and does not spin.
+            0 if side != topology::Side::All => 1,
             0 if cfg.monitor.record && acts_kit::rt::allowed_cpus().len() < 3 => 1,
             0 => 2,
             n => n as usize,
