@@ -31,9 +31,8 @@ pub fn lockstep() -> RwLockReadGuard<'static, ()> {
 pub fn built() {
     BUILT.call_once(|| {
         let t0 = std::time::Instant::now();
-        let o = Command::new(repo().join("scripts/launch.sh"))
+        let o = script("launch.sh")
             .arg("--help")
-            .current_dir(repo())
             .output()
             .expect("run scripts/launch.sh --help");
         assert!(
@@ -83,6 +82,35 @@ pub fn config_variant(
 }
 
 /// Starts `scripts/launch.sh` with `args` and `--out out`, as a user would, without waiting.
+/// A command for one of the repo's scripts, run in the repo, in the environment a user's shell
+/// has: without the variables cargo sets for this test binary (`CARGO_MANIFEST_DIR`,
+/// `CARGO_PKG_*`, ...). Some build scripts track those (ring's), so a script's `cargo build`
+/// under them rebuilds ring and its dependants (~2 min on 2 cores), and the user's next
+/// build rebuilds them back.
+pub fn script(name: &str) -> Command {
+    let mut c = Command::new(repo().join("scripts").join(name));
+    c.current_dir(repo());
+    for (k, _) in std::env::vars_os() {
+        let k = k.to_string_lossy();
+        let set_by_cargo = k.starts_with("CARGO_PKG_")
+            || k.starts_with("CARGO_BIN_")
+            || [
+                "CARGO_MANIFEST_DIR",
+                "CARGO_MANIFEST_PATH",
+                "CARGO_MANIFEST_LINKS",
+                "CARGO_CRATE_NAME",
+                "CARGO_PRIMARY_PACKAGE",
+                "CARGO_TARGET_TMPDIR",
+                "CARGO_RUSTC_CURRENT_DIR",
+            ]
+            .contains(&k.as_ref());
+        if set_by_cargo {
+            c.env_remove(k.as_ref());
+        }
+    }
+    c
+}
+
 /// `piped`: capture stdout and stderr (for `wait_with_output`); otherwise discard them.
 pub fn spawn_launch(args: &[&str], out: &Path, piped: bool) -> std::process::Child {
     built();
@@ -93,11 +121,10 @@ pub fn spawn_launch(args: &[&str], out: &Path, piped: bool) -> std::process::Chi
             std::process::Stdio::null()
         }
     };
-    Command::new(repo().join("scripts/launch.sh"))
+    script("launch.sh")
         .args(args)
         .arg("--out")
         .arg(out)
-        .current_dir(repo())
         .stdout(io())
         .stderr(io())
         .spawn()
@@ -139,10 +166,9 @@ pub fn wait_for_pid(name: &str, session: &str, timeout: std::time::Duration) -> 
 
 pub fn launch(args: &[&str]) -> Output {
     built();
-    Command::new(repo().join("scripts/launch.sh"))
+    script("launch.sh")
         .args(args)
         .arg("--quiet")
-        .current_dir(repo())
         .output()
         .expect("run scripts/launch.sh")
 }

@@ -452,7 +452,7 @@ fn twenty_kill_restart_cycles_leave_nothing_behind() {
     let _g = serial();
     let out = out_dir("restart_soak");
     built();
-    let o = std::process::Command::new(repo().join("scripts/restart-soak.sh"))
+    let o = script("restart-soak.sh")
         .args(["--cycles", "20", "--victim", "generator", "--out"])
         .arg(&out)
         .current_dir(repo())

@@ -172,7 +172,7 @@ fn lockstep_recording_holds_every_sample_and_regenerates_the_report() {
     // scripts/report.sh regenerates the same report from the recording alone.
     let again = out_dir("recording_report");
     built();
-    let o = Command::new(repo().join("scripts/report.sh"))
+    let o = script("report.sh")
         .arg(&file)
         .arg("--out")
         .arg(&again)

@@ -5,14 +5,13 @@
 //! `scripts/evaluate.sh --suite --seeds 200`.
 
 use acts_tests::*;
-use std::process::Command;
 
 #[test]
 fn one_scene_of_every_family_meets_its_marks() {
     let _g = serial();
     let out = out_dir("suite");
     built();
-    let run = Command::new(repo().join("scripts/evaluate.sh"))
+    let run = script("evaluate.sh")
         .args([
             "--suite", "--first", "7", "--seeds", "7", "--jobs", "1", "--out",
         ])
