@@ -34,30 +34,29 @@ fn swinging(cfg: &Config, at_rest: &Reference) -> PlantState {
     x
 }
 
+/// A generator's context in a 10 s session on one machine.
+fn context(cfg: &Config, mode: Mode, rejoin: bool) -> Context<'_> {
+    Context {
+        config: cfg,
+        mode,
+        ticks: 10_000,
+        rejoin,
+        side: acts_shm_types::topology::Side::All,
+    }
+}
+
 /// Restarts a generator into the swinging payload, with a fresh actuation whose controller held
 /// the payload level and at rest where `held`, with none otherwise, and runs 1 s without
 /// operator input; returns the largest pitch (deg) and pitch rate (rad/s) of its references.
 fn rejoin_and_rest(held: bool) -> (f64, f64) {
     let cfg = Config::default();
     let at_rest = {
-        let ctx = Context {
-            config: &cfg,
-            mode: Mode::Lockstep,
-            ticks: 10_000,
-            rejoin: false,
-            side: acts_shm_types::topology::Side::All,
-        };
+        let ctx = context(&cfg, Mode::Lockstep, false);
         let mut out = Out::<Reference>::default();
         GeneratorTask::new(&ctx).unwrap().start(&mut out).unwrap();
         out.sample
     };
-    let ctx = Context {
-        config: &cfg,
-        mode: Mode::Lockstep,
-        ticks: 10_000,
-        rejoin: true,
-        side: acts_shm_types::topology::Side::All,
-    };
+    let ctx = context(&cfg, Mode::Lockstep, true);
     let mut g = GeneratorTask::new(&ctx).unwrap();
     let mut out = Out::<Reference>::default();
     g.start(&mut out).unwrap();
@@ -122,13 +121,7 @@ fn a_restart_before_any_plant_state_sends_nothing_to_act_on() {
     // The reference at rest stands at the config's initial pose, not where a running session
     // is: a restarted generator that has a command but no state yet withholds its output.
     let cfg = Config::default();
-    let ctx = Context {
-        config: &cfg,
-        mode: Mode::Realtime,
-        ticks: 10_000,
-        rejoin: true,
-        side: acts_shm_types::topology::Side::All,
-    };
+    let ctx = context(&cfg, Mode::Realtime, true);
     let mut g = GeneratorTask::new(&ctx).unwrap();
     let mut out = Out::<Reference>::default();
     g.start(&mut out).unwrap();

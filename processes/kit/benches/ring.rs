@@ -86,18 +86,40 @@ fn member(session: &str, me: usize, rounds: u64, step: Duration) {
 }
 
 /// A member of the bare ring: the kit's wake words alone (`acts_kit::wake`), no sample.
-fn futex_member(session: &str, me: usize, rounds: u64, step: Duration) {
-    let rt = acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(0), &[]);
+///
+/// `spin`: the spinning ring. Member `i` is pinned as the chain's process `i` on two CPUs
+/// (`rt::pin_for_lockstep` with the last two CPUs: they alternate). Having passed its sample
+/// on, it announces (`Word::announce`) to the member after next, which runs on its own CPU,
+/// that a sample for it is on the way; that member, woken, spins for it (`Word::spin`) while
+/// the next member works on the other CPU. The announcement's system call is made off the
+/// chain's path, after the hand-off.
+fn futex_member(session: &str, me: usize, rounds: u64, step: Duration, spin: bool) {
+    let rt = if spin {
+        let cpus = acts_kit::rt::allowed_cpus();
+        let pair = &cpus[cpus.len().saturating_sub(2)..];
+        let rt = acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(me), pair);
+        if rt.chain_cpus != 2 {
+            fail("the spinning ring needs two CPUs");
+        }
+        rt
+    } else {
+        acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(0), &[])
+    };
     let page = acts_kit::wake::WakePage::open(session)
         .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
     // The four names hash to four words (a shared word would merge two counters).
     let (mine, next) = (page.word(&service(me)), page.word(&service(me + 1)));
+    let after_next = page.word(&service(me + 2));
     // A new session's page is zero; each member counts the wakes of its own word.
     let mut seen = 0u32;
     let wait = |seen: &mut u32| {
         while mine.arm() == *seen {
             mine.wait(*seen, Duration::from_millis(50))
                 .unwrap_or_else(|e| fail(&format!("member {me}: futex wait: {e}")));
+            if spin {
+                // Woken (announced, or by the sample itself): spin for the sample.
+                mine.spin(*seen, SPIN);
+            }
         }
         *seen = seen.wrapping_add(1);
     };
@@ -108,6 +130,11 @@ fn futex_member(session: &str, me: usize, rounds: u64, step: Duration) {
         }
         busy(step);
         next.wake();
+        if spin {
+            // The member after next runs on this CPU: it spins there, once this one sleeps,
+            // for the sample the next member is about to make.
+            after_next.announce();
+        }
     }
     if me == 0 {
         wait(&mut seen);
@@ -115,6 +142,9 @@ fn futex_member(session: &str, me: usize, rounds: u64, step: Duration) {
         println!("{} {}", t0.elapsed().as_secs_f64() * 1e6, options.join(","));
     }
 }
+
+/// How long an announced member spins before it sleeps.
+const SPIN: Duration = Duration::from_micros(500);
 
 /// Works (spins) for `d`: a step's compute.
 fn busy(d: Duration) {
@@ -124,53 +154,7 @@ fn busy(d: Duration) {
     }
 }
 
-/// A member of the spinning ring: member `i` runs on CPU `i % 2` (the chain's processes
-/// alternate between two CPUs). Having passed its sample on, it announces (`Word::announce`)
-/// to the member after next, which runs on its own CPU, that a sample for it is on the way;
-/// that member, woken, spins for it (`Word::spin`) while the next member works on the other
-/// CPU, and sleeps again when the spin runs out. The announcement's system call is made off
-/// the chain's path, after the hand-off.
-fn spin_member(session: &str, me: usize, rounds: u64, step: Duration) {
-    let cpus = acts_kit::rt::allowed_cpus();
-    if cpus.len() < 2 {
-        fail("the spinning ring needs two CPUs");
-    }
-    acts_kit::rt::pin_to(cpus[cpus.len() - 2 + me % 2]);
-    let page = acts_kit::wake::WakePage::open(session)
-        .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
-    let (mine, next) = (page.word(&service(me)), page.word(&service(me + 1)));
-    let after_next = page.word(&service(me + 2));
-    let mut seen = 0u32;
-    let wait = |seen: &mut u32| {
-        // Sleep until woken (announced, or the sample itself), then spin for the sample.
-        while mine.arm() == *seen {
-            mine.wait(*seen, Duration::from_millis(50))
-                .unwrap_or_else(|e| fail(&format!("member {me}: futex wait: {e}")));
-            mine.spin(*seen, Duration::from_micros(SPIN_US));
-        }
-        *seen = seen.wrapping_add(1);
-    };
-    let t0 = Instant::now();
-    for round in 0..rounds {
-        if me != 0 || round > 0 {
-            wait(&mut seen);
-        }
-        busy(step);
-        next.wake();
-        // The member after next runs on this CPU: it spins there, once this one sleeps,
-        // for the sample the next member is about to make.
-        after_next.announce();
-    }
-    if me == 0 {
-        wait(&mut seen);
-        println!("{} affinity", t0.elapsed().as_secs_f64() * 1e6);
-    }
-}
-
-/// How long an announced member spins before it sleeps (us).
-const SPIN_US: u64 = 500;
-
-/// Runs the ring of `kind` ("kit" or "futex") with four child processes of this binary and
+/// Runs the ring of `kind` ("kit", "futex" or "spin") with four child processes of this binary and
 /// returns the wall time of `rounds` rounds (us) and the options in force.
 fn ring(kind: &str, session: &str, rounds: u64, step_us: u64) -> (f64, String) {
     let exe = std::env::current_exe().unwrap_or_else(|e| fail(&format!("own path: {e}")));
@@ -205,30 +189,31 @@ fn ring(kind: &str, session: &str, rounds: u64, step_us: u64) -> (f64, String) {
     (wall_us, words.next().unwrap_or("none").to_string())
 }
 
+/// The whole number after `flag` in `args`, within `range`; `default` without the flag.
+fn number(args: &[String], flag: &str, range: std::ops::RangeInclusive<u64>, default: u64) -> u64 {
+    let Some(s) = args
+        .iter()
+        .position(|a| a == flag)
+        .and_then(|i| args.get(i + 1))
+    else {
+        return default;
+    };
+    s.parse::<u64>()
+        .ok()
+        .filter(|n| range.contains(n))
+        .unwrap_or_else(|| {
+            fail(&format!(
+                "{flag} {s}: a whole number in {}..={}",
+                range.start(),
+                range.end()
+            ))
+        })
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let rounds = args
-        .iter()
-        .position(|a| a == "--rounds")
-        .and_then(|i| args.get(i + 1))
-        .map(|s| {
-            s.parse::<u64>()
-                .ok()
-                .filter(|&n| (1..=10_000_000).contains(&n))
-                .unwrap_or_else(|| fail(&format!("--rounds {s}: a whole number in 1..=10000000")))
-        })
-        .unwrap_or(20_000);
-    let step_us = args
-        .iter()
-        .position(|a| a == "--step-us")
-        .and_then(|i| args.get(i + 1))
-        .map(|s| {
-            s.parse::<u64>()
-                .ok()
-                .filter(|&n| n <= 1_000)
-                .unwrap_or_else(|| fail(&format!("--step-us {s}: a whole number in 0..=1000")))
-        })
-        .unwrap_or(0);
+    let rounds = number(&args, "--rounds", 1..=10_000_000, 20_000);
+    let step_us = number(&args, "--step-us", 0..=1_000, 0);
     let step = Duration::from_micros(step_us);
     if let Ok(v) = std::env::var(MEMBER_ENV) {
         let mut parts = v.splitn(3, ':');
@@ -242,8 +227,8 @@ fn main() {
             _ => fail(&format!("{MEMBER_ENV}={v}: want KIND:SESSION:INDEX")),
         };
         match kind {
-            "futex" => futex_member(session, me, rounds, step),
-            "spin" => spin_member(session, me, rounds, step),
+            "futex" => futex_member(session, me, rounds, step, false),
+            "spin" => futex_member(session, me, rounds, step, true),
             _ => member(session, me, rounds, step),
         }
         return;

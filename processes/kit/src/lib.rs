@@ -83,7 +83,7 @@ impl Process {
         let shutdown = shutdown::Shutdown::install()?;
         let config = args.load_config()?;
         let session = Session::open(&args.session, name, args.mode)?;
-        let rt = match args.mode {
+        let mut rt = match args.mode {
             Mode::Realtime => rt::apply(&config.realtime, timed),
             // The chain's processes run on the launcher's claim (one CPU, or two they
             // alternate between), the monitor off it where a CPU is left.
@@ -96,6 +96,14 @@ impl Process {
             }
             Mode::Lockstep => rt::RtGuard::default(),
         };
+        // Across two CPUs, on one machine, a chain process spins its hand-offs; on one CPU a
+        // spinner would hold the CPU its predecessor needs.
+        if rt.chain_cpus == 2
+            && args.role == cli::Role::All
+            && acts_shm_types::topology::after_next_trigger(name).is_some()
+        {
+            rt.flags |= acts_shm_types::RT_SPIN_HAND_OFF;
+        }
         tracing::info!(
             session = %args.session,
             mode = args.mode.as_str(),
@@ -112,14 +120,11 @@ impl Process {
         })
     }
 
-    /// Lockstep with the chain pinned across two CPUs, on one machine: the service this
-    /// process announces after each cycle (the trigger of the process after next, which
-    /// shares its CPU). `None` otherwise (one CPU: every hand-off sleeps; a spinner there
-    /// would hold the CPU its predecessor needs).
+    /// With `RT_SPIN_HAND_OFF` in force (lockstep, the chain across two CPUs): the service
+    /// this process announces after each cycle, the trigger of the process after next, which
+    /// shares its CPU.
     pub fn spin_hand_off(&self) -> Option<&'static acts_shm_types::topology::ServiceSpec> {
-        (self.args.mode == Mode::Lockstep
-            && self.rt.chain_cpus == 2
-            && self.args.role == cli::Role::All)
+        (self.rt.flags & acts_shm_types::RT_SPIN_HAND_OFF != 0)
             .then(|| acts_shm_types::topology::after_next_trigger(&self.name))
             .flatten()
     }
@@ -161,9 +166,6 @@ impl Process {
         let t = self.timing();
         let mut rec = stats::CycleRecorder::new(&self.name, t.period_us, t.deadline_us);
         rec.rt_flags = self.rt.flags;
-        if self.spin_hand_off().is_some() {
-            rec.rt_flags |= acts_shm_types::RT_SPIN_HAND_OFF;
-        }
         CycleLoop::new(
             pacing,
             inputs,

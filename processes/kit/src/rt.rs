@@ -122,11 +122,6 @@ pub fn allowed_cpus() -> Vec<usize> {
     }
 }
 
-/// Pins the calling thread (and the threads it starts later) to `cpu`; false when refused.
-pub fn pin_to(cpu: usize) -> bool {
-    cpu < libc::CPU_SETSIZE as usize && pin_to_set(&[cpu])
-}
-
 /// A lockstep session's CPUs: the ones its chain runs on, held for the session's life so that
 /// another lockstep session on this machine (`evaluate.sh --suite --jobs 2`, a second user)
 /// takes different ones. Each claim is an abstract Unix socket named after its CPU: the kernel

@@ -14,10 +14,11 @@
 //! and then finds the word unchanged is seen by a publisher that changes the word and then
 //! reads the count.
 //!
-//! Announcing ([`Word::announce`]): in lockstep a process tells the reader of its output, as
-//! its cycle begins, that a sample is on the way; the reader, woken, spins on the word
-//! ([`Word::spin`]) instead of sleeping, on a CPU of its own, so the hand-off that follows
-//! costs no system call and no context switch on the chain's path.
+//! Announcing ([`Word::announce`]): in lockstep on two CPUs a process, once its own output is
+//! out, tells the reader of its successor's output (the process after next, on this CPU) that
+//! a sample is on the way; that reader, woken, spins on the word ([`Word::spin`]) while the
+//! successor works on the other CPU, so the hand-off that follows costs no system call and no
+//! context switch on the chain's path.
 //!
 //! Why not iceoryx2's event service: its Unix-datagram socket costs a `sendto` (an skb
 //! allocated and charged), a `ppoll` and a `recvfrom` per hand-off, about twice a futex's
