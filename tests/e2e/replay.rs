@@ -1,18 +1,99 @@
 //! End-to-end: a recorded session re-run from its recording alone reproduces it.
 
+use acts_recording::Item;
+use acts_shm_types::{Actuation, HapticCommand, Header, PlantState, Reference};
 use acts_tests::*;
+use std::path::Path;
 
-/// The ground truth of the last plant state in a recording.
-fn last_truth(recording: &std::path::Path) -> acts_shm_types::SystemState {
+/// The four streams of a recording, in recorded order.
+#[derive(Default)]
+struct Streams {
+    commands: Vec<(Header, HapticCommand)>,
+    references: Vec<(Header, Reference)>,
+    actuations: Vec<(Header, Actuation)>,
+    states: Vec<(Header, PlantState)>,
+}
+
+fn streams(recording: &Path) -> Streams {
     let bytes = std::fs::read(recording).unwrap();
-    let mut last = None;
-    let c = acts_recording::read(&bytes, |item| {
-        if let acts_recording::Item::State(_, s) = item {
-            last = Some(s.truth);
-        }
+    let mut s = Streams::default();
+    let c = acts_recording::read(&bytes, |item| match item {
+        Item::Command(h, x) => s.commands.push((*h, *x)),
+        Item::Reference(h, x) => s.references.push((*h, *x)),
+        Item::Actuation(h, x) => s.actuations.push((*h, *x)),
+        Item::State(h, x) => s.states.push((*h, *x)),
+        _ => {}
     });
-    assert!(c.error.is_none(), "{:?}", c.error);
-    last.expect("no plant state recorded")
+    assert!(c.error.is_none(), "{}: {:?}", recording.display(), c.error);
+    s
+}
+
+/// What a lockstep replay rests on: each process computed the sample of tick k from the inputs
+/// of tick k (the plant's state k+1 from the actuation of tick k), one sample per tick. Names
+/// the first sample of `s` that was not, with its header.
+fn each_sample_from_its_own_tick(s: &Streams) -> Result<(), String> {
+    fn check<T>(
+        name: &str,
+        v: &[(Header, T)],
+        inputs: &[&str],
+        want: impl Fn(u64) -> Option<u64>,
+    ) -> Result<(), String> {
+        for (k, (h, _)) in v.iter().enumerate() {
+            if h.tick != k as u64 {
+                return Err(format!("{name} #{k} has tick {}: {h:?}", h.tick));
+            }
+            for (i, input) in inputs.iter().enumerate() {
+                if let Some(t) = want(h.tick)
+                    && (h.inputs[i].tick, h.inputs[i].seq) != (t, t)
+                {
+                    return Err(format!(
+                        "{name} of tick {} was computed from {input} of tick {} (seq {}), \
+                         not of tick {t}: {h:?}",
+                        h.tick, h.inputs[i].tick, h.inputs[i].seq
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+    check("the command", &s.commands, &["the state"], Some)?;
+    // The generator reads the actuation only to rejoin: not checked.
+    check(
+        "the reference",
+        &s.references,
+        &["the command", "the state"],
+        Some,
+    )?;
+    check(
+        "the actuation",
+        &s.actuations,
+        &["the reference", "the state"],
+        Some,
+    )?;
+    check("the state", &s.states, &["the actuation"], |k| {
+        k.checked_sub(1)
+    })
+}
+
+/// Per stream, the first tick at which two recordings of one session differ.
+fn first_differences(a: &Streams, b: &Streams) -> String {
+    fn first<T: PartialEq>(name: &str, a: &[(Header, T)], b: &[(Header, T)]) -> String {
+        let differs = a.iter().zip(b).position(|((ha, xa), (hb, xb))| {
+            ha.tick != hb.tick || ha.flags != hb.flags || xa != xb
+        });
+        match differs {
+            Some(i) => format!("{name}: first differs at #{i}: {:?} / {:?}", a[i].0, b[i].0),
+            None if a.len() != b.len() => format!("{name}: {} against {}", a.len(), b.len()),
+            None => format!("{name}: the same"),
+        }
+    }
+    [
+        first("commands", &a.commands, &b.commands),
+        first("references", &a.references, &b.references),
+        first("actuations", &a.actuations, &b.actuations),
+        first("states", &a.states, &b.states),
+    ]
+    .join("\n")
 }
 
 #[test]
@@ -23,18 +104,33 @@ fn replay_reproduces_a_session_with_the_virtual_operator() {
     let a_dir = out_dir("replay_original");
     let a = session(&cfg, "lockstep", Some(12.0), &a_dir);
     assert!(num(&a, "outcome.dib_active_s") > 0.0, "{}", a["outcome"]);
+    let rec_a = streams(&a_dir.join("session.mcap"));
+    if let Err(e) = each_sample_from_its_own_tick(&rec_a) {
+        panic!("the original session: {e}");
+    }
     let b_dir = out_dir("replay_rerun");
-    let rec = a_dir.join("session.mcap");
     let o = launch(&[
         "--replay",
-        rec.to_str().unwrap(),
+        a_dir.join("session.mcap").to_str().unwrap(),
         "--out",
         b_dir.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let b = report(&b_dir);
     assert_eq!(b["meta"]["driver"], "replay");
-    assert_eq!(a["outcome"], b["outcome"]);
-    // Same states to the last bit.
-    assert_eq!(last_truth(&rec), last_truth(&b_dir.join("session.mcap")));
+    let rec_b = streams(&b_dir.join("session.mcap"));
+    if let Err(e) = each_sample_from_its_own_tick(&rec_b) {
+        panic!("the replay: {e}");
+    }
+    // The operator's commands as they were, and from them the same session to the last bit.
+    let states = |r: &Streams| r.states.iter().map(|(_, x)| *x).collect::<Vec<_>>();
+    assert!(
+        a["outcome"] == b["outcome"] && states(&rec_a) == states(&rec_b),
+        "the replay differs from the original:\n{}\noriginal: {}\nreplay: {}",
+        first_differences(&rec_a, &rec_b),
+        a["outcome"],
+        b["outcome"]
+    );
+    // One command per tick of the 12 s at 1 kHz: the replay had every one.
+    assert_eq!(rec_a.commands.len(), 12_000);
 }
