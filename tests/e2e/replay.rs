@@ -134,3 +134,42 @@ fn replay_reproduces_a_session_with_the_virtual_operator() {
     // One command per tick of the 12 s at 1 kHz: the replay had every one.
     assert_eq!(rec_a.commands.len(), 12_000);
 }
+
+/// The check above on a made-up recording of three ticks: whole, it passes; with the
+/// controller's plant state one tick old, or a tick recorded twice, it names the sample.
+#[test]
+fn a_sample_made_from_another_ticks_input_is_named() {
+    fn at<T: Default>(tick: u64, inputs: &[u64]) -> (Header, T) {
+        let mut h = Header {
+            seq: tick,
+            tick,
+            input_count: inputs.len() as u32,
+            ..Default::default()
+        };
+        for (i, &t) in inputs.iter().enumerate() {
+            h.inputs[i].tick = t;
+            h.inputs[i].seq = t;
+        }
+        (h, T::default())
+    }
+    let whole = || Streams {
+        commands: (0..3).map(|k| at(k, &[k])).collect(),
+        references: (0..3)
+            .map(|k| at(k, &[k, k, k.saturating_sub(1)]))
+            .collect(),
+        actuations: (0..3).map(|k| at(k, &[k, k])).collect(),
+        states: (0..3).map(|k| at(k, &[k.saturating_sub(1)])).collect(),
+    };
+    assert_eq!(each_sample_from_its_own_tick(&whole()), Ok(()));
+    let mut old_state = whole();
+    old_state.actuations[2] = at(2, &[2, 1]);
+    let e = each_sample_from_its_own_tick(&old_state).unwrap_err();
+    assert!(
+        e.starts_with("the actuation of tick 2 was computed from the state of tick 1"),
+        "{e}"
+    );
+    let mut twice = whole();
+    twice.commands.insert(1, at(0, &[0]));
+    let e = each_sample_from_its_own_tick(&twice).unwrap_err();
+    assert!(e.starts_with("the command #1 has tick 0"), "{e}");
+}
