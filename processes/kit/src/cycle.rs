@@ -118,6 +118,8 @@ pub struct CycleLoop<'a> {
     beat_last: bool,
     /// Lockstep on two CPUs: see [`CycleLoop::spin_hand_off`].
     spin: Option<SpinHandOff>,
+    /// Lockstep: see [`CycleLoop::same_tick`].
+    same_tick: usize,
 }
 
 /// Lockstep on two CPUs: how a chain process hands off without the kernel on the chain's path.
@@ -185,6 +187,7 @@ impl<'a> CycleLoop<'a> {
             pid: std::process::id(),
             beat_last: false,
             spin: None,
+            same_tick: 0,
         }
     }
 
@@ -192,6 +195,17 @@ impl<'a> CycleLoop<'a> {
     /// to the process after next; when woken before the trigger's sample, spin for it.
     pub fn spin_hand_off(mut self, spin: SpinHandOff) -> Self {
         self.spin = Some(spin);
+        self
+    }
+
+    /// Lockstep: a cycle starts only once each of the first `n` inputs that has had a sample
+    /// has its sample of the trigger's tick (or has lost its publisher). A publisher hands a sample to its readers one
+    /// after another, and waits at a reader whose queue is full (a lagging monitor, lockstep's
+    /// backpressure); the trigger's reader may hold the sample and wake meanwhile (its idle
+    /// beat), while a later reader does not have it yet: the plant state of tick k reaches
+    /// the haptic loop, which makes the command k, before it reaches the controller.
+    pub fn same_tick(mut self, n: usize) -> Self {
+        self.same_tick = n.min(self.inputs.len());
         self
     }
 
@@ -239,6 +253,7 @@ impl<'a> CycleLoop<'a> {
         }
         // Wake-up: when the timer returned or the trigger's sample was seen, before the other
         // inputs are taken (their cost is the cycle's, not the wake-up's lateness).
+        let mut trigger_tick = None;
         let release_ns = match &self.pacing {
             Pacing::Timer { .. } => self.timer.as_mut().map(|t| t.wait()).unwrap_or_else(now_ns),
             Pacing::OnInput {
@@ -258,6 +273,7 @@ impl<'a> CycleLoop<'a> {
                         {
                             self.last_trigger_seq = Some(h.seq);
                             self.last_trigger_ns = now_ns();
+                            trigger_tick = Some(h.tick);
                             break h.publish_ns;
                         }
                         if self.shutdown.requested() {
@@ -323,6 +339,19 @@ impl<'a> CycleLoop<'a> {
         // The trigger is drained already; refreshing it again takes nothing new.
         for i in &self.inputs {
             i.refresh()?;
+        }
+        if let Some(tick) = trigger_tick {
+            for i in &self.inputs[..self.same_tick] {
+                // One that never came is missing (the task holds); an older one's successor
+                // is on its way.
+                while i.has_publisher() && i.arrival().is_some_and(|h| h.tick < tick) {
+                    if self.shutdown.requested() {
+                        return Ok(Wake::Shutdown);
+                    }
+                    i.wait_notified(IDLE)?;
+                    i.refresh()?;
+                }
+            }
         }
         let c = Cycle {
             index: self.index,

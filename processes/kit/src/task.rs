@@ -11,8 +11,9 @@
 //! both clock modes, stale detection and input validation, headers (tick, input stamps, chain
 //! origin, end and stale flags), publishing, statistics, logging and shutdown.
 //!
-//! Staleness is judged on the wall clock in realtime only: in lockstep every input belongs to
-//! the current tick by construction, so an input there is fresh unless missing or invalid.
+//! Staleness is judged on the wall clock in realtime only: in lockstep a cycle starts once every
+//! needed input has its sample of the trigger's tick ([`CycleLoop::same_tick`]), so an input
+//! there is fresh unless missing or invalid.
 
 use crate::cycle::{Cycle, CycleLoop, Fallback, Outcome, Pacing, SpinHandOff, Wake};
 use crate::ipc::{CONTROL_BUFFER, Input, InputPort, Session};
@@ -465,9 +466,11 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
     let mut lp: CycleLoop = p
         .cycle_loop(pacing, ports.clone(), stats)
         .aged(spec.required);
-    if mode == Mode::Realtime {
+    match mode {
         // The launcher's stall watch reads it (realtime only: lockstep pauses with a stall).
-        lp = lp.heartbeat(p.heartbeat_output()?);
+        Mode::Realtime => lp = lp.heartbeat(p.heartbeat_output()?),
+        // Every needed input of the tick, not an older one still in the queue behind it.
+        Mode::Lockstep => lp = lp.same_tick(spec.required),
     }
     if let Some(announce) = p.spin_hand_off() {
         lp = lp.spin_hand_off(SpinHandOff {

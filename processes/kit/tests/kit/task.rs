@@ -311,3 +311,44 @@ fn realtime_holds_while_an_input_is_older_than_its_limit() {
     drop(h);
     acts_kit::ipc::remove_session_entries(&id);
 }
+
+#[test]
+fn a_lockstep_cycle_waits_for_each_needed_input_of_its_triggers_tick() {
+    let id = session_id("same-tick");
+    let runner = {
+        let id = id.clone();
+        std::thread::spawn(move || run_task_with::<Sum>(args(&id, Mode::Lockstep)))
+    };
+    let mut runner = Some(runner);
+    let mut h = Harness::open_with(&id, Mode::Lockstep, &mut runner);
+    let at = |tick| Header {
+        tick,
+        ..Default::default()
+    };
+    h.b.publish(at(4), |s| s.v = 1.0).unwrap();
+    assert_eq!(h.cycle(2.0, None, 0).0, 5.0);
+    // b of tick 5 comes 100 ms after the trigger of tick 5 (a publisher still handing its
+    // sample to the readers before ours): the cycle steps on it, not on b of tick 4.
+    h.a.publish(at(5), |s| s.v = 3.0).unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    h.b.publish(at(5), |s| s.v = 10.0).unwrap();
+    let t0 = Instant::now();
+    let v = loop {
+        h.sum.refresh().unwrap();
+        if let Some(hd) = h.sum.arrival()
+            && Some(hd.seq) != h.seen
+        {
+            h.seen = Some(hd.seq);
+            break h.sum.with(|s, _| s.v).unwrap();
+        }
+        assert!(t0.elapsed() < Duration::from_secs(20), "no answer");
+        h.sum.wait_notified(Duration::from_millis(50)).unwrap();
+    };
+    assert_eq!(v, 16.0, "the cycle used b of tick 4");
+    let (v, _) = h.cycle(1.0, Some(0.5), FLAG_END);
+    assert_eq!(v, 2.5);
+    let s = runner.take().unwrap().join().unwrap().unwrap();
+    drop(h);
+    acts_kit::ipc::remove_session_entries(&id);
+    assert_eq!((s.cycles, s.stale_cycles), (3, 0));
+}
