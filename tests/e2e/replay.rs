@@ -3,7 +3,9 @@
 use acts_recording::Item;
 use acts_shm_types::{Actuation, HapticCommand, Header, PlantState, Reference};
 use acts_tests::*;
+use std::collections::BTreeMap;
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 /// The four streams of a recording, in recorded order.
 #[derive(Default)]
@@ -29,17 +31,19 @@ fn streams(recording: &Path) -> Streams {
 }
 
 /// What a lockstep replay rests on: each process computed the sample of tick k from the inputs
-/// of tick k (the plant's state k+1 from the actuation of tick k), one sample per tick. Names
-/// the first sample of `s` that was not, with its header.
-fn each_sample_from_its_own_tick(s: &Streams) -> Result<(), String> {
+/// of tick k (the plant's state k+1 from the actuation of tick k), and, with `every_tick`, the
+/// recording holds one sample per tick. Names the first sample of `s` that was not, with its
+/// header.
+fn each_sample_from_its_own_tick(s: &Streams, every_tick: bool) -> Result<(), String> {
     fn check<T>(
         name: &str,
         v: &[(Header, T)],
         inputs: &[&str],
         want: impl Fn(u64) -> Option<u64>,
+        every_tick: bool,
     ) -> Result<(), String> {
         for (k, (h, _)) in v.iter().enumerate() {
-            if h.tick != k as u64 {
+            if every_tick && h.tick != k as u64 {
                 return Err(format!("{name} #{k} has tick {}: {h:?}", h.tick));
             }
             for (i, input) in inputs.iter().enumerate() {
@@ -56,23 +60,20 @@ fn each_sample_from_its_own_tick(s: &Streams) -> Result<(), String> {
         }
         Ok(())
     }
-    check("the command", &s.commands, &["the state"], Some)?;
+    let e = every_tick;
+    check("the command", &s.commands, &["the state"], Some, e)?;
     // The generator reads the actuation only to rejoin: not checked.
+    let inputs = ["the command", "the state"];
+    check("the reference", &s.references, &inputs, Some, e)?;
+    let inputs = ["the reference", "the state"];
+    check("the actuation", &s.actuations, &inputs, Some, e)?;
     check(
-        "the reference",
-        &s.references,
-        &["the command", "the state"],
-        Some,
-    )?;
-    check(
-        "the actuation",
-        &s.actuations,
-        &["the reference", "the state"],
-        Some,
-    )?;
-    check("the state", &s.states, &["the actuation"], |k| {
-        k.checked_sub(1)
-    })
+        "the state",
+        &s.states,
+        &["the actuation"],
+        |k| k.checked_sub(1),
+        e,
+    )
 }
 
 /// Per stream, the first tick at which two recordings of one session differ.
@@ -105,7 +106,7 @@ fn replay_reproduces_a_session_with_the_virtual_operator() {
     let a = session(&cfg, "lockstep", Some(12.0), &a_dir);
     assert!(num(&a, "outcome.dib_active_s") > 0.0, "{}", a["outcome"]);
     let rec_a = streams(&a_dir.join("session.mcap"));
-    if let Err(e) = each_sample_from_its_own_tick(&rec_a) {
+    if let Err(e) = each_sample_from_its_own_tick(&rec_a, true) {
         panic!("the original session: {e}");
     }
     let b_dir = out_dir("replay_rerun");
@@ -119,7 +120,7 @@ fn replay_reproduces_a_session_with_the_virtual_operator() {
     let b = report(&b_dir);
     assert_eq!(b["meta"]["driver"], "replay");
     let rec_b = streams(&b_dir.join("session.mcap"));
-    if let Err(e) = each_sample_from_its_own_tick(&rec_b) {
+    if let Err(e) = each_sample_from_its_own_tick(&rec_b, true) {
         panic!("the replay: {e}");
     }
     // The operator's commands as they were, and from them the same session to the last bit.
@@ -160,16 +161,106 @@ fn a_sample_made_from_another_ticks_input_is_named() {
         actuations: (0..3).map(|k| at(k, &[k, k])).collect(),
         states: (0..3).map(|k| at(k, &[k.saturating_sub(1)])).collect(),
     };
-    assert_eq!(each_sample_from_its_own_tick(&whole()), Ok(()));
+    assert_eq!(each_sample_from_its_own_tick(&whole(), true), Ok(()));
     let mut old_state = whole();
     old_state.actuations[2] = at(2, &[2, 1]);
-    let e = each_sample_from_its_own_tick(&old_state).unwrap_err();
+    let e = each_sample_from_its_own_tick(&old_state, true).unwrap_err();
     assert!(
         e.starts_with("the actuation of tick 2 was computed from the state of tick 1"),
         "{e}"
     );
     let mut twice = whole();
     twice.commands.insert(1, at(0, &[0]));
-    let e = each_sample_from_its_own_tick(&twice).unwrap_err();
+    let e = each_sample_from_its_own_tick(&twice, true).unwrap_err();
     assert!(e.starts_with("the command #1 has tick 0"), "{e}");
+}
+
+/// The children of `pid` with their command names.
+fn children(pid: u32) -> Vec<(i32, String)> {
+    let list =
+        std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/children")).unwrap_or_default();
+    list.split_whitespace()
+        .filter_map(|c| {
+            let comm = std::fs::read_to_string(format!("/proc/{c}/comm")).ok()?;
+            Some((c.parse().ok()?, comm.trim().to_string()))
+        })
+        .collect()
+}
+
+/// Sends `signal` to `pid`.
+fn signal(pid: i32, signal: i32) {
+    // SAFETY: kill(2) takes two integers and touches no memory of ours.
+    unsafe { libc::kill(pid, signal) };
+}
+
+/// A lockstep session whose monitor keeps stopping computes what an undisturbed one does.
+/// A publisher hands a sample to its readers one after another and, in lockstep, waits at a
+/// reader whose queue is full: with the monitor stopped, the plant's state of tick k can sit
+/// in the haptic loop's queue, which then makes the command k, but not yet in the controller's.
+/// For that order of readers the generator and the controller subscribe last (they are held
+/// at start-up); then the monitor is stopped for 0.3 s in every 0.6 s.
+#[test]
+fn a_monitor_that_keeps_stopping_changes_nothing_the_lockstep_chain_computes() {
+    let _g = lockstep();
+    let cfg = repo().join("config/passage.toml");
+    let calm = session(&cfg, "lockstep", Some(12.0), &out_dir("monitor_calm"));
+    let out = out_dir("monitor_stopping");
+    let mut child = spawn_launch(
+        &[
+            "--config",
+            cfg.to_str().unwrap(),
+            "--mode",
+            "lockstep",
+            "--duration",
+            "12",
+            "--quiet",
+        ],
+        &out,
+        false,
+    );
+    // launch.sh execs the launcher: its children are the session's processes, each caught as
+    // soon as it is started.
+    let t0 = Instant::now();
+    let mut held: BTreeMap<String, i32> = BTreeMap::new();
+    while held.len() < 2 {
+        for (pid, comm) in children(child.id()) {
+            if matches!(comm.as_str(), "acts-generator" | "acts-controller")
+                && !held.contains_key(&comm)
+            {
+                signal(pid, libc::SIGSTOP);
+                held.insert(comm, pid);
+            }
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "no session started");
+        std::thread::sleep(Duration::from_micros(100));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    for pid in held.values() {
+        signal(*pid, libc::SIGCONT);
+    }
+    let monitor = children(child.id())
+        .into_iter()
+        .find_map(|(pid, comm)| (comm == "acts-monitor").then_some(pid))
+        .expect("the session's monitor");
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        signal(monitor, libc::SIGSTOP);
+        std::thread::sleep(Duration::from_millis(300));
+        signal(monitor, libc::SIGCONT);
+        std::thread::sleep(Duration::from_millis(300));
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "the session did not end"
+        );
+    };
+    assert!(status.success(), "{status}");
+    let stopping = report(&out);
+    // Not every tick: the monitor may miss actuations while stopped (counted in the report's
+    // samples_seen.actuation_lost).
+    if let Err(e) = each_sample_from_its_own_tick(&streams(&out.join("session.mcap")), false) {
+        panic!("with the monitor stopping: {e}");
+    }
+    assert_eq!(calm["outcome"], stopping["outcome"]);
 }
