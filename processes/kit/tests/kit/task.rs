@@ -195,6 +195,11 @@ impl Harness {
             Self::send(&mut self.b, b, 0);
         }
         Self::send(&mut self.a, a, flags);
+        self.answer()
+    }
+
+    /// Waits for the task's next answer; its value and flags.
+    fn answer(&mut self) -> (f64, u32) {
         let t0 = Instant::now();
         loop {
             self.sum.refresh().unwrap();
@@ -270,16 +275,7 @@ fn a_restarted_lockstep_task_waits_for_every_input_before_its_first_cycle() {
     Harness::send(&mut h.a, 2.0, 0);
     std::thread::sleep(Duration::from_millis(100));
     Harness::send(&mut h.b, 1.0, 0);
-    let t0 = Instant::now();
-    let (v, flags) = loop {
-        h.sum.refresh().unwrap();
-        if let Some(hd) = h.sum.arrival() {
-            h.seen = Some(hd.seq);
-            break (h.sum.with(|s, _| s.v).unwrap(), hd.flags);
-        }
-        assert!(t0.elapsed() < Duration::from_secs(20), "no answer");
-        h.sum.wait_notified(Duration::from_millis(50)).unwrap();
-    };
+    let (v, flags) = h.answer();
     assert_eq!(v, 5.0, "the first cycle held");
     assert_eq!(flags & FLAG_STALE_INPUT, 0);
     let (v, _) = h.cycle(1.0, Some(0.5), FLAG_END);
@@ -332,18 +328,7 @@ fn a_lockstep_cycle_waits_for_each_needed_input_of_its_triggers_tick() {
     h.a.publish(at(5), |s| s.v = 3.0).unwrap();
     std::thread::sleep(Duration::from_millis(100));
     h.b.publish(at(5), |s| s.v = 10.0).unwrap();
-    let t0 = Instant::now();
-    let v = loop {
-        h.sum.refresh().unwrap();
-        if let Some(hd) = h.sum.arrival()
-            && Some(hd.seq) != h.seen
-        {
-            h.seen = Some(hd.seq);
-            break h.sum.with(|s, _| s.v).unwrap();
-        }
-        assert!(t0.elapsed() < Duration::from_secs(20), "no answer");
-        h.sum.wait_notified(Duration::from_millis(50)).unwrap();
-    };
+    let (v, _) = h.answer();
     assert_eq!(v, 16.0, "the cycle used b of tick 4");
     let (v, _) = h.cycle(1.0, Some(0.5), FLAG_END);
     assert_eq!(v, 2.5);
