@@ -199,11 +199,12 @@ impl<'a> CycleLoop<'a> {
     }
 
     /// Lockstep: a cycle starts only once each of the first `n` inputs that has had a sample
-    /// has its sample of the trigger's tick (or has lost its publisher). A publisher hands a sample to its readers one
-    /// after another, and waits at a reader whose queue is full (a lagging monitor, lockstep's
-    /// backpressure); the trigger's reader may hold the sample and wake meanwhile (its idle
-    /// beat), while a later reader does not have it yet: the plant state of tick k reaches
-    /// the haptic loop, which makes the command k, before it reaches the controller.
+    /// has its sample of the trigger's tick (or has lost its publisher). A publisher hands a
+    /// sample to its readers one after another, and waits at a reader whose queue is full (a
+    /// lagging monitor, lockstep's backpressure); the trigger's reader may hold the sample and
+    /// wake meanwhile (its idle beat), while a later reader does not have it yet: the plant
+    /// state of tick k reaches the haptic loop, which makes the command k, before it reaches
+    /// the controller.
     pub fn same_tick(mut self, n: usize) -> Self {
         self.same_tick = n.min(self.inputs.len());
         self
