@@ -257,8 +257,9 @@ fn a_monitor_that_keeps_stopping_changes_nothing_the_lockstep_chain_computes() {
     };
     assert!(status.success(), "{status}");
     let stopping = report(&out);
-    // Not every tick: the monitor may miss actuations while stopped (counted in the report's
-    // samples_seen.actuation_lost).
+    // Not every tick: a monitor stopped as the held controller starts misses actuations once
+    // the new connection's queue is full, as it had not attached (see architecture.md, QoS).
+    // The report counts them (samples_seen.actuation_lost).
     if let Err(e) = each_sample_from_its_own_tick(&streams(&out.join("session.mcap")), false) {
         panic!("with the monitor stopping: {e}");
     }

@@ -282,6 +282,8 @@ impl Session {
             expected_subscribers: subscribers,
             seq: 0,
             known_subscribers: std::cell::Cell::new(0),
+            short: 0,
+            short_run: 0,
         })
     }
 }
@@ -627,6 +629,10 @@ pub struct Output<T: Debug + ZeroCopySend + Default + 'static> {
     seq: u64,
     /// Subscribers seen at the last look at the connections.
     known_subscribers: std::cell::Cell<usize>,
+    /// Samples that reached fewer readers than the service has ([`Output::short`]).
+    short: u64,
+    /// Length of the current run of them (a run is reported at its start and its end).
+    short_run: u64,
 }
 
 impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
@@ -651,9 +657,10 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
             header.origin_seq = header.seq;
         }
         *sample.user_header_mut() = header;
-        sample
+        let delivered = sample
             .send()
             .map_err(|e| KitError::ipc(format!("send on {}", self.service), e))?;
+        self.count_delivery(delivered);
         self.seq += 1;
         self.wake.wake();
         Ok(())
@@ -661,6 +668,40 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
 
     pub fn subscribers(&self) -> usize {
         self.factory.dynamic_config().number_of_subscribers()
+    }
+
+    /// Samples that reached fewer readers than the service has. Even in lockstep iceoryx2
+    /// skips a reader whose queue is full while that reader has not yet attached its end of a
+    /// new connection (it would otherwise wait on a reader that may never come): a monitor
+    /// that stalls just as a publisher joins misses samples. Also counted: samples sent while
+    /// a dead reader is still listed.
+    pub fn short(&self) -> u64 {
+        self.short
+    }
+
+    fn count_delivery(&mut self, delivered: usize) {
+        let readers = self.subscribers();
+        if delivered < readers {
+            self.short += 1;
+            if self.short_run == 0 {
+                tracing::warn!(
+                    "{}: sample {} reached {delivered} of {readers} readers (a reader stalled \
+                     before it attached, or died)",
+                    self.service,
+                    self.seq
+                );
+            }
+            self.short_run += 1;
+        } else if self.short_run > 0 {
+            tracing::warn!(
+                "{}: every reader has samples again from {} on; {} missed one ({} in all)",
+                self.service,
+                self.seq,
+                self.short_run,
+                self.short
+            );
+            self.short_run = 0;
+        }
     }
 
     fn connect(&self) -> Result<bool, KitError> {

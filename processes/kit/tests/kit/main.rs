@@ -1,5 +1,6 @@
 //! The kit's integration tests, one binary (heartbeat.rs, with its counting allocator, is
 //! apart).
 
+mod delivery;
 mod layout;
 mod task;
