@@ -339,6 +339,7 @@ pub fn to_text(j: &Value) -> String {
                 .unwrap_or_default()
         ));
     }
+    s.push_str(&lost_text(&j["samples_seen"]));
     s.push('\n');
     s.push_str("timing (us)       cycles  misses    held  lateness p50/p99/p99.9/max     compute p50/p99/max    input age p50/p99\n");
     let row = |name: &str, p: &Value| -> String {
@@ -523,6 +524,27 @@ pub fn to_text(j: &Value) -> String {
     s
 }
 
+/// The streams the monitor saw gaps in (`<stream>_lost` > 0), one line; empty when none.
+fn lost_text(seen: &Value) -> String {
+    let lost: Vec<String> = seen
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter_map(|(k, v)| {
+            let stream = k.strip_suffix("_lost")?;
+            let n = v.as_u64().filter(|n| *n > 0)?;
+            Some(format!("{stream} {n}"))
+        })
+        .collect();
+    if lost.is_empty() {
+        return String::new();
+    }
+    format!(
+        "samples the monitor missed (gaps in their sequence, not in the recording): {}\n",
+        lost.join(", ")
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -560,5 +582,15 @@ mod tests {
         let (l, c, k) = Restarts::default().json(|_, _| None);
         let none = json!({"restarts": l, "restart_counts": c, "restart_lines_skipped": k});
         assert_eq!(restarts_text(&none), "");
+    }
+
+    #[test]
+    fn samples_the_monitor_missed_are_named_per_stream() {
+        let seen = json!({"actuation": 11984, "actuation_lost": 16, "plant_state": 12001,
+            "plant_state_lost": 0, "reference_lost": 2});
+        let t = lost_text(&seen);
+        assert!(t.ends_with(": actuation 16, reference 2\n"), "{t}");
+        assert!(!t.contains("plant_state"), "{t}");
+        assert_eq!(lost_text(&json!({"actuation": 5, "actuation_lost": 0})), "");
     }
 }
