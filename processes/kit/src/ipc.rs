@@ -694,7 +694,8 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
             self.short_run += 1;
         } else if self.short_run > 0 {
             tracing::warn!(
-                "{}: every reader has samples again from {} on; {} missed one ({} in all)",
+                "{}: every reader has samples again from {} on; {} before it missed a reader \
+                 ({} in all)",
                 self.service,
                 self.seq,
                 self.short_run,
