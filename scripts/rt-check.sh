@@ -4,7 +4,9 @@
 # Prints the kernel's preemption model, whether SCHED_FIFO, mlockall, CPU affinity and
 # /dev/cpu_dma_latency are permitted, RT throttling, and the lateness percentiles of a bare
 # 1 kHz timer for N s (default 10) with the [realtime] options a session applies (acts's
-# defaults, or FILE's); --compare also measures it with every option off. Run it on an idle
+# defaults, or FILE's); --compare also measures it with every option off. Then, per CPU, the
+# periodic interrupt (the scheduler tick) a thread spinning 2 s on it meets: how often, how
+# long, at which phase of the millisecond, and how fast that phase drifts. Run it on an idle
 # machine: it is the floor the report's timed loops are judged against.
 # Builds the release binaries when needed (the same build as launch.sh).
 set -euo pipefail

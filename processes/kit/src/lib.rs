@@ -25,6 +25,7 @@ pub mod rt;
 pub mod shutdown;
 pub mod stats;
 pub mod task;
+pub mod ticks;
 pub mod wake;
 
 pub use cli::{Args, Mode};

@@ -234,7 +234,7 @@ pub fn pin_for_lockstep(who: LockstepPin, cpus: &[usize]) -> RtGuard {
 }
 
 /// Pins the calling thread (and the threads it starts later) to `cpus`; false when refused.
-fn pin_to_set(cpus: &[usize]) -> bool {
+pub(crate) fn pin_to_set(cpus: &[usize]) -> bool {
     // SAFETY: cpu_set_t is plain data; CPU_SET writes only the set passed (each CPU checked
     // below CPU_SETSIZE) and sched_setaffinity reads it for the calling thread.
     unsafe {

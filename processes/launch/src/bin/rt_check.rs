@@ -11,7 +11,8 @@ use std::process::ExitCode;
 #[command(
     name = "rt-check",
     version,
-    about = "Check the real-time set-up: preemption model, permitted options, bare-timer floor"
+    about = "Check the real-time set-up: preemption model, permitted options, bare-timer floor, \
+             the periodic interrupt of each CPU"
 )]
 struct Args {
     /// Seconds of the bare-timer floor (1 kHz).
@@ -49,6 +50,49 @@ fn floor_line(label: &str, rt_opts: &Realtime, cycles: u64) {
             inforce.join(", ")
         }
     );
+}
+
+/// Seconds a thread spins on each CPU to find the scheduler tick.
+const TICK_SECONDS: f64 = 2.0;
+
+/// Where the periodic interrupt of each CPU falls in the millisecond (`acts_kit::ticks`).
+fn tick_lines() {
+    const MS: u64 = 1_000_000;
+    println!(
+        "periodic interrupt of each CPU, as a thread spinning {TICK_SECONDS} s on it sees it \
+         (phase in the millisecond of CLOCK_MONOTONIC):"
+    );
+    let mut turn: Option<f64> = None;
+    for cpu in rt::allowed_cpus() {
+        let Some(gaps) = acts_kit::ticks::record(cpu, TICK_SECONDS, 2_000, 1 << 18) else {
+            println!("  CPU {cpu:<3} could not be pinned");
+            continue;
+        };
+        match acts_kit::ticks::find_tick(&gaps, MS) {
+            Some(t) => {
+                println!(
+                    "  CPU {cpu:<3} {:>5.0} a second at {:>5.1} us, {:.1} us each (p50), \
+                     drifting {:+.1} us/s",
+                    t.per_s, t.phase_us, t.cost_us, t.drift_us_per_s
+                );
+                if t.drift_us_per_s.abs() > 0.5 {
+                    turn = Some(turn.unwrap_or(0.0).max(t.turn_s(MS)));
+                }
+            }
+            None => println!(
+                "  CPU {cpu:<3} none found ({} gaps of 2 us or more)",
+                gaps.len()
+            ),
+        }
+    }
+    if let Some(turn) = turn {
+        println!(
+            "A timed loop released just after that phase is late by about that much. The \
+             phase drifts once around the millisecond in {turn:.0} s: in a shorter session one \
+             loop (the haptic loop, the plant, the machine floor) can meet it and another not, \
+             so compare lateness percentiles over sessions of at least that length."
+        );
+    }
 }
 
 fn main() -> ExitCode {
@@ -128,6 +172,7 @@ fn main() -> ExitCode {
         };
         floor_line("default scheduling", &off, cycles);
     }
+    tick_lines();
     if !p.all_permitted() {
         println!();
         println!(
