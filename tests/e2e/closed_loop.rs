@@ -473,6 +473,61 @@ fn twenty_kill_restart_cycles_leave_nothing_behind() {
     );
 }
 
+/// `scripts/rt-check.sh`: the permitted options, the bare timer's floor, and a line per CPU
+/// on its periodic interrupt (found or not, named by CPU).
+#[test]
+fn rt_check_reports_the_floor_and_the_tick_of_every_cpu() {
+    let _g = serial();
+    built();
+    let o = script("rt-check.sh")
+        .args(["--seconds", "1"])
+        .output()
+        .expect("run scripts/rt-check.sh");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{}:\n{stdout}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let floor = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("with those options"))
+        .unwrap_or_else(|| panic!("no floor line:\n{stdout}"));
+    assert!(floor.contains("(1000 wakes"), "{floor}");
+    let (_, ticks) = stdout
+        .split_once("periodic interrupt of each CPU")
+        .unwrap_or_else(|| panic!("no tick section:\n{stdout}"));
+    let lines: Vec<&str> = ticks
+        .lines()
+        .map(str::trim_start)
+        .filter(|l| l.starts_with("CPU "))
+        .collect();
+    for l in &lines {
+        assert!(
+            l.contains(" a second at ") || l.contains("none found"),
+            "{l}"
+        );
+    }
+    // One line per CPU this process may run on, as the affinity line counts them.
+    let allowed = stdout
+        .lines()
+        .find(|l| l.contains("CPU affinity") && l.contains("permitted ("))
+        .and_then(|l| {
+            l.split('(')
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse::<usize>()
+                .ok()
+        });
+    if let Some(n) = allowed {
+        assert_eq!(lines.len(), n, "{stdout}");
+    } else {
+        assert!(!lines.is_empty(), "{stdout}");
+    }
+}
+
 /// The `held` episodes of `process` in a report's `faults`.
 fn held_episodes<'a>(r: &'a serde_json::Value, process: &str) -> Vec<&'a serde_json::Value> {
     r["faults"]["episodes"]
