@@ -503,6 +503,7 @@ fn rt_check_reports_the_floor_and_the_tick_of_every_cpu() {
         .map(str::trim_start)
         .filter(|l| l.starts_with("CPU "))
         .collect();
+    // A CPU it may run on but could not measure ("not measured: ...") fails.
     for l in &lines {
         assert!(
             l.contains(" a second at ") || l.contains("none found"),

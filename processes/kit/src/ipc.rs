@@ -631,7 +631,8 @@ pub struct Output<T: Debug + ZeroCopySend + Default + 'static> {
     known_subscribers: std::cell::Cell<usize>,
     /// Samples that reached fewer readers than the service has ([`Output::short`]).
     short: u64,
-    /// Length of the current run of them (a run is reported at its start and its end).
+    /// Length of the current run of them (a run is logged at its start and at its end, or
+    /// when the output is dropped).
     short_run: u64,
 }
 
@@ -680,6 +681,8 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
     }
 
     fn count_delivery(&mut self, delivered: usize) {
+        // Counted after the send: a reader that registers in between is counted as missed (it
+        // gets the sample as history when it connects).
         let readers = self.subscribers();
         if delivered < readers {
             self.short += 1;
@@ -694,8 +697,8 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
             self.short_run += 1;
         } else if self.short_run > 0 {
             tracing::warn!(
-                "{}: every reader has samples again from {} on; {} before it missed a reader \
-                 ({} in all)",
+                "{}: every reader has samples again from sample {} on; the {} before it each \
+                 missed a reader ({} in all)",
                 self.service,
                 self.seq,
                 self.short_run,
@@ -725,6 +728,19 @@ impl<T: Debug + ZeroCopySend + Default + 'static> Output<T> {
             self.wake.wake();
         }
         Ok(())
+    }
+}
+
+impl<T: Debug + ZeroCopySend + Default + 'static> Drop for Output<T> {
+    fn drop(&mut self) {
+        if self.short_run > 0 {
+            tracing::warn!(
+                "{}: the last {} samples each missed a reader ({} in all)",
+                self.service,
+                self.short_run,
+                self.short
+            );
+        }
     }
 }
 

@@ -49,33 +49,46 @@ const PEAK_SHARE: f64 = 0.3;
 /// A gap within this of the fitted phase belongs to the tick.
 const NEAR_NS: f64 = 20_000.0;
 
-/// Spins on `cpu` for `seconds` and returns every gap of at least `min_gap_ns` (at most
-/// `capacity`; the buffer is allocated before the spin so that the spin allocates nothing).
-/// None when the thread cannot be pinned to `cpu`.
-pub fn record(cpu: usize, seconds: f64, min_gap_ns: u64, capacity: usize) -> Option<Vec<Gap>> {
+/// Spins on `cpu` for `seconds` and returns every gap of at least `min_gap_ns`, at most
+/// `capacity` of them. The buffer is written once before the spin, so that neither an
+/// allocation nor a first touch of its pages (a fault) lands inside the measurement.
+pub fn record(
+    cpu: usize,
+    seconds: f64,
+    min_gap_ns: u64,
+    capacity: usize,
+) -> Result<Vec<Gap>, String> {
     std::thread::spawn(move || {
         if !crate::rt::pin_to_set(&[cpu]) {
-            return None;
+            return Err(format!("could not be pinned to CPU {cpu}"));
         }
-        let mut gaps = Vec::with_capacity(capacity);
+        let mut gaps = vec![
+            Gap {
+                start_ns: 0,
+                len_ns: 0
+            };
+            capacity
+        ];
+        let mut n = 0;
         let start = now_ns();
         let end = start + (seconds * 1e9) as u64;
         let mut prev = start;
-        while prev < end && gaps.len() < capacity {
+        while prev < end && n < capacity {
             let t = now_ns();
-            if t - prev >= min_gap_ns {
-                gaps.push(Gap {
+            if t.saturating_sub(prev) >= min_gap_ns {
+                gaps[n] = Gap {
                     start_ns: prev,
                     len_ns: t - prev,
-                });
+                };
+                n += 1;
             }
             prev = t;
         }
-        Some(gaps)
+        gaps.truncate(n);
+        Ok(gaps)
     })
     .join()
-    .ok()
-    .flatten()
+    .unwrap_or_else(|_| Err("the spinning thread panicked".into()))
 }
 
 /// The phase (ns, in [0, period)) at which most of `gaps` fall, when at least [`PEAK_SHARE`]
@@ -121,6 +134,7 @@ fn circular_diff(a: f64, b: f64, period: f64) -> f64 {
 /// which most short gaps fall, followed window by window and fitted with a straight line. None
 /// when no window has such a phase (no periodic interrupt, or too few gaps).
 pub fn find_tick(gaps: &[Gap], period_ns: u64) -> Option<Tick> {
+    debug_assert!(gaps.is_sorted_by_key(|g| g.start_ns), "gaps out of order");
     let short: Vec<Gap> = gaps
         .iter()
         .copied()
@@ -149,13 +163,30 @@ pub fn find_tick(gaps: &[Gap], period_ns: u64) -> Option<Tick> {
     }
     // Fit again on the tick's own gaps, those near the windows' line.
     let coarse = fit_line(&track);
+    // In each period the one gap nearest the line: where another periodic source (every 4 ms
+    // here) passes the tick's phase, its gaps are not counted as the tick's.
     let near = |line: (f64, f64)| {
-        short.iter().filter_map(move |g| {
+        // (period slot, t s, unwrapped phase ns, length us, distance to the line ns)
+        let mut picked: Vec<(u64, f64, f64, f64, f64)> = Vec::new();
+        for g in &short {
             let t = (g.start_ns - first) as f64 / 1e9;
             let expected = line.1 + line.0 * t;
             let d = circular_diff(phase(g.start_ns, period_ns), expected, period);
-            (d.abs() < NEAR_NS).then_some((t, expected + d, g.len_ns as f64 / 1e3))
-        })
+            if d.abs() >= NEAR_NS {
+                continue;
+            }
+            let slot = g.start_ns / period_ns;
+            let p = (slot, t, expected + d, g.len_ns as f64 / 1e3, d.abs());
+            match picked.last_mut() {
+                Some(last) if last.0 == slot => {
+                    if p.4 < last.4 {
+                        *last = p;
+                    }
+                }
+                _ => picked.push(p),
+            }
+        }
+        picked.into_iter().map(|(_, t, y, c, _)| (t, y, c))
     };
     let points: Vec<(f64, f64)> = near(coarse).map(|(t, y, _)| (t, y)).collect();
     if points.is_empty() {
@@ -231,7 +262,15 @@ mod tests {
 
     #[test]
     fn a_drifting_tick_is_found_with_its_phase_cost_and_drift() {
-        for (phase, drift) in [(448.0, -15.3), (20.0, -15.3), (700.0, 8.0), (500.0, 0.0)] {
+        // 610 and 605 pass the 4 ms source at 600.
+        for (phase, drift) in [
+            (448.0, -15.3),
+            (20.0, -15.3),
+            (700.0, 8.0),
+            (500.0, 0.0),
+            (610.0, -15.3),
+            (605.0, 0.0),
+        ] {
             let t = find_tick(&gaps(phase, drift, 4, 1), MS).expect("a tick");
             assert!((t.per_s - 1000.0).abs() < 30.0, "{phase} {drift}: {t:?}");
             assert!((t.cost_us - 7.8).abs() < 0.3, "{phase} {drift}: {t:?}");

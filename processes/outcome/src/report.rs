@@ -540,7 +540,7 @@ fn lost_text(seen: &Value) -> String {
         return String::new();
     }
     format!(
-        "samples the monitor missed (gaps in their sequence, not in the recording): {}\n",
+        "samples the monitor missed (gaps in their sequence, missing from the recording): {}\n",
         lost.join(", ")
     )
 }

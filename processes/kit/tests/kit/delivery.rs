@@ -7,6 +7,22 @@ use acts_shm_types::{CycleStats, Header};
 
 #[test]
 fn a_reader_that_has_not_attached_misses_samples_once_its_queue_is_full_and_they_are_counted() {
+    // On a thread: were iceoryx2 to wait for the unattached reader, this fails, not hangs.
+    let (done, finished) = std::sync::mpsc::channel();
+    let body = std::thread::spawn(move || {
+        unattached_reader();
+        let _ = done.send(());
+    });
+    match finished.recv_timeout(std::time::Duration::from_secs(30)) {
+        Ok(()) => body.join().unwrap(),
+        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+            std::panic::resume_unwind(body.join().unwrap_err())
+        }
+        Err(_) => panic!("the publisher waited 30 s for a reader that never attached"),
+    }
+}
+
+fn unattached_reader() {
     let id = format!("kit-delivery-{}", std::process::id());
     let s = Session::open(&id, "harness", Mode::Lockstep).unwrap();
     // Both readers exist before the publisher, as the monitor's do before a late process's.

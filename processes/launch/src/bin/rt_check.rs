@@ -54,6 +54,8 @@ fn floor_line(label: &str, rt_opts: &Realtime, cycles: u64) {
 
 /// Seconds a thread spins on each CPU to find the scheduler tick.
 const TICK_SECONDS: f64 = 2.0;
+/// Shortest gap between two clock reads that counts as time taken from the spinning thread.
+const MIN_GAP_NS: u64 = 2_000;
 
 /// Where the periodic interrupt of each CPU falls in the millisecond (`acts_kit::ticks`).
 fn tick_lines() {
@@ -64,9 +66,12 @@ fn tick_lines() {
     );
     let mut turn: Option<f64> = None;
     for cpu in rt::allowed_cpus() {
-        let Some(gaps) = acts_kit::ticks::record(cpu, TICK_SECONDS, 2_000, 1 << 18) else {
-            println!("  CPU {cpu:<3} could not be pinned");
-            continue;
+        let gaps = match acts_kit::ticks::record(cpu, TICK_SECONDS, MIN_GAP_NS, 1 << 18) {
+            Ok(g) => g,
+            Err(e) => {
+                println!("  CPU {cpu:<3} not measured: {e}");
+                continue;
+            }
         };
         match acts_kit::ticks::find_tick(&gaps, MS) {
             Some(t) => {
@@ -80,8 +85,9 @@ fn tick_lines() {
                 }
             }
             None => println!(
-                "  CPU {cpu:<3} none found ({} gaps of 2 us or more)",
-                gaps.len()
+                "  CPU {cpu:<3} none found ({} gaps of {} us or more)",
+                gaps.len(),
+                MIN_GAP_NS / 1000
             ),
         }
     }
