@@ -503,17 +503,11 @@ fn rt_check_reports_the_floor_and_the_tick_of_every_cpu() {
         .map(str::trim_start)
         .filter(|l| l.starts_with("CPU "))
         .collect();
-    // A CPU it may run on but could not measure ("not measured: ...") fails.
-    for l in &lines {
-        assert!(
-            l.contains(" a second at ") || l.contains("none found"),
-            "{l}"
-        );
-    }
-    // One line per CPU this process may run on, as the affinity line counts them.
+    // Where affinity is permitted: one line per CPU the affinity line counts, each measured
+    // (a CPU that could not be, "not measured: ...", fails). Elsewhere pinning may fail.
     let allowed = stdout
         .lines()
-        .find(|l| l.contains("CPU affinity") && l.contains("permitted ("))
+        .find(|l| l.contains("CPU affinity           permitted ("))
         .and_then(|l| {
             l.split('(')
                 .nth(1)?
@@ -522,10 +516,16 @@ fn rt_check_reports_the_floor_and_the_tick_of_every_cpu() {
                 .parse::<usize>()
                 .ok()
         });
-    if let Some(n) = allowed {
-        assert_eq!(lines.len(), n, "{stdout}");
-    } else {
-        assert!(!lines.is_empty(), "{stdout}");
+    for l in &lines {
+        let measured = l.contains(" a second at ") || l.contains("none found");
+        assert!(
+            measured || (allowed.is_none() && l.contains("not measured")),
+            "{l}"
+        );
+    }
+    match allowed {
+        Some(n) => assert_eq!(lines.len(), n, "{stdout}"),
+        None => assert!(!lines.is_empty(), "{stdout}"),
     }
 }
 
