@@ -42,9 +42,11 @@ pub fn init_logging(process: &str) {
     let filter = std::env::var("ACTS_LOG")
         .or_else(|_| std::env::var("RUST_LOG"))
         .unwrap_or_else(|_| "info".to_string());
+    // Colours only on a terminal: the launcher sends each process's stderr to logs/<process>.log.
     let _ = tracing_subscriber::fmt()
         .with_env_filter(EnvFilter::new(filter))
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_target(false)
         .try_init();
     tracing::debug!(process, "logging started");
