@@ -260,8 +260,32 @@ fn a_monitor_that_keeps_stopping_changes_nothing_the_lockstep_chain_computes() {
     // Not every tick: a monitor stopped as the held controller starts misses actuations once
     // the new connection's queue is full, as it had not attached (see architecture.md, QoS).
     // The report counts them (samples_seen.actuation_lost).
-    if let Err(e) = each_sample_from_its_own_tick(&streams(&out.join("session.mcap")), false) {
+    let s = streams(&out.join("session.mcap"));
+    if let Err(e) = each_sample_from_its_own_tick(&s, false) {
         panic!("with the monitor stopping: {e}");
     }
     assert_eq!(calm["outcome"], stopping["outcome"]);
+    // Missed actuations are named where the user looks: the report's count, and the
+    // controller's log at the first one the monitor lacks.
+    let lost = stopping["samples_seen"]["actuation_lost"].as_u64().unwrap();
+    let log = std::fs::read_to_string(out.join("logs/controller.log")).unwrap();
+    let first_gap = s
+        .actuations
+        .windows(2)
+        .find(|w| w[1].0.seq > w[0].0.seq + 1)
+        .map(|w| w[0].0.seq + 1);
+    match first_gap {
+        Some(seq) => {
+            assert!(lost > 0, "a gap at {seq} the report does not count");
+            let line = format!("acts/actuation: sample {seq} reached 2 of 3 readers");
+            assert!(
+                log.contains(&line),
+                "no {line:?} in the controller's log:\n{log}"
+            );
+        }
+        None => {
+            assert_eq!(lost, 0);
+            assert!(!log.contains("readers"), "{log}");
+        }
+    }
 }
