@@ -244,6 +244,12 @@ pub fn leftovers(session: &str) -> Vec<PathBuf> {
     found
 }
 
+/// Sends `signal` to `pid` (a session's process, looked up by the test).
+pub fn signal(pid: i32, signal: i32) {
+    // SAFETY: kill(2) takes two integers and touches no memory of ours.
+    unsafe { libc::kill(pid, signal) };
+}
+
 /// Pid of the running process `acts-<name>` of `session`, from /proc.
 pub fn find_pid(name: &str, session: &str) -> Option<i32> {
     for e in std::fs::read_dir("/proc").ok()?.flatten() {

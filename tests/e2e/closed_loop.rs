@@ -203,8 +203,7 @@ fn sigkill_of_a_process_that_cannot_restart_stops_the_session_and_leaves_nothing
             );
             std::thread::sleep(Duration::from_millis(50));
         };
-        // SAFETY: sending a signal to a pid we just looked up.
-        unsafe { libc::kill(pid, libc::SIGKILL) };
+        signal(pid, libc::SIGKILL);
         let killed = Instant::now();
         let o = child.wait_with_output().unwrap();
         let stopped = killed.elapsed();
@@ -242,11 +241,9 @@ fn stalled_session(victim: &str, stall: Duration, seconds: u32) -> serde_json::V
         }
     });
     faulted_session("stop", victim, &config, seconds, |pid, _| {
-        // SAFETY: signals to a pid we just looked up.
-        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        signal(pid, libc::SIGSTOP);
         std::thread::sleep(stall);
-        // SAFETY: as above.
-        unsafe { libc::kill(pid, libc::SIGCONT) };
+        signal(pid, libc::SIGCONT);
     })
     .0
 }
@@ -342,8 +339,7 @@ fn a_killed_launcher_takes_its_children_with_it() {
     wait_for_pid("haptic", &session, Duration::from_secs(300));
     std::thread::sleep(Duration::from_millis(1000));
     // launch.sh execs acts-launch: the child's pid is the launcher's.
-    // SAFETY: a signal to our own child.
-    unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
+    signal(child.id() as i32, libc::SIGKILL);
     child.wait().unwrap();
     let killed = Instant::now();
     let names = ["monitor", "plant", "controller", "generator", "haptic"];
@@ -366,8 +362,7 @@ fn a_killed_launcher_takes_its_children_with_it() {
 fn a_killed_generator_is_restarted_and_rejoins_without_a_jump() {
     let _g = serial();
     let (r, _) = faulted_session("kill", "generator", &hover(), 6, |pid, _| {
-        // SAFETY: a signal to a pid we just looked up.
-        unsafe { libc::kill(pid, libc::SIGKILL) };
+        signal(pid, libc::SIGKILL);
     });
     assert_eq!(r["ended"], "completed");
     let dev = num(&r, "outcome.max_position_error_m");
@@ -405,8 +400,7 @@ fn a_stalled_generator_is_killed_and_restarted() {
     let _g = serial();
     let mut back_after = None;
     let (r, stderr) = faulted_session("stall", "generator", &hover(), 6, |pid, session| {
-        // SAFETY: a signal to a pid we just looked up.
-        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        signal(pid, libc::SIGSTOP);
         let t0 = Instant::now();
         // Until the restarted generator runs (its pid differs from the stopped one's).
         while find_pid("generator", session).is_none_or(|p| p == pid) {
@@ -645,11 +639,9 @@ fn a_stalled_controller_in_lockstep_pauses_virtual_time_and_changes_nothing() {
     );
     let pid = wait_for_pid("controller", &session_id, Duration::from_secs(300));
     std::thread::sleep(Duration::from_millis(1500));
-    // SAFETY: signals to a pid we just looked up.
-    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    signal(pid, libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(1500));
-    // SAFETY: as above.
-    unsafe { libc::kill(pid, libc::SIGCONT) };
+    signal(pid, libc::SIGCONT);
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stalled = report(&out);

@@ -187,12 +187,6 @@ fn children(pid: u32) -> Vec<(i32, String)> {
         .collect()
 }
 
-/// Sends `signal` to `pid`.
-fn signal(pid: i32, signal: i32) {
-    // SAFETY: kill(2) takes two integers and touches no memory of ours.
-    unsafe { libc::kill(pid, signal) };
-}
-
 /// A lockstep session whose monitor keeps stopping computes what an undisturbed one does.
 /// A publisher hands a sample to its readers one after another and, in lockstep, waits at a
 /// reader whose queue is full: with the monitor stopped, the plant's state of tick k can sit

@@ -161,10 +161,10 @@ pub fn find_tick(gaps: &[Gap], period_ns: u64) -> Option<Tick> {
     if track.is_empty() {
         return None;
     }
-    // Fit again on the tick's own gaps, those near the windows' line.
+    // Fit again on the tick's own gaps: in each period the one nearest the windows' line, so
+    // that where another periodic source (every 4 ms here) passes the tick's phase, its gaps
+    // are not counted as the tick's.
     let coarse = fit_line(&track);
-    // In each period the one gap nearest the line: where another periodic source (every 4 ms
-    // here) passes the tick's phase, its gaps are not counted as the tick's.
     let near = |line: (f64, f64)| {
         // (period slot, t s, unwrapped phase ns, length us, distance to the line ns)
         let mut picked: Vec<(u64, f64, f64, f64, f64)> = Vec::new();
