@@ -155,47 +155,103 @@ impl Session {
         let name: ServiceName = service
             .try_into()
             .map_err(|e| KitError::ipc(format!("service name {service:?}"), e))?;
-        retry_racing(
-            || {
-                self.node
-                    .service_builder(&name)
-                    .publish_subscribe::<T>()
-                    .user_header::<Header>()
-                    .enable_safe_overflow(self.mode == Mode::Realtime)
-                    .subscriber_max_buffer_size(MAX_BUFFER)
-                    .subscriber_max_borrowed_samples(4)
-                    // A process that joins late (a restart) gets the latest sample of each
-                    // input, delivered when the publisher next looks at its connections.
-                    .history_size(1)
-                    .max_publishers(1)
-                    .max_subscribers(8)
-                    .max_nodes(16)
-                    .open_or_create()
-            },
-            |e| {
-                use iceoryx2::service::builder::publish_subscribe::{
-                    PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
-                };
-                matches!(
-                    e,
-                    E::PublishSubscribeOpenError(
-                        O::DoesNotExist | O::HangsInCreation | O::IsMarkedForDestruction
-                    ) | E::SystemInFlux
-                )
-            },
-        )
-        .map_err(|e| {
-            use iceoryx2::service::builder::publish_subscribe::{
-                PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
-            };
-            match e {
-                E::PublishSubscribeOpenError(O::IncompatibleTypes) => KitError::Layout {
+        use iceoryx2::service::builder::publish_subscribe::{
+            PublishSubscribeCreateError as C, PublishSubscribeOpenError as O,
+        };
+        let builder = || {
+            self.node
+                .service_builder(&name)
+                .publish_subscribe::<T>()
+                .user_header::<Header>()
+                .enable_safe_overflow(self.mode == Mode::Realtime)
+                .subscriber_max_buffer_size(MAX_BUFFER)
+                .subscriber_max_borrowed_samples(4)
+                // A process that joins late (a restart) gets the latest sample of each
+                // input, delivered when the publisher next looks at its connections.
+                .history_size(1)
+                .max_publishers(1)
+                .max_subscribers(8)
+                .max_nodes(16)
+        };
+        open_or_create_racing(
+            service,
+            || match builder().open() {
+                Ok(f) => Attempt::Done(f),
+                Err(O::DoesNotExist) => Attempt::Absent,
+                Err(
+                    e @ (O::HangsInCreation
+                    | O::IsMarkedForDestruction
+                    | O::ServiceInCorruptedState),
+                ) => Attempt::Busy(format!("open: {e:?}")),
+                Err(O::IncompatibleTypes) => Attempt::Fail(KitError::Layout {
                     service: service.to_string(),
                     detail: self.layout_mismatch::<T>(&name),
-                },
-                e => KitError::ipc(format!("service {service}"), e),
+                }),
+                Err(e) => Attempt::Fail(KitError::ipc(format!("service {service}"), e)),
+            },
+            || match builder().create() {
+                Ok(f) => Attempt::Done(f),
+                Err(e @ (C::AlreadyExists | C::IsBeingCreatedByAnotherInstance)) => {
+                    Attempt::Busy(format!("create: {e:?}"))
+                }
+                Err(e) => Attempt::Fail(KitError::ipc(format!("service {service}"), e)),
+            },
+            || self.node.try_cleanup_dead_nodes().cleanups,
+            RaceLimits::default(),
+        )
+    }
+
+    /// Opens or creates every service of the session ([`topology::SERVICES`] and each
+    /// process's statistics) and holds them until the returned value is dropped. The launcher
+    /// does this before it starts any process: the processes then only open services that
+    /// exist, so no two of them race to create one, and a service outlives a restart of every
+    /// process that uses it.
+    ///
+    /// [`topology::SERVICES`]: acts_shm_types::topology::SERVICES
+    pub fn create_services(&self) -> Result<SessionServices, KitError> {
+        use acts_shm_types::topology;
+        use acts_shm_types::{Actuation, CycleStats, HapticCommand, PlantState, Reference};
+        fn hold<T: Debug + ZeroCopySend + 'static>(
+            s: &Session,
+            name: &str,
+            sample: &str,
+            held: &mut Vec<Box<dyn std::any::Any>>,
+        ) -> Result<(), KitError> {
+            let ours = acts_shm_types::type_name_of::<T>();
+            if sample != ours {
+                return Err(KitError::ipc(
+                    format!("service {name}"),
+                    format!("the topology says it carries {sample}, the kit would create {ours}"),
+                ));
             }
-        })
+            held.push(Box::new(s.pubsub::<T>(name)?));
+            Ok(())
+        }
+        let mut held = Vec::new();
+        for spec in topology::SERVICES {
+            let typed = match spec.name {
+                n if n == topology::HAPTIC_COMMAND.name => hold::<HapticCommand>,
+                n if n == topology::REFERENCE.name => hold::<Reference>,
+                n if n == topology::ACTUATION.name => hold::<Actuation>,
+                n if n == topology::PLANT_STATE.name => hold::<PlantState>,
+                n => {
+                    return Err(KitError::ipc(
+                        format!("service {n}"),
+                        "the kit knows no sample type for it (add it to create_services)",
+                    ));
+                }
+            };
+            typed(self, spec.name, (spec.sample)(), &mut held)?;
+        }
+        for p in topology::PROCESSES {
+            hold::<CycleStats>(
+                self,
+                &format!("{}{}", topology::STATS_PREFIX, p.name),
+                acts_shm_types::type_name_of::<CycleStats>(),
+                &mut held,
+            )?;
+        }
+        Ok(SessionServices { _held: held })
     }
 
     /// What the service carries against what this build sends, for [`KitError::Layout`].
@@ -288,29 +344,156 @@ impl Session {
     }
 }
 
-/// How long a service open that races another process's creation of it is retried (well
-/// inside the ready barrier's 20 s).
-const OPEN_RACE_RETRY: Duration = Duration::from_secs(10);
+/// The services of a session, held open by [`Session::create_services`].
+pub struct SessionServices {
+    _held: Vec<Box<dyn std::any::Any>>,
+}
 
-/// Runs `open` again while it fails with an error `racing` calls a start-up race: iceoryx2's
-/// `open_or_create` can report a service that another process is creating at that moment as
-/// absent (seen half-made by the open, then taken by the create), or as hanging in creation
-/// when the creator was descheduled mid-way for longer than iceoryx2 waits. Two sessions
-/// starting at once on a loaded machine hit both (`--jobs 2`: the monitor found
-/// `acts/stats/controller` "DoesNotExist", and `acts/stats/haptic` "HangsInCreation"). Other
-/// errors, and the last one after [`OPEN_RACE_RETRY`], are returned.
-fn retry_racing<R, E>(
-    mut open: impl FnMut() -> Result<R, E>,
-    racing: impl Fn(&E) -> bool,
-) -> Result<R, E> {
-    let until = std::time::Instant::now() + OPEN_RACE_RETRY;
-    loop {
-        match open() {
-            Err(e) if racing(&e) && std::time::Instant::now() < until => {
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            r => return r,
+/// How long an open-or-create races the session's other processes.
+#[derive(Clone, Copy)]
+struct RaceLimits {
+    /// Retried this long (default well inside the ready barrier's 20 s).
+    give_up: Duration,
+    /// After this long in one state, dead nodes are looked for on each retry: a creator that
+    /// died half-way leaves a service that hangs in creation until its node is cleaned up.
+    cleanup_after: Duration,
+}
+
+impl Default for RaceLimits {
+    fn default() -> Self {
+        Self {
+            give_up: Duration::from_secs(10),
+            cleanup_after: Duration::from_secs(1),
         }
+    }
+}
+
+/// One try at opening or at creating a service.
+enum Attempt<R> {
+    Done(R),
+    /// Open only: nobody has begun to create it.
+    Absent,
+    /// Another process is creating or removing it right now: try again.
+    Busy(String),
+    Fail(KitError),
+}
+
+/// Opens `service`, or creates it when it is absent, while other processes of the session do
+/// the same. iceoryx2 0.10's own `open_or_create` gives up after its creation timeout (1 s)
+/// with the oldest error it kept, which can name a state long gone (`DoesNotExist` while the
+/// service in fact hangs in creation); this loop keeps every state it saw, so a failure names
+/// them. A state that lasts `cleanup_after` has dead nodes cleaned up (`cleanup`).
+fn open_or_create_racing<R>(
+    service: &str,
+    mut open: impl FnMut() -> Attempt<R>,
+    mut create: impl FnMut() -> Attempt<R>,
+    mut cleanup: impl FnMut() -> u64,
+    limits: RaceLimits,
+) -> Result<R, KitError> {
+    let start = std::time::Instant::now();
+    let mut seen = RaceLog::default();
+    loop {
+        let step = match open() {
+            Attempt::Absent => {
+                seen.note("open: DoesNotExist");
+                create()
+            }
+            a => a,
+        };
+        match step {
+            Attempt::Done(r) => {
+                if seen.count > 0 {
+                    let waited = start.elapsed();
+                    if waited >= limits.cleanup_after {
+                        tracing::info!(service, waited_ms = waited.as_millis() as u64, states = %seen, "service opened after a start-up race");
+                    } else {
+                        tracing::debug!(service, waited_us = waited.as_micros() as u64, states = %seen, "service opened after a start-up race");
+                    }
+                }
+                return Ok(r);
+            }
+            Attempt::Fail(e) => return Err(e),
+            Attempt::Absent => seen.note("create: absent"),
+            Attempt::Busy(state) => seen.note(&state),
+        }
+        if start.elapsed() >= limits.give_up {
+            return Err(KitError::Ipc {
+                what: format!("service {service}"),
+                detail: format!(
+                    "neither opened nor created in {:.1} s; it was, in order: {seen}",
+                    start.elapsed().as_secs_f64()
+                ),
+            });
+        }
+        if seen.same_for() >= limits.cleanup_after {
+            let removed = cleanup();
+            if removed > 0 {
+                tracing::warn!(
+                    service,
+                    nodes = removed,
+                    "removed dead nodes while the service hung"
+                );
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// The states an open-or-create went through: each run of one state with its length, the
+/// first [`RaceLog::KEPT`] runs kept.
+#[derive(Default)]
+struct RaceLog {
+    runs: Vec<(String, u32)>,
+    /// Runs past the kept ones.
+    more: u32,
+    current: String,
+    since: Option<std::time::Instant>,
+    count: u32,
+}
+
+impl RaceLog {
+    const KEPT: usize = 16;
+
+    fn note(&mut self, state: &str) {
+        self.count += 1;
+        if self.current == state {
+            if let Some((_, n)) = self.runs.last_mut().filter(|_| self.more == 0) {
+                *n += 1;
+            }
+            return;
+        }
+        tracing::debug!(state, "service start-up race");
+        state.clone_into(&mut self.current);
+        self.since = Some(std::time::Instant::now());
+        if self.runs.len() < Self::KEPT {
+            self.runs.push((state.to_string(), 1));
+        } else {
+            self.more += 1;
+        }
+    }
+
+    /// How long the newest state has lasted.
+    fn same_for(&self) -> Duration {
+        self.since.map_or(Duration::ZERO, |t| t.elapsed())
+    }
+}
+
+impl std::fmt::Display for RaceLog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, (s, n)) in self.runs.iter().enumerate() {
+            if i > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "{s} x{n}")?;
+        }
+        if self.more > 0 {
+            write!(
+                f,
+                ", and {} more changes, ending in {}",
+                self.more, self.current
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -810,27 +993,112 @@ pub fn ready_barrier(
 
 #[cfg(test)]
 mod tests {
-    use super::retry_racing;
+    use super::{Attempt, RaceLimits, open_or_create_racing};
+    use crate::KitError;
+    use std::cell::Cell;
+    use std::time::Duration;
+
+    const SHORT: RaceLimits = RaceLimits {
+        give_up: Duration::from_millis(60),
+        cleanup_after: Duration::from_millis(20),
+    };
 
     #[test]
-    fn a_racing_open_is_retried_and_another_error_is_not() {
-        let mut calls = 0;
-        let r: Result<u32, &str> = retry_racing(
+    fn an_absent_service_is_created_and_a_lost_creation_race_opens_it() {
+        let opens = Cell::new(0);
+        let creates = Cell::new(0);
+        let r = open_or_create_racing(
+            "s",
             || {
-                calls += 1;
-                if calls < 3 { Err("absent") } else { Ok(7) }
+                opens.set(opens.get() + 1);
+                if opens.get() == 1 {
+                    Attempt::Absent
+                } else {
+                    Attempt::Done(7)
+                }
             },
-            |e| *e == "absent",
-        );
-        assert_eq!((r, calls), (Ok(7), 3));
-        let mut calls = 0;
-        let r: Result<u32, &str> = retry_racing(
             || {
-                calls += 1;
-                Err("incompatible")
+                creates.set(creates.get() + 1);
+                Attempt::Busy("create: AlreadyExists".into())
             },
-            |e| *e == "absent",
+            || 0,
+            SHORT,
         );
-        assert_eq!((r, calls), (Err("incompatible"), 1));
+        assert_eq!((r.ok(), opens.get(), creates.get()), (Some(7), 2, 1));
+    }
+
+    #[test]
+    fn another_error_is_returned_at_once() {
+        let opens = Cell::new(0);
+        let r: Result<u32, _> = open_or_create_racing(
+            "s",
+            || {
+                opens.set(opens.get() + 1);
+                Attempt::Fail(KitError::ipc("service s", "IncompatibleTypes"))
+            },
+            || unreachable!("an incompatible service is not created"),
+            || 0,
+            SHORT,
+        );
+        assert!(r.is_err());
+        assert_eq!(opens.get(), 1);
+    }
+
+    #[test]
+    fn a_service_that_keeps_hanging_names_every_state_it_was_in() {
+        let opens = Cell::new(0);
+        let cleanups = Cell::new(0);
+        let r: Result<u32, _> = open_or_create_racing(
+            "acts/plant_state",
+            || {
+                opens.set(opens.get() + 1);
+                if opens.get() == 1 {
+                    Attempt::Absent
+                } else {
+                    Attempt::Busy("open: HangsInCreation".into())
+                }
+            },
+            || Attempt::Busy("create: AlreadyExists".into()),
+            || {
+                cleanups.set(cleanups.get() + 1);
+                0
+            },
+            SHORT,
+        );
+        let e = r.expect_err("gives up").to_string();
+        // The oldest state alone (what iceoryx2's own loop reports) would say DoesNotExist.
+        assert!(
+            e.contains("acts/plant_state")
+                && e.contains(
+                    "open: DoesNotExist x1, create: AlreadyExists x1, open: HangsInCreation x"
+                ),
+            "{e}"
+        );
+        assert!(cleanups.get() >= 1, "dead nodes were never looked for");
+    }
+
+    #[test]
+    fn a_hang_that_a_dead_node_cleanup_ends_then_opens() {
+        let cleaned = Cell::new(false);
+        let r = open_or_create_racing(
+            "s",
+            || {
+                if cleaned.get() {
+                    Attempt::Done(3)
+                } else {
+                    Attempt::Busy("open: HangsInCreation".into())
+                }
+            },
+            || unreachable!(),
+            || {
+                cleaned.set(true);
+                1
+            },
+            RaceLimits {
+                give_up: Duration::from_secs(5),
+                ..SHORT
+            },
+        );
+        assert_eq!(r.ok(), Some(3));
     }
 }

@@ -478,6 +478,16 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     } else {
         None
     };
+    // Every service exists before any process starts, made here one after another: the
+    // processes only open them (no two race to create one), and they outlive any restart.
+    let mode = if realtime {
+        acts_kit::Mode::Realtime
+    } else {
+        acts_kit::Mode::Lockstep
+    };
+    let services = acts_kit::Session::open(&session, "launch", mode)
+        .and_then(|s| Ok((s.create_services()?, s)))
+        .map_err(|e| format!("the session's services: {e}"))?;
     let mut procs: Vec<Proc> = Vec::new();
     let progress = Arc::new(AtomicU64::new(0));
     let mut reader = None;
@@ -699,6 +709,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     }
     bar.finish_and_clear();
     drop(watch);
+    drop(services);
     let removed = acts_kit::ipc::remove_session_entries(&session);
     tracing_free_note(removed);
     let wall = started.elapsed().as_secs_f64();

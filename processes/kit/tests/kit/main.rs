@@ -3,4 +3,5 @@
 
 mod delivery;
 mod layout;
+mod startup;
 mod task;
