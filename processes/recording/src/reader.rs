@@ -227,17 +227,49 @@ pub fn read(bytes: &[u8], mut on: impl FnMut(Item)) -> Contents {
 /// allocation of that size.
 pub const MAX_RECORD_BYTES: usize = 64 << 20;
 
-/// The records of an MCAP file in file order, chunks unpacked (no end magic needed: a file cut
-/// short reads up to its last complete chunk). Each chunk is decompressed whole and its CRC
-/// checked before any of its records is parsed: a damaged chunk is an error, not garbage.
+/// The records of an MCAP file in file order, chunks unpacked (no end magic needed). Each
+/// complete chunk is decompressed whole and its CRC checked before any of its records is
+/// parsed: a damaged chunk is an error, not garbage. A file cut short (a killed monitor) ends
+/// in a chunk that was being written: the records of its written part are read as well, as
+/// far as they decompress and parse, then the truncation is the error. What a crash cut off
+/// that chunk is thus not lost with it.
 fn records(bytes: &[u8]) -> impl Iterator<Item = mcap::McapResult<Record<'static>>> + '_ {
+    let mut strict = Some(chunk_records(bytes, true));
+    let mut read = 0usize;
+    let mut salvage = None;
+    std::iter::from_fn(move || {
+        if let Some(s) = strict.as_mut() {
+            match s.next() {
+                Some(Err(mcap::McapError::UnexpectedEof)) => {
+                    // The same records again without the whole-chunk check, past those read.
+                    strict = None;
+                    salvage = Some(chunk_records(bytes, false).skip(read));
+                }
+                Some(r) => {
+                    read += 1;
+                    return Some(r);
+                }
+                None => return None,
+            }
+        }
+        salvage.as_mut()?.next()
+    })
+}
+
+/// The records of an MCAP file, chunks unpacked; `whole_chunks`: each chunk is checked (CRC)
+/// and parsed only once all of it is read.
+fn chunk_records(
+    bytes: &[u8],
+    whole_chunks: bool,
+) -> impl Iterator<Item = mcap::McapResult<Record<'static>>> + '_ {
     use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
     let mut rest = bytes;
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_end_magic(true)
             .with_record_length_limit(MAX_RECORD_BYTES)
-            .with_prevalidate_chunk_crcs(true),
+            .with_prevalidate_chunk_crcs(whole_chunks)
+            .with_validate_chunk_crcs(true),
     );
     std::iter::from_fn(move || {
         while let Some(event) = reader.next_event() {
@@ -459,6 +491,51 @@ mod tests {
                 let _ = read_times(&bad);
                 let _ = head(&bad);
             }
+        }
+    }
+
+    /// A monitor killed while it writes a chunk leaves that chunk cut short: the samples of
+    /// its written part are read, in order, and the cut is still the error; a complete chunk
+    /// that is damaged gives none of its samples.
+    #[test]
+    fn the_written_part_of_a_chunk_cut_by_a_crash_is_read_and_a_damaged_chunk_is_not() {
+        let schema = codec::sample_schema::<PlantState>();
+        let many: Vec<PlantState> = (0..400)
+            .map(|i| PlantState {
+                count: 8,
+                time_s: i as f64,
+                disturbance_payload: [i as f64 * 0.37, (i * i) as f64 * 1e-3, -(i as f64)],
+                ..Default::default()
+            })
+            .collect();
+        for opts in [
+            mcap::WriteOptions::new(),
+            mcap::WriteOptions::new().compression(None),
+        ] {
+            let file = recording_of(&schema, &many, opts.chunk_size(Some(64 << 20)));
+            let chunk = 8 + file[8..]
+                .windows(1)
+                .position(|w| w[0] == 0x06)
+                .expect("a chunk");
+            let len = u64::from_le_bytes(file[chunk + 1..chunk + 9].try_into().unwrap()) as usize;
+            let cut = chunk + 9 + len * 4 / 5;
+            let (times, c) = read_times(&file[..cut]);
+            assert!(!times.is_empty(), "nothing read from the cut chunk");
+            assert!(times.len() < many.len());
+            let expected: Vec<f64> = (0..times.len()).map(|i| i as f64).collect();
+            assert_eq!(times, expected, "not the chunk's first samples, in order");
+            let e = c.error.expect("the cut is the error").to_string();
+            assert!(e.contains("ended in the middle of a record"), "{e}");
+
+            let mut bad = file.clone();
+            bad[chunk + 9 + len / 2] ^= 0x5a;
+            let (times, c) = read_times(&bad);
+            assert!(
+                times.is_empty(),
+                "{} samples of a damaged chunk",
+                times.len()
+            );
+            assert!(c.error.is_some());
         }
     }
 
