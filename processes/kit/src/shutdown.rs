@@ -40,6 +40,22 @@ impl Shutdown {
         self.0.load(Ordering::Relaxed)
     }
 
+    /// Whether a shutdown is requested now or within `d`: ctrlc sets the flag from its own
+    /// thread, so a system call that a SIGTERM interrupted in this one can fail before the flag
+    /// is set. For an error path only (it sleeps).
+    pub fn requested_within(&self, d: std::time::Duration) -> bool {
+        let until = std::time::Instant::now() + d;
+        loop {
+            if self.requested() {
+                return true;
+            }
+            if std::time::Instant::now() >= until {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+
     pub fn request(&self) {
         self.0.store(true, Ordering::SeqCst)
     }
@@ -48,6 +64,21 @@ impl Shutdown {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_request_from_another_thread_is_seen_within_the_wait() {
+        let s = Shutdown::manual();
+        assert!(!s.requested_within(std::time::Duration::from_millis(5)));
+        let t = {
+            let s = s.clone();
+            std::thread::spawn(move || {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+                s.request();
+            })
+        };
+        assert!(s.requested_within(std::time::Duration::from_secs(10)));
+        t.join().unwrap();
+    }
 
     #[test]
     fn runners_starting_at_once_share_one_handler() {

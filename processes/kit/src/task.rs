@@ -575,6 +575,14 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
             inj.apply(&c, out.tick, mode, spec.name, &mut sample);
         }
         if let Err(e) = output.publish(h, |s| *s = sample) {
+            // Lockstep: a send waiting on a reader that died (its queue full) ends in an
+            // error when the session's shutdown signal interrupts it; that is the shutdown.
+            if p.shutdown
+                .requested_within(std::time::Duration::from_millis(200))
+            {
+                tracing::info!("the last sample was cut short by the shutdown: {e}");
+                break Ok(());
+            }
             break Err(e);
         }
         lp.finish(
