@@ -191,9 +191,12 @@ impl Session {
             },
             || match builder().create() {
                 Ok(f) => Attempt::Done(f),
-                Err(e @ (C::AlreadyExists | C::IsBeingCreatedByAnotherInstance)) => {
-                    Attempt::Busy(format!("create: {e:?}"))
-                }
+                // Corrupted: its dynamic part exists while a dead node's cleanup removes it.
+                Err(
+                    e @ (C::AlreadyExists
+                    | C::IsBeingCreatedByAnotherInstance
+                    | C::ServiceInCorruptedState),
+                ) => Attempt::Busy(format!("create: {e:?}")),
                 Err(e) => Attempt::Fail(KitError::ipc(format!("service {service}"), e)),
             },
             || self.node.try_cleanup_dead_nodes().cleanups,
@@ -354,8 +357,8 @@ pub struct SessionServices {
 struct RaceLimits {
     /// Retried this long (default well inside the ready barrier's 20 s).
     give_up: Duration,
-    /// After this long in one state, dead nodes are looked for on each retry: a creator that
-    /// died half-way leaves a service that hangs in creation until its node is cleaned up.
+    /// After this long, dead nodes are looked for now and then: a creator that died half-way
+    /// leaves a service that hangs in creation until its node is cleaned up.
     cleanup_after: Duration,
 }
 
@@ -382,7 +385,8 @@ enum Attempt<R> {
 /// the same. iceoryx2 0.10's own `open_or_create` gives up after its creation timeout (1 s)
 /// with the oldest error it kept, which can name a state long gone (`DoesNotExist` while the
 /// service in fact hangs in creation); this loop keeps every state it saw, so a failure names
-/// them. A state that lasts `cleanup_after` has dead nodes cleaned up (`cleanup`).
+/// them. A race that lasts `cleanup_after` has dead nodes cleaned up (`cleanup`), a quarter of
+/// that apart.
 fn open_or_create_racing<R>(
     service: &str,
     mut open: impl FnMut() -> Attempt<R>,
@@ -392,6 +396,7 @@ fn open_or_create_racing<R>(
 ) -> Result<R, KitError> {
     let start = std::time::Instant::now();
     let mut seen = RaceLog::default();
+    let mut last_cleanup: Option<std::time::Instant> = None;
     loop {
         let step = match open() {
             Attempt::Absent => {
@@ -425,7 +430,11 @@ fn open_or_create_racing<R>(
                 ),
             });
         }
-        if seen.same_for() >= limits.cleanup_after {
+        // Rate-limited: a cleanup lists every node of the session.
+        if start.elapsed() >= limits.cleanup_after
+            && last_cleanup.is_none_or(|t| t.elapsed() >= limits.cleanup_after / 4)
+        {
+            last_cleanup = Some(std::time::Instant::now());
             let removed = cleanup();
             if removed > 0 {
                 tracing::warn!(
@@ -447,7 +456,6 @@ struct RaceLog {
     /// Runs past the kept ones.
     more: u32,
     current: String,
-    since: Option<std::time::Instant>,
     count: u32,
 }
 
@@ -464,17 +472,11 @@ impl RaceLog {
         }
         tracing::debug!(state, "service start-up race");
         state.clone_into(&mut self.current);
-        self.since = Some(std::time::Instant::now());
         if self.runs.len() < Self::KEPT {
             self.runs.push((state.to_string(), 1));
         } else {
             self.more += 1;
         }
-    }
-
-    /// How long the newest state has lasted.
-    fn same_for(&self) -> Duration {
-        self.since.map_or(Duration::ZERO, |t| t.elapsed())
     }
 }
 

@@ -577,8 +577,9 @@ pub fn run_task_with<T: Task>(args: Args) -> Result<CycleRecorder, KitError> {
         if let Err(e) = output.publish(h, |s| *s = sample) {
             // Lockstep: a send waiting on a reader that died (its queue full) ends in an
             // error when the session's shutdown signal interrupts it; that is the shutdown.
-            if p.shutdown
-                .requested_within(std::time::Duration::from_millis(200))
+            if mode == Mode::Lockstep
+                && p.shutdown
+                    .requested_within(std::time::Duration::from_millis(200))
             {
                 tracing::info!("the last sample was cut short by the shutdown: {e}");
                 break Ok(());

@@ -485,9 +485,16 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     } else {
         acts_kit::Mode::Lockstep
     };
-    let services = acts_kit::Session::open(&session, "launch", mode)
+    let services = match acts_kit::Session::open(&session, "launch", mode)
         .and_then(|s| Ok((s.create_services()?, s)))
-        .map_err(|e| format!("the session's services: {e}"))?;
+    {
+        Ok(s) => s,
+        Err(e) => {
+            drop(watch);
+            acts_kit::ipc::remove_session_entries(&session);
+            return Err(format!("the session's services: {e}"));
+        }
+    };
     let mut procs: Vec<Proc> = Vec::new();
     let progress = Arc::new(AtomicU64::new(0));
     let mut reader = None;
