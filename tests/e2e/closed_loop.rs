@@ -354,6 +354,12 @@ fn a_killed_launcher_takes_its_children_with_it() {
         );
         std::thread::sleep(Duration::from_millis(20));
     }
+    // The launcher could not clean up: the session's last process did.
+    assert!(
+        leftovers(&session).is_empty(),
+        "left behind: {:?}",
+        leftovers(&session)
+    );
 }
 
 /// Realtime hover with the generator killed (SIGKILL): the launcher restarts it, it rejoins

@@ -82,6 +82,42 @@ pub fn remove_session_entries(session: &str) -> usize {
         .count()
 }
 
+/// iceoryx2's config for `session`: its prefix.
+fn session_config(session: &str) -> Result<Config, KitError> {
+    let mut config = Config::default();
+    config.global.prefix = FileName::new(session_prefix(session).as_bytes())
+        .map_err(|e| KitError::ipc(format!("session prefix for {session:?}"), e))?;
+    Ok(config)
+}
+
+/// How many nodes of `session` are alive (their process runs), if they can be listed.
+pub fn live_nodes(session: &str) -> Option<usize> {
+    let config = session_config(session).ok()?;
+    let mut alive = 0;
+    Node::<ipc::Service>::list(&config, |state| {
+        if matches!(state, NodeState::Alive(_)) {
+            alive += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .ok()?;
+    Some(alive)
+}
+
+/// For a process whose launcher died (its parent changed; the launcher's SIGTERM stopped
+/// it): the launcher cannot remove the session's entries, so the session's last process does,
+/// once its own node is gone and no node of the session is alive. The others leave them to it.
+pub fn sweep_orphaned_session(session: &str) {
+    if validate_session(session).is_err() || live_nodes(session) != Some(0) {
+        return;
+    }
+    let removed = remove_session_entries(session);
+    tracing::info!(
+        entries = removed,
+        "the launcher is gone and no process of the session is left: removed the session's entries"
+    );
+}
+
 /// Checks a session id: it becomes part of file names.
 pub fn validate_session(session: &str) -> Result<(), KitError> {
     if session.is_empty()
@@ -115,9 +151,12 @@ impl Session {
     pub fn open(session: &str, process: &str, mode: Mode) -> Result<Self, KitError> {
         validate_session(session)?;
         set_log_level(LogLevel::Warn);
-        let mut config = Config::default();
-        config.global.prefix = FileName::new(session_prefix(session).as_bytes())
-            .map_err(|e| KitError::ipc(format!("session prefix for {session:?}"), e))?;
+        let mut config = session_config(session)?;
+        // A process that exits does not clean up the session's dead nodes: when several did
+        // at once, the ones that came second found a node's details gone and fell back to
+        // iceoryx2's global config (a warning in every log). A restarted process cleans up
+        // at its start, and the launcher removes the session's entries at its end.
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
         let node = NodeBuilder::new()
             .name(
                 &NodeName::new(process)

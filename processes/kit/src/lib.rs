@@ -59,14 +59,21 @@ pub fn main_with<E: std::fmt::Display>(
 ) -> ExitCode {
     init_logging(process);
     let args = Args::parse_for(process);
-    match body(args) {
+    let session = args.session.clone();
+    let parent = std::os::unix::process::parent_id();
+    let code = match body(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{process}: {e}");
             eprintln!("acts-{process}: error: {e}");
             ExitCode::FAILURE
         }
+    };
+    // Everything of the body, its node included, is dropped by now.
+    if std::os::unix::process::parent_id() != parent {
+        ipc::sweep_orphaned_session(&session);
     }
+    code
 }
 
 /// Everything a process has after start-up: arguments, validated config, its iceoryx2 node,
