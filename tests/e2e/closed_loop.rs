@@ -328,6 +328,60 @@ fn a_stalled_generator_or_controller_holds_the_payload_and_the_session_goes_on()
     }
 }
 
+/// A process that cannot be started (acts-haptic, started last, here without its execute bit)
+/// ends the launch with that reason, and the processes started before it are stopped: nothing
+/// of the session is left running or under /dev/shm and /tmp/iceoryx2.
+#[test]
+fn a_process_that_cannot_start_stops_the_others_and_leaves_nothing_behind() {
+    let _g = lockstep();
+    built();
+    let bins = out_dir("unstartable_bins");
+    let release = target_dir().join("release");
+    let names = ["monitor", "plant", "controller", "generator", "haptic"];
+    for name in names {
+        let bin = format!("acts-{name}");
+        if name == "haptic" {
+            std::fs::write(bins.join(&bin), "#!/bin/sh\n").unwrap();
+        } else {
+            std::os::unix::fs::symlink(release.join(&bin), bins.join(&bin)).unwrap();
+        }
+    }
+    let session = format!("unstartable{}", std::process::id());
+    let out = out_dir("unstartable");
+    let o = spawn_launch(
+        &[
+            "--config",
+            hover().to_str().expect("repo path is UTF-8"),
+            "--mode",
+            "lockstep",
+            "--session",
+            &session,
+            "--quiet",
+            "--bin-dir",
+            bins.to_str().expect("repo path is UTF-8"),
+        ],
+        &out,
+        true,
+    )
+    .wait_with_output()
+    .expect("launcher");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("cannot start acts-haptic")
+            && stderr.contains("the processes already started were stopped"),
+        "{stderr}"
+    );
+    for n in names {
+        assert!(find_pid(n, &session).is_none(), "{n} still runs");
+    }
+    assert!(
+        leftovers(&session).is_empty(),
+        "left behind: {:?}",
+        leftovers(&session)
+    );
+}
+
 /// A launcher killed with SIGKILL cannot stop its children itself: the parent-death signal
 /// does, and every process of the session exits.
 #[test]

@@ -514,31 +514,49 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
             .map(|c| c.cpus.clone())
             .unwrap_or_default(),
     };
-    for name in procs_here {
-        let mut child = spawn.start(name, false)?;
-        if let Some(w) = &watch {
-            w.started(name, child.id())?;
-        }
-        if name == "monitor"
-            && let Some(stdout) = child.stdout.take()
-        {
-            let pr = progress.clone();
-            reader = Some(std::thread::spawn(move || {
-                for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                    if let Some(rest) = line.strip_prefix("progress ")
-                        && let Some(t) = rest.split_whitespace().next()
-                        && let Ok(t) = t.parse::<f64>()
-                    {
-                        pr.store((t * 1000.0) as u64, Ordering::Relaxed);
+    // A process that cannot be started stops the ones already running: they are stopped,
+    // reaped and their session's entries removed, as at the end of a session.
+    let spawned = (|| -> Result<(), String> {
+        for name in procs_here {
+            let mut child = spawn.start(name, false)?;
+            let id = child.id();
+            if name == "monitor"
+                && let Some(stdout) = child.stdout.take()
+            {
+                let pr = progress.clone();
+                reader = Some(std::thread::spawn(move || {
+                    for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                        if let Some(rest) = line.strip_prefix("progress ")
+                            && let Some(t) = rest.split_whitespace().next()
+                            && let Ok(t) = t.parse::<f64>()
+                        {
+                            pr.store((t * 1000.0) as u64, Ordering::Relaxed);
+                        }
                     }
-                }
-            }));
+                }));
+            }
+            procs.push(Proc {
+                name,
+                child,
+                done: None,
+            });
+            if let Some(w) = &watch {
+                w.started(name, id)?;
+            }
         }
-        procs.push(Proc {
-            name,
-            child,
-            done: None,
-        });
+        Ok(())
+    })();
+    if let Err(e) = spawned {
+        for p in &procs {
+            signal(&p.child, libc::SIGTERM);
+        }
+        for p in procs.iter_mut() {
+            let _ = p.child.wait();
+        }
+        drop(watch);
+        drop(services);
+        acts_kit::ipc::remove_session_entries(&session);
+        return Err(format!("{e}; the processes already started were stopped"));
     }
 
     let bar = if args.quiet {
