@@ -190,6 +190,11 @@ pub fn launch_order() -> impl Iterator<Item = &'static str> {
 /// Prefix of the statistics service of a process (followed by its name); read by the monitor.
 pub const STATS_PREFIX: &str = "acts/stats/";
 
+/// The statistics service of `process` (published by its runner, read by the monitor).
+pub fn stats_service(process: &str) -> String {
+    format!("{STATS_PREFIX}{process}")
+}
+
 /// Prefix of the heartbeat blackboard of a process (followed by `<name>/<pid>`; `Heartbeat`,
 /// realtime only); read by the launcher, which restarts a stalled process.
 pub const HEARTBEAT_PREFIX: &str = "acts/heartbeat/";

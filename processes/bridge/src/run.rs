@@ -288,7 +288,7 @@ fn send(
     match side {
         Side::Station => {
             let command: Input<HapticCommand> = s.subscribe(topology::HAPTIC_COMMAND.name, 64)?;
-            let stats_name = format!("{}haptic", topology::STATS_PREFIX);
+            let stats_name = topology::stats_service("haptic");
             let stats: Input<CycleStats> = s.subscribe(&stats_name, 64)?;
             p.barrier(&[], &[&command, &stats])?;
             let (mut zc, mut zs) = (outgoing(Kind::Command)?, outgoing(Kind::Stats)?);
@@ -414,7 +414,7 @@ fn receive(
                 topology::HAPTIC_COMMAND.name,
                 local(&topology::HAPTIC_COMMAND),
             )?,
-            stats: s.publish(&format!("{}haptic", topology::STATS_PREFIX), 1)?,
+            stats: s.publish(&topology::stats_service("haptic"), 1)?,
         },
     };
     match &outs {

@@ -91,7 +91,7 @@ fn session_config(session: &str) -> Result<Config, KitError> {
 }
 
 /// How many nodes of `session` are alive (their process runs), if they can be listed.
-pub fn live_nodes(session: &str) -> Option<usize> {
+fn live_nodes(session: &str) -> Option<usize> {
     let config = session_config(session).ok()?;
     let mut alive = 0;
     Node::<ipc::Service>::list(&config, |state| {
@@ -288,7 +288,7 @@ impl Session {
         for p in topology::PROCESSES {
             hold::<CycleStats>(
                 self,
-                &format!("{}{}", topology::STATS_PREFIX, p.name),
+                &topology::stats_service(p.name),
                 acts_shm_types::type_name_of::<CycleStats>(),
                 &mut held,
             )?;
@@ -446,7 +446,7 @@ fn open_or_create_racing<R>(
         };
         match step {
             Attempt::Done(r) => {
-                if seen.count > 0 {
+                if !seen.runs.is_empty() {
                     let waited = start.elapsed();
                     if waited >= limits.cleanup_after {
                         tracing::info!(service, waited_ms = waited.as_millis() as u64, states = %seen, "service opened after a start-up race");
@@ -495,14 +495,12 @@ struct RaceLog {
     /// Runs past the kept ones.
     more: u32,
     current: String,
-    count: u32,
 }
 
 impl RaceLog {
     const KEPT: usize = 16;
 
     fn note(&mut self, state: &str) {
-        self.count += 1;
         if self.current == state {
             if let Some((_, n)) = self.runs.last_mut().filter(|_| self.more == 0) {
                 *n += 1;
@@ -564,10 +562,10 @@ impl Session {
             .as_str()
             .try_into()
             .map_err(|e| KitError::ipc(format!("service name {service:?}"), e))?;
-        let mut last = String::new();
-        // Opener and creator may race (the launcher and a test's process): try again.
-        for _ in 0..100 {
-            match self
+        // Opener and creator race (the launcher and the process).
+        open_or_create_racing(
+            &service,
+            || match self
                 .node
                 .service_builder(&name)
                 .blackboard_opener::<u64>()
@@ -575,16 +573,14 @@ impl Session {
                 .max_nodes(BEAT_NODES)
                 .open()
             {
-                Ok(b) => return Ok(b),
-                Err(O::DoesNotExist) => {}
+                Ok(b) => Attempt::Done(b),
+                Err(O::DoesNotExist) => Attempt::Absent,
                 Err(e @ (O::IsMarkedForDestruction | O::HangsInCreation)) => {
-                    last = format!("{e:?}");
-                    std::thread::sleep(Duration::from_millis(2));
-                    continue;
+                    Attempt::Busy(format!("open: {e:?}"))
                 }
-                Err(e) => return Err(KitError::ipc(format!("heartbeat {service}"), e)),
-            }
-            match self
+                Err(e) => Attempt::Fail(KitError::ipc(format!("heartbeat {service}"), e)),
+            },
+            || match self
                 .node
                 .service_builder(&name)
                 .blackboard_creator::<u64>()
@@ -593,17 +589,15 @@ impl Session {
                 .add_with_default::<acts_shm_types::Heartbeat>(BEAT_KEY)
                 .create()
             {
-                Ok(b) => return Ok(b),
+                Ok(b) => Attempt::Done(b),
                 Err(e @ (C::AlreadyExists | C::IsBeingCreatedByAnotherInstance)) => {
-                    last = format!("{e:?}");
+                    Attempt::Busy(format!("create: {e:?}"))
                 }
-                Err(e) => return Err(KitError::ipc(format!("heartbeat {service}"), e)),
-            }
-        }
-        Err(KitError::Ipc {
-            what: format!("heartbeat {service}"),
-            detail: format!("neither opened nor created: {last}"),
-        })
+                Err(e) => Attempt::Fail(KitError::ipc(format!("heartbeat {service}"), e)),
+            },
+            || self.node.try_cleanup_dead_nodes().cleanups,
+            RaceLimits::default(),
+        )
     }
 
     /// The heartbeat this process (`process`) writes (its cycle loop, realtime).

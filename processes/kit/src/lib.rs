@@ -151,10 +151,8 @@ impl Process {
 
     /// This process's statistics output (read by the monitor).
     pub fn stats_output(&self) -> Result<Output<acts_shm_types::CycleStats>, KitError> {
-        self.session.publish(
-            &format!("{}{}", acts_shm_types::topology::STATS_PREFIX, self.name),
-            1,
-        )
+        self.session
+            .publish(&acts_shm_types::topology::stats_service(&self.name), 1)
     }
 
     /// This process's heartbeat (read by the launcher's stall watch).

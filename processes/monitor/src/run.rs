@@ -102,7 +102,7 @@ pub fn run(args: Args) -> Result<(), MonitorError> {
     let stats: Vec<(&str, Input<CycleStats>)> = acts_shm_types::topology::process_names()
         .iter()
         .map(|n| {
-            s.subscribe(&format!("{}{n}", topology::STATS_PREFIX), 64)
+            s.subscribe(&topology::stats_service(n), 64)
                 .map(|i| (*n, i))
         })
         .collect::<Result<_, _>>()?;
