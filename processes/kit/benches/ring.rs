@@ -15,6 +15,11 @@
 //! wakes the member after next (on its own CPU) to spin for the sample the next member is
 //! making (`Word::announce`, `Word::spin`): a hand-off without the kernel on its path.
 //!
+//! Last the yielding ring: the four members on one CPU, each waiting for its word with
+//! `sched_yield` (SCHED_FIFO at one priority where permitted, so that a yield passes the CPU to
+//! the next member in the queue): no wake-up, only the switch from one process to the next.
+//! That is the floor of any hand-off between processes that share a CPU.
+//!
 //! `--step-us W` makes every member work W us per round (a step's compute), so that the
 //! spinning ring's early wake-up has something to hide behind; the rows give the cost per
 //! hand-off beyond that work.
@@ -143,6 +148,48 @@ fn futex_member(session: &str, me: usize, rounds: u64, step: Duration, spin: boo
     }
 }
 
+/// A member of the yielding ring: all four on one CPU, at one SCHED_FIFO priority where
+/// permitted (else as the chain, SCHED_BATCH), waiting for its word by yielding the CPU.
+fn yield_member(session: &str, me: usize, rounds: u64, step: Duration) {
+    let mut rt = acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(0), &[]);
+    let param = libc::sched_param { sched_priority: 10 };
+    // SAFETY: sets this process's own policy; `param` outlives the call.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+        rt.flags = (rt.flags & !acts_shm_types::RT_SCHED_BATCH) | acts_shm_types::RT_SCHED_FIFO;
+    }
+    let page = acts_kit::wake::WakePage::open(session)
+        .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
+    let (mine, next) = (page.word(&service(me)), page.word(&service(me + 1)));
+    let mut seen = 0u32;
+    // A member that never comes must not leave the others spinning at SCHED_FIFO.
+    let give_up = Instant::now() + Duration::from_secs(60);
+    let wait = |seen: &mut u32| {
+        let mut polls = 0u32;
+        while mine.arm() == *seen {
+            // SAFETY: a system call without arguments.
+            unsafe { libc::sched_yield() };
+            polls = polls.wrapping_add(1);
+            if polls.is_multiple_of(4096) && Instant::now() > give_up {
+                fail(&format!("member {me}: no sample within 60 s"));
+            }
+        }
+        *seen = seen.wrapping_add(1);
+    };
+    let t0 = Instant::now();
+    for round in 0..rounds {
+        if me != 0 || round > 0 {
+            wait(&mut seen);
+        }
+        busy(step);
+        next.wake();
+    }
+    if me == 0 {
+        wait(&mut seen);
+        let options = acts_kit::rt::describe(rt.flags);
+        println!("{} {}", t0.elapsed().as_secs_f64() * 1e6, options.join(","));
+    }
+}
+
 /// How long an announced member spins before it sleeps.
 const SPIN: Duration = Duration::from_micros(500);
 
@@ -154,7 +201,7 @@ fn busy(d: Duration) {
     }
 }
 
-/// Runs the ring of `kind` ("kit", "futex" or "spin") with four child processes of this binary and
+/// Runs the ring of `kind` ("kit", "futex", "spin" or "yield") with four child processes of this binary and
 /// returns the wall time of `rounds` rounds (us) and the options in force.
 fn ring(kind: &str, session: &str, rounds: u64, step_us: u64) -> (f64, String) {
     let exe = std::env::current_exe().unwrap_or_else(|e| fail(&format!("own path: {e}")));
@@ -229,6 +276,7 @@ fn main() {
         match kind {
             "futex" => futex_member(session, me, rounds, step, false),
             "spin" => futex_member(session, me, rounds, step, true),
+            "yield" => yield_member(session, me, rounds, step),
             _ => member(session, me, rounds, step),
         }
         return;
@@ -238,6 +286,7 @@ fn main() {
         ("kit", "kit (iceoryx2 sample + wake word)"),
         ("futex", "wake words alone (futex)"),
         ("spin", "wake words, announced, spinning"),
+        ("yield", "yielding on one CPU (switch floor)"),
     ] {
         let session = format!("ring{kind}{}", std::process::id());
         let (us, options) = ring(kind, &session, rounds, step_us);
