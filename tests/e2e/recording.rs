@@ -209,6 +209,69 @@ fn lockstep_recording_holds_every_sample_and_regenerates_the_report() {
     }
     // No disturbances in hover: no disturbance figure.
     assert!(!again.join("figures/disturbances.png").exists());
+
+    // --csv: every series a tick a row, and the actuation's columns mean what they say: in
+    // hover the cables' wrench carries the payload's weight, and each simulated cable holds
+    // the tension the controller asked of it.
+    let series = out_dir("recording_csv");
+    let w = acts_report::run_with(&file, &series, true).unwrap();
+    assert_eq!(w.series.len(), 4);
+    let table = |name: &str| -> (Vec<String>, Vec<Vec<f64>>) {
+        let text = std::fs::read_to_string(series.join("series").join(name)).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert!(rows.iter().all(|r| r.len() == head.len()), "{name}: ragged");
+        (head, rows)
+    };
+    let (sh, states) = table("state.csv");
+    let (ah, acts) = table("actuation.csv");
+    let (_, refs) = table("reference.csv");
+    let (_, cmds) = table("command.csv");
+    for (name, n) in [
+        ("state", states.len()),
+        ("actuation", acts.len()),
+        ("reference", refs.len()),
+        ("command", cmds.len()),
+    ] {
+        assert_eq!(n as u64, ticks, "{name}.csv: one row a tick");
+    }
+    let m = cfg.uavs();
+    let col = |h: &[String], name: &str| h.iter().position(|c| c == name).unwrap();
+    assert_eq!(
+        ah.iter()
+            .filter(|c| c.starts_with("tension_ref_n_"))
+            .count(),
+        m
+    );
+    let weight = cfg.system.payload.mass * 9.81;
+    let (fz, mut gap, mut asked, mut n) = (col(&ah, "force_z"), 0.0, 0.0, 0.0);
+    for (s, a) in states.iter().zip(&acts).filter(|(s, _)| s[0] >= 1.0) {
+        assert_eq!(s[0], a[0], "state and actuation rows of one tick");
+        assert!(
+            (a[fz] - weight).abs() < 0.01 * weight,
+            "force_z {} at t = {}",
+            a[fz],
+            a[0]
+        );
+        for i in 0..m {
+            let t = s[col(&sh, &format!("tension_n_{i}"))];
+            let t_ref = a[col(&ah, &format!("tension_ref_n_{i}"))];
+            gap += (t - t_ref).abs();
+            asked += t_ref;
+            n += 1.0;
+        }
+    }
+    assert!(
+        gap / n < 0.02 * asked / n,
+        "cables {} N off the {} N asked",
+        gap / n,
+        asked / n
+    );
+    let held = col(&ah, "holding");
+    assert!(acts.iter().all(|a| a[held] == 0.0), "a hover never holds");
 }
 
 #[test]

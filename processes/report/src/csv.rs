@@ -1,6 +1,8 @@
 //! The recording's time series as CSV (`acts-report --csv`), for a user's own plots: one row
-//! per plant state, reference and operator command, in the units of [`crate::data`]. Only
-//! the formation's `m` cables get columns.
+//! per plant state, reference, operator command and actuation, in the units of
+//! [`crate::data`]. Only the formation's `m` cables get columns. Rows with the same `t` are of
+//! one tick: `tension_n_i` (state.csv) is what the simulated cable held, `tension_ref_n_i`
+//! (actuation.csv) what the controller asked of it for the next step.
 
 use crate::ReportError;
 use crate::data::Loaded;
@@ -23,7 +25,7 @@ fn opt(x: Option<f64>) -> f64 {
     x.unwrap_or(f64::NAN)
 }
 
-/// Writes `dir/state.csv`, `dir/reference.csv` and `dir/command.csv`.
+/// Writes `dir/state.csv`, `dir/reference.csv`, `dir/command.csv` and `dir/actuation.csv`.
 pub fn write(l: &Loaded, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     std::fs::create_dir_all(dir).map_err(|e| ReportError::io(dir, e))?;
     let m = l.cfg.uavs();
@@ -87,5 +89,16 @@ pub fn write(l: &Loaded, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
         s.push('\n');
     }
     emit("command.csv", s)?;
+
+    let mut s = String::from("t");
+    cols(&mut s, "tension_ref_n_", m);
+    s.push_str(",force_x,force_y,force_z,moment_x,moment_y,moment_z,tension_feasible,holding\n");
+    for r in &l.acts {
+        let _ = write!(s, "{}", r.t);
+        vals(&mut s, &r.tension_ref[..m]);
+        vals(&mut s, &r.wrench_ref);
+        let _ = writeln!(s, ",{},{}", r.feasible as u8, r.holding as u8);
+    }
+    emit("actuation.csv", s)?;
     Ok(files)
 }

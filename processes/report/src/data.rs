@@ -79,6 +79,20 @@ pub struct CmdRow {
     pub feedback: [f64; 3],
 }
 
+/// One actuation: what the controller asked of the cables.
+#[derive(Debug, Clone)]
+pub struct ActRow {
+    pub t: f64,
+    /// Tensions t_r the distribution chose (N).
+    pub tension_ref: [f64; MAX_UAVS],
+    /// The cables' wrench on the payload f_r (Eq. 35): world force (N), then the moment about
+    /// the payload's origin, world axes (N m).
+    pub wrench_ref: [f64; 6],
+    pub feasible: bool,
+    /// The controller tracked its own braking hold (references stale or invalid).
+    pub holding: bool,
+}
+
 /// Timing of one process from the recorded headers (us).
 #[derive(Debug, Clone, Default)]
 pub struct ProcTiming {
@@ -164,6 +178,7 @@ pub struct Loaded {
     pub states: Vec<StateRow>,
     pub refs: Vec<RefRow>,
     pub cmds: Vec<CmdRow>,
+    pub acts: Vec<ActRow>,
     pub timing: Timing,
     pub count: usize,
 }
@@ -220,6 +235,7 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
     let mut states = Vec::new();
     let mut refs = Vec::new();
     let mut cmds = Vec::new();
+    let mut acts = Vec::new();
     let see = |timing: &mut Timing, p: &str, h: &Header| {
         let trig = trigger(p, &timing.mode);
         if let Some(t) = timing.processes.get_mut(p) {
@@ -318,6 +334,13 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
         Item::Actuation(h, a) => {
             tally.on_actuation(h, a);
             see(&mut timing, "controller", h);
+            acts.push(ActRow {
+                t: h.tick as f64 * dt,
+                tension_ref: a.tension_ref,
+                wrench_ref: a.wrench_ref,
+                feasible: a.tension_feasible != 0,
+                holding: a.holding != 0,
+            });
         }
         Item::Stats(p, _, st) => tally.on_stats(p, st),
         Item::Floor(f) => {
@@ -369,6 +392,7 @@ pub fn load(path: &Path) -> Result<Loaded, ReportError> {
         states,
         refs,
         cmds,
+        acts,
         timing,
     })
 }

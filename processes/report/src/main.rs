@@ -17,8 +17,8 @@ struct Args {
     /// Output directory (default: the recording's directory).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Also write the time series (plant states, references, operator commands) as CSV to
-    /// OUT/series/.
+    /// Also write the time series (plant states, references, operator commands, actuations)
+    /// as CSV to OUT/series/.
     #[arg(long)]
     csv: bool,
 }
