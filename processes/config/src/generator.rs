@@ -38,7 +38,8 @@ pub struct Generator {
     pub eps_rot: f64,
     pub dib_metric: DibMetric,
     /// The DIB also blocks the operator's push while the tension distribution of the
-    /// reference configuration N_ref (holding the payload) leaves less than this fraction of
+    /// reference configuration N_ref (carrying the payload's weight and the acceleration the
+    /// push may ask for, `limits.acceleration_max` along it) leaves less than this fraction of
     /// the room to the tension bounds that the desired configuration N_des leaves (default
     /// 0.5; 0: off, the paper's DIB alone).
     pub tension_headroom_ratio: f64,

@@ -250,6 +250,14 @@ mod tests {
         assert_eq!(e.field(), Some("limits.tension_min"));
         assert!(e.to_string().contains("12"), "{e}");
 
+        for bad in ["0.0", "-5.0", "nan"] {
+            let e = Config::parse(&format!("[limits]\njerk_max = {bad}\n")).unwrap_err();
+            assert_eq!(e.field(), Some("limits.jerk_max"), "{bad}: {e}");
+        }
+        // `inf` is the paper's shaper, with no jerk bound.
+        let c = Config::parse("[limits]\njerk_max = inf\n").unwrap();
+        assert_eq!(c.limits.jerk_max, f64::INFINITY);
+
         assert_eq!(
             field_of("[processes.haptic]\nperiod_us = 1000.0\ndeadline_us = 2000.0\n"),
             "processes.haptic.deadline_us"

@@ -17,6 +17,11 @@ pub struct Limits {
     /// Payload reference velocity and acceleration bounds (App. A).
     pub velocity_max: f64,
     pub acceleration_max: f64,
+    /// Payload reference jerk bound (m/s^3; not in the paper, `inf` turns it off): the
+    /// acceleration rises to `acceleration_max` in no less than the shaping time constant
+    /// (the default is 0.5 / 0.1), so a push the DIB lets go or blocks does not jerk the
+    /// cables.
+    pub jerk_max: f64,
     pub angular_velocity_max: f64,
     pub angular_acceleration_max: f64,
     pub elevation_rate_max: f64,
@@ -36,6 +41,7 @@ impl Default for Limits {
             elevation_max_deg: 70.0,
             velocity_max: 1.0,
             acceleration_max: 0.5,
+            jerk_max: 5.0,
             angular_velocity_max: 0.3,
             angular_acceleration_max: 0.3,
             elevation_rate_max: 0.15,
@@ -75,6 +81,14 @@ impl Limits {
         }
         positive("limits.velocity_max", self.velocity_max)?;
         positive("limits.acceleration_max", self.acceleration_max)?;
+        // Positive; infinite for none.
+        if self.jerk_max.is_nan() || self.jerk_max <= 0.0 {
+            return Err(invalid(
+                "limits.jerk_max",
+                self.jerk_max,
+                "must be positive (inf: no bound)",
+            ));
+        }
         positive("limits.angular_velocity_max", self.angular_velocity_max)?;
         positive(
             "limits.angular_acceleration_max",

@@ -42,12 +42,66 @@ pub struct Generator {
     anchors: AnchorReferences,
     /// Cable anchor in the UAV body frame (m): where a measured cable starts.
     anchor_offset: Vector3<f64>,
-    /// The tension headroom guard: the distribution that holds the payload, the wrench it
-    /// holds (gravity), and the fraction of N_des's headroom below which the push is blocked.
-    headroom: Option<(TensionDistributor, Vector6<f64>, f64)>,
+    /// The tension headroom guard, when on.
+    headroom: Option<HeadroomGuard>,
     /// The last cycle's clearance, the smaller of the reference's and the measured system's
     /// (diagnostics).
     pub clearance: Clearance,
+}
+
+/// The tension headroom guard: a push passes only while the deformed formation N_ref can
+/// carry the payload through the acceleration the push asks for with at least `ratio` of the
+/// room to the tension bounds that the desired formation N_des keeps for it.
+struct HeadroomGuard {
+    dist: TensionDistributor,
+    /// The payload's weight, held by the cables (N, the force part of the wrench).
+    weight: Vector6<f64>,
+    /// Payload mass (kg).
+    mass: f64,
+    /// The shaper's acceleration bound (m/s^2): a push may ask for that much.
+    accel_max: f64,
+    ratio: f64,
+}
+
+impl HeadroomGuard {
+    /// The cables' wrench on the payload while the shaper accelerates it at its bound along
+    /// `push` (Eq. 35 at the reference with the payload's origin at its centre of mass: no
+    /// moment).
+    fn wrench(&self, push: &Vector3<f64>) -> Vector6<f64> {
+        let a = push.try_normalize(1e-12).unwrap_or_else(Vector3::zeros) * self.accel_max;
+        let mut w = self.weight;
+        for k in 0..3 {
+            w[k] += self.mass * a[k];
+        }
+        w
+    }
+
+    /// The smallest room (N) of the distribution of `wrench` over the cables of `a` to the
+    /// tension bounds; 0 when it is infeasible.
+    fn room(&mut self, a: &acts_model::WrenchMatrix, wrench: &Vector6<f64>, m: usize) -> f64 {
+        let (lo, hi) = (self.dist.params().t_min, self.dist.params().t_max);
+        let o = self.dist.solve(a, wrench);
+        if !o.feasible {
+            return 0.0;
+        }
+        (0..m)
+            .map(|i| (o.tensions[i] - lo[i]).min(hi[i] - o.tensions[i]))
+            .fold(f64::INFINITY, f64::min)
+            .max(0.0)
+    }
+
+    /// Whether the push `push` must be blocked for the cables' sake.
+    fn blocks(
+        &mut self,
+        push: &Vector3<f64>,
+        a_ref: &acts_model::WrenchMatrix,
+        a_des: &acts_model::WrenchMatrix,
+        m: usize,
+    ) -> bool {
+        let w = self.wrench(push);
+        let (r_ref, r_des) = (self.room(a_ref, &w, m), self.room(a_des, &w, m));
+        r_des > 0.0 && r_ref < self.ratio * r_des
+    }
 }
 
 /// How far (m) the measured system must be nearer an obstacle than the reference before its
@@ -171,6 +225,7 @@ impl Generator {
                 v_max: l.velocity_max,
                 a_max: l.acceleration_max,
                 x_max: Vector3::repeat(f64::INFINITY),
+                j_max: l.jerk_max,
             },
             p0,
         )
@@ -187,6 +242,9 @@ impl Generator {
                     l.pitch_max_deg.to_radians(),
                     f64::INFINITY,
                 ),
+                // The rotations are slow (0.3 rad/s^2) and no failure was traced to their
+                // jerk: Eq. 48 as printed.
+                j_max: f64::INFINITY,
             },
             rpy0,
         )
@@ -219,12 +277,15 @@ impl Generator {
             &formation,
             &rotation_from_rpy(&rpy0),
         )?;
-        // The payload's weight, held by the cables (the guard's wrench).
-        let weight = acts_model::gravity_wrench(cfg.system.payload.mass);
         let headroom = if g.tension_headroom_ratio > 0.0 {
             let p = TensionParams::uniform(m, l.tension_min, l.tension_max);
-            let t = TensionDistributor::new(p).map_err(GeneratorError::Headroom)?;
-            Some((t, weight, g.tension_headroom_ratio))
+            Some(HeadroomGuard {
+                dist: TensionDistributor::new(p).map_err(GeneratorError::Headroom)?,
+                weight: acts_model::gravity_wrench(cfg.system.payload.mass),
+                mass: cfg.system.payload.mass,
+                accel_max: l.acceleration_max,
+                ratio: g.tension_headroom_ratio,
+            })
         } else {
             None
         };
@@ -457,28 +518,16 @@ impl Generator {
             a_des: &a_des,
         });
         // The cables' headroom: a push is blocked, like one the capability ratio blocks, while
-        // the deformed formation N_ref holds the payload with less than `ratio` of the room to
-        // the tension bounds that the desired one N_des has (the squeeze changes both).
-        if let Some((dist, hold, ratio)) = &mut self.headroom
+        // the deformed formation N_ref would carry the payload through the push's acceleration
+        // with less than `ratio` of the room to the tension bounds that the desired one N_des
+        // has (the squeeze changes both).
+        if let Some(guard) = &mut self.headroom
             && !d.trn.active
             && p_dot_hmn.norm() > 0.0
+            && guard.blocks(&p_dot_hmn, &a_ref, &a_des, m)
         {
-            let (lo, hi) = (dist.params().t_min, dist.params().t_max);
-            let mut room = |a: &acts_model::WrenchMatrix| {
-                let o = dist.solve(a, hold);
-                if !o.feasible {
-                    return 0.0;
-                }
-                (0..m)
-                    .map(|i| (o.tensions[i] - lo[i]).min(hi[i] - o.tensions[i]))
-                    .fold(f64::INFINITY, f64::min)
-                    .max(0.0)
-            };
-            let (r_ref, r_des) = (room(&a_ref), room(&a_des));
-            if r_des > 0.0 && r_ref < *ratio * r_des {
-                d.trn.active = true;
-                d.trn.velocity = obs.p_dot_obs;
-            }
+            d.trn.active = true;
+            d.trn.velocity = obs.p_dot_obs;
         }
         // The rotation channel is shaped in roll-pitch-yaw rates: pass or block the operator's.
         let rpy_rate_dib = if d.rot.active {
@@ -760,6 +809,67 @@ mod tests {
         );
         assert_eq!(run(0.0).0, 0, "the closed form alone passes the push");
         assert_eq!(run(0.5).0, 1, "the headroom guard blocks it");
+    }
+
+    /// The guard weighs the push's acceleration. A light payload (1 kg), three cables on the
+    /// +y side lifted 10 deg and turned 10 deg (the avoidance taking them over and around
+    /// something): holding the payload they keep more than half the desired formation's
+    /// room, and the closed-form DIB passes both pushes below. One toward the lifted cables
+    /// (+x+y) needs their pull for its acceleration and would leave them less than half the
+    /// room: the guard blocks it, and passes the opposite one (-x-y), which they need not
+    /// carry.
+    #[test]
+    fn a_push_is_blocked_when_its_acceleration_would_take_the_cables_room() {
+        let (mut lift, mut turn) = ([0.0; 8], [0.0; 8]);
+        for i in 1..=3 {
+            lift[i] = 10f64.to_radians();
+            turn[i] = -10f64.to_radians();
+        }
+        let run = |ratio: f64, push: [f64; 3]| {
+            let mut cfg = Config::default();
+            cfg.system.payload.mass = 1.0;
+            cfg.generator.tension_headroom_ratio = ratio;
+            let mut g = Generator::from_config(&cfg).unwrap();
+            let x = formation_turned(&g, Vector3::new(0.0, 0.0, 4.0), &lift, &turn);
+            g.rejoin(&x, None, false).unwrap();
+            // The premise: at rest N_ref keeps more than half of N_des's room.
+            let b: Vec<Vector3<f64>> = g.formation.pb[..8].to_vec();
+            let n_des: Vec<Vector3<f64>> = (0..8)
+                .map(|i| direction_from_angles(g.formation.elevation[i], g.formation.azimuth[i]))
+                .collect();
+            let a_des = wrench_matrix(&n_des, &b).unwrap();
+            let a_ref = wrench_matrix(&g.internal.n_ref()[..8], &b).unwrap();
+            let mut guard = HeadroomGuard {
+                dist: TensionDistributor::new(TensionParams::uniform(8, 0.1, 10.0)).unwrap(),
+                weight: acts_model::gravity_wrench(cfg.system.payload.mass),
+                mass: cfg.system.payload.mass,
+                accel_max: cfg.limits.acceleration_max,
+                ratio,
+            };
+            let hold = guard.weight;
+            let at_rest = guard.room(&a_ref, &hold, 8) / guard.room(&a_des, &hold, 8);
+            assert!(
+                at_rest > 0.5,
+                "at rest N_ref keeps only {at_rest} of the room"
+            );
+            let mut r = Reference::default();
+            g.step(&cmd(push), &mut r).unwrap();
+            r.diag.dib_active_trn
+        };
+        let toward = [0.2, 0.2, 0.0];
+        let away = [-0.2, -0.2, 0.0];
+        assert_eq!(
+            run(0.0, toward),
+            0,
+            "the closed form alone passes the push toward"
+        );
+        assert_eq!(
+            run(0.0, away),
+            0,
+            "the closed form alone passes the push away"
+        );
+        assert_eq!(run(0.5, away), 0, "the guard passes the push away");
+        assert_eq!(run(0.5, toward), 1, "the guard blocks the push toward");
     }
 
     #[test]

@@ -18,6 +18,11 @@
 //!   the direction kept); the velocity bound becomes the acceleration bound of Appendix A,
 //!   `|a(k)| <= (-v.u + sqrt((v.u)^2 - |v|^2 + V^2)) / T`, `u` the unsaturated direction, which
 //!   gives `|v(k+1)| <= V` exactly (a norm clamp removes the last rounding ulp).
+//! - Jerk bound (not in the paper; off while `j_max` is infinite): before the saturation the
+//!   acceleration moves at most `J T` from the last step's. At a step of the input `u` Eq. 48's
+//!   own jerk starts at about `|u| / tau^2` (26 m/s^3 for 0.26 m/s at tau = 0.1 s): a DIB that
+//!   blocks or lets go a push is such a step, and a light formation's cables cannot follow it.
+//!   The velocity bound and the range keep precedence (a step there may still be sharp).
 //! - Eq. 49 with the braking distance `eta_dot^2 / (2 eta_ddot_max)` (the printed denominators
 //!   `eta_min`, `eta_max` are a misprint, and so are the limits in the printed conditions: the
 //!   upward case must test against `eta_max`, the downward one against `eta_min`).
@@ -154,6 +159,9 @@ pub struct ShaperParams {
     /// Range of each component, `|x_k| <= x_max_k` (infinite: none). The rotation channel
     /// bounds roll and pitch (5.1.2: "a saturation on the maximum roll and pitch angles").
     pub x_max: Vector3<f64>,
+    /// Jerk bound `J`: `|a(k) - a(k-1)| <= J T` (infinite: none, the paper's Eq. 48). The
+    /// velocity bound and the range keep precedence over it.
+    pub j_max: f64,
 }
 
 impl ShaperParams {
@@ -166,6 +174,7 @@ impl ShaperParams {
             v_max: 1.0,
             a_max: 0.5,
             x_max: Vector3::repeat(f64::INFINITY),
+            j_max: f64::INFINITY,
         }
     }
 
@@ -189,6 +198,9 @@ impl ShaperParams {
         }
         positive("v_max", self.v_max)?;
         positive("a_max", self.a_max)?;
+        if self.j_max.is_nan() || self.j_max <= 0.0 {
+            return Err(ParamError::new("j_max", self.j_max));
+        }
         // Positive; infinite for no range.
         match self.x_max.iter().find(|x| x.is_nan() || **x <= 0.0) {
             Some(x) => Err(ParamError::new("x_max", *x)),
@@ -241,6 +253,8 @@ pub struct ReferenceShaper {
     lp: DoubleLowPass<3>,
     x: Vector3<f64>,
     v: Vector3<f64>,
+    /// The acceleration of the last step (what the jerk bound measures from).
+    a: Vector3<f64>,
 }
 
 impl ReferenceShaper {
@@ -255,6 +269,7 @@ impl ReferenceShaper {
             params,
             x: x0,
             v: Vector3::zeros(),
+            a: Vector3::zeros(),
         })
     }
 
@@ -277,6 +292,7 @@ impl ReferenceShaper {
             Vector3::zeros()
         };
         self.lp.reset(self.v);
+        self.a = Vector3::zeros();
     }
 
     /// Current reference `x`.
@@ -304,8 +320,12 @@ impl ReferenceShaper {
             (Vector3::zeros(), InputStatus::Rejected)
         };
         let (v_lp, a_lp) = self.lp.step(&u);
-        let a_cmd = a_lp + (v_lp - self.v) * k_r; // Eq. 48, unsaturated
+        let mut a_cmd = a_lp + (v_lp - self.v) * k_r; // Eq. 48, unsaturated
+        if self.params.j_max.is_finite() {
+            a_cmd = self.a + clamp_norm(a_cmd - self.a, self.params.j_max * dt);
+        }
         let a = self.within_range(saturate(&a_cmd, &self.v, v_max, a_max, dt));
+        self.a = a;
         let out = ShapedReference {
             x: self.x,
             v: self.v,
@@ -595,6 +615,54 @@ impl ElevationShaper {
 mod tests {
     use super::*;
 
+    /// A push let go and then blocked (the DIB's steps of the input): with the jerk bound the
+    /// acceleration changes by at most J T a step and still stays within A, the reference
+    /// reaches the push and then rest without overshooting either by more than 1 %; without
+    /// it (the paper's Eq. 48) the same steps start at ~|u| / tau^2.
+    #[test]
+    fn the_jerk_bound_spreads_the_steps_of_a_push() {
+        let u = Vector3::new(0.36, 0.0, 0.0);
+        let run = |j_max: f64| {
+            let p = ShaperParams {
+                j_max,
+                ..ShaperParams::translation()
+            };
+            let mut s = ReferenceShaper::new(p, Vector3::zeros()).unwrap();
+            let (mut last_a, mut jerk, mut v_hi, mut v_lo) =
+                (Vector3::zeros(), 0.0f64, 0.0f64, 0.0f64);
+            for k in 0..6000 {
+                let input = if k < 3000 { u } else { Vector3::zeros() };
+                let o = s.step(&input);
+                assert!(o.a.norm() <= p.a_max + 1e-12, "|a| = {}", o.a.norm());
+                jerk = jerk.max((o.a - last_a).norm() / p.dt);
+                last_a = o.a;
+                v_hi = v_hi.max(o.v.x);
+                if k >= 3000 {
+                    v_lo = v_lo.min(o.v.x);
+                }
+                if k == 2999 {
+                    assert!(
+                        (o.v.x - u.x).abs() < 1e-3,
+                        "v {} after 3 s of the push",
+                        o.v.x
+                    );
+                }
+            }
+            assert!(
+                s.velocity().norm() < 1e-3,
+                "v {} after 3 s at rest",
+                s.velocity().norm()
+            );
+            (jerk, v_hi, v_lo)
+        };
+        let (jerk, v_hi, v_lo) = run(5.0);
+        assert!(jerk <= 5.0 + 1e-9, "jerk {jerk}");
+        assert!(v_hi <= 1.01 * u.x, "overshoot to {v_hi}");
+        assert!(v_lo >= -0.01 * u.x, "backs up at {v_lo}");
+        let (paper, ..) = run(f64::INFINITY);
+        assert!(paper > 20.0, "Eq. 48 alone: jerk {paper}");
+    }
+
     #[test]
     fn roll_and_pitch_stop_at_their_range_and_yaw_is_free() {
         let lim = 0.2;
@@ -823,6 +891,15 @@ mod tests {
             "v_max"
         );
         assert_eq!(err(ShaperParams { a_max: 0.0, ..base }).field, "a_max");
+        assert_eq!(err(ShaperParams { j_max: 0.0, ..base }).field, "j_max");
+        assert_eq!(
+            err(ShaperParams {
+                j_max: f64::NAN,
+                ..base
+            })
+            .field,
+            "j_max"
+        );
         let e = ReferenceShaper::new(base, vec3(0.0, f64::INFINITY, 0.0))
             .err()
             .unwrap();
