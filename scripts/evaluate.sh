@@ -8,18 +8,20 @@
 # followed by every missed mark. Exits non-zero if any scenario misses a mark (its [marks]) or
 # does not complete. DIR defaults to runs/evaluate-<time>. --mode realtime runs them on the wall
 # clock instead (as a hardware-in-the-loop session would; ~4 min for the four).
-#   scripts/evaluate.sh --suite [--seeds N] [--first K] [--jobs J] [--out DIR]
+#   scripts/evaluate.sh --suite [--seeds N] [--first K] [--jobs J] [--keep-recordings] [--out DIR]
 # The generated suite: N seeded scenes (default 14; the families forest, gap, window, ceiling,
 # corridor, columns, mixed take turns) written to DIR/<family>-<seed>.toml, each run in
 # lockstep into DIR/<family>-<seed>/, J at once (default 2); then the pass rate per family and
-# every failing scene with its missed marks. Exits non-zero below a 95 % pass rate.
+# every failing scene with its missed marks. Exits non-zero below a 95 % pass rate. A passing
+# scene's recording (~170 MB) is deleted once it has passed, its report kept; a failing
+# scene keeps its recording. --keep-recordings keeps them all.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 # The binaries cargo builds (CARGO_TARGET_DIR when set).
 bin="${CARGO_TARGET_DIR:-$root/target}/release"
-usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
-out="" figures=1 mode=lockstep configs=() suite=0 seeds=14 first=0 jobs=2
+usage() { sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; }
+out="" figures=1 mode=lockstep configs=() suite=0 seeds=14 first=0 jobs=2 keep=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --out) out="${2:?--out needs a directory}"; shift 2 ;;
@@ -28,6 +30,7 @@ while [[ $# -gt 0 ]]; do
     --seeds) seeds="${2:?--seeds needs a count}"; shift 2 ;;
     --first) first="${2:?--first needs a seed}"; shift 2 ;;
     --jobs) jobs="${2:?--jobs needs a count}"; shift 2 ;;
+    --keep-recordings) keep=1; shift ;;
     --mode)
       mode="${2:?--mode needs lockstep or realtime}"; shift 2
       [[ $mode == lockstep || $mode == realtime ]] || { echo "evaluate.sh: --mode $mode: lockstep or realtime" >&2; exit 2; } ;;
@@ -51,13 +54,17 @@ if [[ $suite -eq 1 ]]; then
   export ACTS_GIT_REV="${ACTS_GIT_REV:-$(git rev-parse --short HEAD 2>/dev/null || echo unknown)}"
   "$bin"/acts-suite generate --seeds "$seeds" --first "$first" --out "$out" > "$out/scenes.txt"
   echo "suite: $seeds scene(s) in $out, $jobs at a time"
-  export bin out
+  export bin out keep
   run_scene() {
     local c="$1" name dir start verdict
     name="$(basename "$c" .toml)" dir="$out/$name" start=$SECONDS
     "$bin"/acts-launch --config "$c" --mode lockstep --out "$dir" --quiet > "$out/$name.txt" \
       2> "$out/$name.log" </dev/null || true
     verdict="$(sed -n 's/.*"verdict": "\([a-z]*\)".*/\1/p' "$dir/report.json" 2>/dev/null | tail -1)"
+    # Two hundred recordings fill ~34 GB: keep those of the scenes to look at.
+    if [[ $verdict == pass && $keep -eq 0 ]]; then
+      rm -f "$dir/session.mcap"
+    fi
     echo "  $name: ${verdict:-no report} ($((SECONDS - start)) s)"
   }
   export -f run_scene

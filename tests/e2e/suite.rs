@@ -39,5 +39,10 @@ fn one_scene_of_every_family_meets_its_marks() {
         assert!(out.join(format!("{name}.toml")).is_file(), "{name}.toml");
         let r = report(&out.join(&name));
         assert_eq!(r["outcome"]["verdict"], "pass", "{name}");
+        // A passing scene's recording goes once it has passed (200 would fill ~34 GB).
+        assert!(
+            !out.join(&name).join("session.mcap").exists(),
+            "{name}: the recording of a passing scene is kept"
+        );
     }
 }
