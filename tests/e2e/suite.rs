@@ -1,7 +1,7 @@
 //! End-to-end: a handful of the generated suite's scenes (one per family, seeds 7-13) through
 //! `scripts/evaluate.sh --suite`, as a user runs it; every scene must meet its marks (goal,
 //! clearance >= 0.3 m, tensions in [0.1, 10] N, no collision). The full suite (200 scenes,
-//! 98 %, its failures explained in docs/measurements.md) is a script:
+//! 99 %, its failures explained in docs/measurements.md) is a script:
 //! `scripts/evaluate.sh --suite --seeds 200`.
 
 use acts_tests::*;
