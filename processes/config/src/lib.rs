@@ -190,6 +190,7 @@ impl Config {
         self.realtime.validate()?;
         self.monitor.validate(dt)?;
         self.generator.validate(dt)?;
+        self.limits.validate_jerk(self.generator.shaping_gain)?;
         inject::validate(&self.inject)?;
         self.link.validate()?;
         self.goal.validate()
@@ -257,6 +258,11 @@ mod tests {
         // `inf` is the paper's shaper, with no jerk bound.
         let c = Config::parse("[limits]\njerk_max = inf\n").unwrap();
         assert_eq!(c.limits.jerk_max, f64::INFINITY);
+        // Below shaping_gain x acceleration_max (5 x 0.5) the shaper overshoots the push.
+        let e = Config::parse("[limits]\njerk_max = 2.0\n").unwrap_err();
+        assert_eq!(e.field(), Some("limits.jerk_max"), "{e}");
+        assert!(e.to_string().contains("2.5"), "{e}");
+        assert!(Config::parse("[limits]\njerk_max = 2.5\n").is_ok());
 
         assert_eq!(
             field_of("[processes.haptic]\nperiod_us = 1000.0\ndeadline_us = 2000.0\n"),

@@ -17,10 +17,11 @@ pub struct Limits {
     /// Payload reference velocity and acceleration bounds (App. A).
     pub velocity_max: f64,
     pub acceleration_max: f64,
-    /// Payload reference jerk bound (m/s^3; not in the paper, `inf` turns it off): the
-    /// acceleration rises to `acceleration_max` in no less than the shaping time constant
-    /// (the default is 0.5 / 0.1), so a push the DIB lets go or blocks does not jerk the
-    /// cables.
+    /// Payload reference jerk bound (m/s^3; not in the paper, `inf` turns it off), so that a
+    /// push the DIB lets go or blocks does not jerk the cables. The default, 5, takes the
+    /// acceleration from 0 to the default `acceleration_max` (0.5) in the default shaping time
+    /// constant (0.1 s); it does not follow them. At least `generator.shaping_gain` x
+    /// `acceleration_max`, or the shaping overshoots a push.
     pub jerk_max: f64,
     pub angular_velocity_max: f64,
     pub angular_acceleration_max: f64,
@@ -106,6 +107,23 @@ impl Limits {
             if !(v > 0.0 && v < 90.0) {
                 return Err(invalid(field, v, "must be in (0, 90) deg"));
             }
+        }
+        Ok(())
+    }
+
+    /// `jerk_max` against the shaping gain `k_r` (1/s): the jerk-limited Eq. 48 tracks a
+    /// step of the input without overshoot only while `jerk_max >= k_r * acceleration_max`.
+    pub fn validate_jerk(&self, shaping_gain: f64) -> Check {
+        let least = shaping_gain * self.acceleration_max;
+        if self.jerk_max < least {
+            return Err(invalid(
+                "limits.jerk_max",
+                self.jerk_max,
+                format!(
+                    "must be at least generator.shaping_gain x limits.acceleration_max = {least} \
+                     m/s^3 (inf: no bound), or the shaping overshoots a push"
+                ),
+            ));
         }
         Ok(())
     }

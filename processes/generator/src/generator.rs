@@ -840,7 +840,12 @@ mod tests {
             let a_des = wrench_matrix(&n_des, &b).unwrap();
             let a_ref = wrench_matrix(&g.internal.n_ref()[..8], &b).unwrap();
             let mut guard = HeadroomGuard {
-                dist: TensionDistributor::new(TensionParams::uniform(8, 0.1, 10.0)).unwrap(),
+                dist: TensionDistributor::new(TensionParams::uniform(
+                    8,
+                    cfg.limits.tension_min,
+                    cfg.limits.tension_max,
+                ))
+                .unwrap(),
                 weight: acts_model::gravity_wrench(cfg.system.payload.mass),
                 mass: cfg.system.payload.mass,
                 accel_max: cfg.limits.acceleration_max,

@@ -161,24 +161,29 @@ fn yield_member(session: &str, me: usize, rounds: u64, step: Duration) {
         .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
     let (mine, next) = (page.word(&service(me)), page.word(&service(me + 1)));
     let mut seen = 0u32;
-    // A member that never comes must not leave the others spinning at SCHED_FIFO.
-    let give_up = Instant::now() + Duration::from_secs(60);
     let wait = |seen: &mut u32| {
+        // A member that never comes must not leave the others spinning at SCHED_FIFO.
+        let give_up = Instant::now() + Duration::from_secs(10);
         let mut polls = 0u32;
         while mine.arm() == *seen {
             // SAFETY: a system call without arguments.
             unsafe { libc::sched_yield() };
             polls = polls.wrapping_add(1);
             if polls.is_multiple_of(4096) && Instant::now() > give_up {
-                fail(&format!("member {me}: no sample within 60 s"));
+                fail(&format!("member {me}: no sample within 10 s"));
             }
         }
         *seen = seen.wrapping_add(1);
     };
-    let t0 = Instant::now();
+    // Timed from the first sample back: by then every member runs at its policy (one still
+    // starting under SCHED_BATCH would get the CPU only when the FIFO members are throttled).
+    let mut t0 = Instant::now();
     for round in 0..rounds {
         if me != 0 || round > 0 {
             wait(&mut seen);
+        }
+        if me == 0 && round == 1 {
+            t0 = Instant::now();
         }
         busy(step);
         next.wake();
@@ -186,7 +191,10 @@ fn yield_member(session: &str, me: usize, rounds: u64, step: Duration) {
     if me == 0 {
         wait(&mut seen);
         let options = acts_kit::rt::describe(rt.flags);
-        println!("{} {}", t0.elapsed().as_secs_f64() * 1e6, options.join(","));
+        // Scaled to `rounds` rounds, as the other rings report.
+        let timed = rounds.saturating_sub(1).max(1) as f64;
+        let us = t0.elapsed().as_secs_f64() * 1e6 * rounds as f64 / timed;
+        println!("{us} {}", options.join(","));
     }
 }
 
