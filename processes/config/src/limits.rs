@@ -82,14 +82,6 @@ impl Limits {
         }
         positive("limits.velocity_max", self.velocity_max)?;
         positive("limits.acceleration_max", self.acceleration_max)?;
-        // Positive; infinite for none.
-        if self.jerk_max.is_nan() || self.jerk_max <= 0.0 {
-            return Err(invalid(
-                "limits.jerk_max",
-                self.jerk_max,
-                "must be positive (inf: no bound)",
-            ));
-        }
         positive("limits.angular_velocity_max", self.angular_velocity_max)?;
         positive(
             "limits.angular_acceleration_max",
@@ -112,10 +104,11 @@ impl Limits {
     }
 
     /// `jerk_max` against the shaping gain `k_r` (1/s): the jerk-limited Eq. 48 tracks a
-    /// step of the input without overshoot only while `jerk_max >= k_r * acceleration_max`.
+    /// step of the input without overshoot only while `jerk_max >= k_r * acceleration_max`
+    /// (`least` is positive, so this also rejects zero and negatives; `inf` passes).
     pub fn validate_jerk(&self, shaping_gain: f64) -> Check {
         let least = shaping_gain * self.acceleration_max;
-        if self.jerk_max < least {
+        if self.jerk_max.is_nan() || self.jerk_max < least {
             return Err(invalid(
                 "limits.jerk_max",
                 self.jerk_max,

@@ -54,8 +54,8 @@ pub struct Generator {
 /// room to the tension bounds that the desired formation N_des keeps for it.
 struct HeadroomGuard {
     dist: TensionDistributor,
-    /// The payload's weight, held by the cables (N, the force part of the wrench).
-    weight: Vector6<f64>,
+    /// Cables in the formation.
+    m: usize,
     /// Payload mass (kg).
     mass: f64,
     /// The shaper's acceleration bound (m/s^2): a push may ask for that much.
@@ -64,27 +64,41 @@ struct HeadroomGuard {
 }
 
 impl HeadroomGuard {
+    fn new(
+        m: usize,
+        limits: &acts_config::Limits,
+        mass: f64,
+        ratio: f64,
+    ) -> Result<Self, GeneratorError> {
+        let p = TensionParams::uniform(m, limits.tension_min, limits.tension_max);
+        Ok(Self {
+            dist: TensionDistributor::new(p).map_err(GeneratorError::Headroom)?,
+            m,
+            mass,
+            accel_max: limits.acceleration_max,
+            ratio,
+        })
+    }
+
     /// The cables' wrench on the payload while the shaper accelerates it at its bound along
     /// `push` (Eq. 35 at the reference with the payload's origin at its centre of mass: no
     /// moment).
     fn wrench(&self, push: &Vector3<f64>) -> Vector6<f64> {
         let a = push.try_normalize(1e-12).unwrap_or_else(Vector3::zeros) * self.accel_max;
-        let mut w = self.weight;
-        for k in 0..3 {
-            w[k] += self.mass * a[k];
-        }
+        let mut w = acts_model::gravity_wrench(self.mass);
+        w.fixed_rows_mut::<3>(0).axpy(self.mass, &a, 1.0);
         w
     }
 
     /// The smallest room (N) of the distribution of `wrench` over the cables of `a` to the
     /// tension bounds; 0 when it is infeasible.
-    fn room(&mut self, a: &acts_model::WrenchMatrix, wrench: &Vector6<f64>, m: usize) -> f64 {
+    fn room(&mut self, a: &acts_model::WrenchMatrix, wrench: &Vector6<f64>) -> f64 {
         let (lo, hi) = (self.dist.params().t_min, self.dist.params().t_max);
         let o = self.dist.solve(a, wrench);
         if !o.feasible {
             return 0.0;
         }
-        (0..m)
+        (0..self.m)
             .map(|i| (o.tensions[i] - lo[i]).min(hi[i] - o.tensions[i]))
             .fold(f64::INFINITY, f64::min)
             .max(0.0)
@@ -96,10 +110,9 @@ impl HeadroomGuard {
         push: &Vector3<f64>,
         a_ref: &acts_model::WrenchMatrix,
         a_des: &acts_model::WrenchMatrix,
-        m: usize,
     ) -> bool {
         let w = self.wrench(push);
-        let (r_ref, r_des) = (self.room(a_ref, &w, m), self.room(a_des, &w, m));
+        let (r_ref, r_des) = (self.room(a_ref, &w), self.room(a_des, &w));
         r_des > 0.0 && r_ref < self.ratio * r_des
     }
 }
@@ -278,14 +291,12 @@ impl Generator {
             &rotation_from_rpy(&rpy0),
         )?;
         let headroom = if g.tension_headroom_ratio > 0.0 {
-            let p = TensionParams::uniform(m, l.tension_min, l.tension_max);
-            Some(HeadroomGuard {
-                dist: TensionDistributor::new(p).map_err(GeneratorError::Headroom)?,
-                weight: acts_model::gravity_wrench(cfg.system.payload.mass),
-                mass: cfg.system.payload.mass,
-                accel_max: l.acceleration_max,
-                ratio: g.tension_headroom_ratio,
-            })
+            Some(HeadroomGuard::new(
+                m,
+                l,
+                cfg.system.payload.mass,
+                g.tension_headroom_ratio,
+            )?)
         } else {
             None
         };
@@ -524,7 +535,7 @@ impl Generator {
         if let Some(guard) = &mut self.headroom
             && !d.trn.active
             && p_dot_hmn.norm() > 0.0
-            && guard.blocks(&p_dot_hmn, &a_ref, &a_des, m)
+            && guard.blocks(&p_dot_hmn, &a_ref, &a_des)
         {
             d.trn.active = true;
             d.trn.velocity = obs.p_dot_obs;
@@ -839,20 +850,10 @@ mod tests {
                 .collect();
             let a_des = wrench_matrix(&n_des, &b).unwrap();
             let a_ref = wrench_matrix(&g.internal.n_ref()[..8], &b).unwrap();
-            let mut guard = HeadroomGuard {
-                dist: TensionDistributor::new(TensionParams::uniform(
-                    8,
-                    cfg.limits.tension_min,
-                    cfg.limits.tension_max,
-                ))
-                .unwrap(),
-                weight: acts_model::gravity_wrench(cfg.system.payload.mass),
-                mass: cfg.system.payload.mass,
-                accel_max: cfg.limits.acceleration_max,
-                ratio,
-            };
-            let hold = guard.weight;
-            let at_rest = guard.room(&a_ref, &hold, 8) / guard.room(&a_des, &hold, 8);
+            let mut guard =
+                HeadroomGuard::new(8, &cfg.limits, cfg.system.payload.mass, ratio).unwrap();
+            let hold = acts_model::gravity_wrench(cfg.system.payload.mass);
+            let at_rest = guard.room(&a_ref, &hold) / guard.room(&a_des, &hold);
             assert!(
                 at_rest > 0.5,
                 "at rest N_ref keeps only {at_rest} of the room"

@@ -90,16 +90,28 @@ fn member(session: &str, me: usize, rounds: u64, step: Duration) {
     }
 }
 
-/// A member of the bare ring: the kit's wake words alone (`acts_kit::wake`), no sample.
-///
-/// `spin`: the spinning ring. Member `i` is pinned as the chain's process `i` on two CPUs
-/// (`rt::pin_for_lockstep` with the last two CPUs: they alternate). Having passed its sample
-/// on, it announces (`Word::announce`) to the member after next, which runs on its own CPU,
-/// that a sample for it is on the way; that member, woken, spins for it (`Word::spin`) while
-/// the next member works on the other CPU. The announcement's system call is made off the
-/// chain's path, after the hand-off.
-fn futex_member(session: &str, me: usize, rounds: u64, step: Duration, spin: bool) {
-    let rt = if spin {
+/// How a member of a ring of wake words waits for its word.
+#[derive(Clone, Copy, PartialEq)]
+enum Wait {
+    /// The bare ring: `FUTEX_WAIT` on one CPU.
+    Futex,
+    /// The spinning ring. Member `i` is pinned as the chain's process `i` on two CPUs
+    /// (`rt::pin_for_lockstep` with the last two CPUs: they alternate). Having passed its
+    /// sample on, it announces (`Word::announce`) to the member after next, which runs on its
+    /// own CPU, that a sample for it is on the way; that member, woken, spins for it
+    /// (`Word::spin`) while the next member works on the other CPU. The announcement's system
+    /// call is made off the chain's path, after the hand-off.
+    Spin,
+    /// The yielding ring: all four on one CPU, at one SCHED_FIFO priority where permitted
+    /// (else as the chain, SCHED_BATCH), yielding the CPU until the word moves.
+    Yield,
+}
+
+/// A member of a ring of the kit's wake words (`acts_kit::wake`), no sample. Timed from the
+/// first sample back: by then every member runs at its policy (one still starting under
+/// SCHED_BATCH beside SCHED_FIFO members gets the CPU only when they are throttled).
+fn word_member(session: &str, me: usize, rounds: u64, step: Duration, how: Wait) {
+    let mut rt = if how == Wait::Spin {
         let cpus = acts_kit::rt::allowed_cpus();
         let pair = &cpus[cpus.len().saturating_sub(2)..];
         let rt = acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(me), pair);
@@ -110,6 +122,13 @@ fn futex_member(session: &str, me: usize, rounds: u64, step: Duration, spin: boo
     } else {
         acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(0), &[])
     };
+    if how == Wait::Yield {
+        let param = libc::sched_param { sched_priority: 10 };
+        // SAFETY: sets this process's own policy; `param` outlives the call.
+        if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+            rt.flags = (rt.flags & !acts_shm_types::RT_SCHED_BATCH) | acts_shm_types::RT_SCHED_FIFO;
+        }
+    }
     let page = acts_kit::wake::WakePage::open(session)
         .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
     // The four names hash to four words (a shared word would merge two counters).
@@ -118,65 +137,28 @@ fn futex_member(session: &str, me: usize, rounds: u64, step: Duration, spin: boo
     // A new session's page is zero; each member counts the wakes of its own word.
     let mut seen = 0u32;
     let wait = |seen: &mut u32| {
+        // A member that never comes must not leave the others spinning at SCHED_FIFO.
+        let give_up = Instant::now() + Duration::from_secs(10);
+        let mut polls = 0u32;
         while mine.arm() == *seen {
+            if how == Wait::Yield {
+                // SAFETY: a system call without arguments.
+                unsafe { libc::sched_yield() };
+                polls = polls.wrapping_add(1);
+                if polls.is_multiple_of(4096) && Instant::now() > give_up {
+                    fail(&format!("member {me}: no sample within 10 s"));
+                }
+                continue;
+            }
             mine.wait(*seen, Duration::from_millis(50))
                 .unwrap_or_else(|e| fail(&format!("member {me}: futex wait: {e}")));
-            if spin {
+            if how == Wait::Spin {
                 // Woken (announced, or by the sample itself): spin for the sample.
                 mine.spin(*seen, SPIN);
             }
         }
         *seen = seen.wrapping_add(1);
     };
-    let t0 = Instant::now();
-    for round in 0..rounds {
-        if me != 0 || round > 0 {
-            wait(&mut seen);
-        }
-        busy(step);
-        next.wake();
-        if spin {
-            // The member after next runs on this CPU: it spins there, once this one sleeps,
-            // for the sample the next member is about to make.
-            after_next.announce();
-        }
-    }
-    if me == 0 {
-        wait(&mut seen);
-        let options = acts_kit::rt::describe(rt.flags);
-        println!("{} {}", t0.elapsed().as_secs_f64() * 1e6, options.join(","));
-    }
-}
-
-/// A member of the yielding ring: all four on one CPU, at one SCHED_FIFO priority where
-/// permitted (else as the chain, SCHED_BATCH), waiting for its word by yielding the CPU.
-fn yield_member(session: &str, me: usize, rounds: u64, step: Duration) {
-    let mut rt = acts_kit::rt::pin_for_lockstep(acts_kit::rt::LockstepPin::Chain(0), &[]);
-    let param = libc::sched_param { sched_priority: 10 };
-    // SAFETY: sets this process's own policy; `param` outlives the call.
-    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
-        rt.flags = (rt.flags & !acts_shm_types::RT_SCHED_BATCH) | acts_shm_types::RT_SCHED_FIFO;
-    }
-    let page = acts_kit::wake::WakePage::open(session)
-        .unwrap_or_else(|e| fail(&format!("member {me}: {e}")));
-    let (mine, next) = (page.word(&service(me)), page.word(&service(me + 1)));
-    let mut seen = 0u32;
-    let wait = |seen: &mut u32| {
-        // A member that never comes must not leave the others spinning at SCHED_FIFO.
-        let give_up = Instant::now() + Duration::from_secs(10);
-        let mut polls = 0u32;
-        while mine.arm() == *seen {
-            // SAFETY: a system call without arguments.
-            unsafe { libc::sched_yield() };
-            polls = polls.wrapping_add(1);
-            if polls.is_multiple_of(4096) && Instant::now() > give_up {
-                fail(&format!("member {me}: no sample within 10 s"));
-            }
-        }
-        *seen = seen.wrapping_add(1);
-    };
-    // Timed from the first sample back: by then every member runs at its policy (one still
-    // starting under SCHED_BATCH would get the CPU only when the FIFO members are throttled).
     let mut t0 = Instant::now();
     for round in 0..rounds {
         if me != 0 || round > 0 {
@@ -187,11 +169,16 @@ fn yield_member(session: &str, me: usize, rounds: u64, step: Duration) {
         }
         busy(step);
         next.wake();
+        if how == Wait::Spin {
+            // The member after next runs on this CPU: it spins there, once this one sleeps,
+            // for the sample the next member is about to make.
+            after_next.announce();
+        }
     }
     if me == 0 {
         wait(&mut seen);
         let options = acts_kit::rt::describe(rt.flags);
-        // Scaled to `rounds` rounds, as the other rings report.
+        // Scaled to `rounds` rounds, as the kit ring reports.
         let timed = rounds.saturating_sub(1).max(1) as f64;
         let us = t0.elapsed().as_secs_f64() * 1e6 * rounds as f64 / timed;
         println!("{us} {}", options.join(","));
@@ -282,9 +269,9 @@ fn main() {
             _ => fail(&format!("{MEMBER_ENV}={v}: want KIND:SESSION:INDEX")),
         };
         match kind {
-            "futex" => futex_member(session, me, rounds, step, false),
-            "spin" => futex_member(session, me, rounds, step, true),
-            "yield" => yield_member(session, me, rounds, step),
+            "futex" => word_member(session, me, rounds, step, Wait::Futex),
+            "spin" => word_member(session, me, rounds, step, Wait::Spin),
+            "yield" => word_member(session, me, rounds, step, Wait::Yield),
             _ => member(session, me, rounds, step),
         }
         return;

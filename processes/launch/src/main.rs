@@ -397,7 +397,8 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     if link_given {
         args.config = write_session_config(&cfg, &out)?;
     }
-    acts_kit::ipc::remove_session_entries(&session);
+    // Stale entries of an earlier session of this id go now, this session's on every way out.
+    let entries = SessionEntries::claim(&session);
     // Machine-wide and for the whole session, both clock modes: every event wake-up of the
     // chain gets cheaper (lockstep's pace is four of them per tick).
     let _cpu_dma_latency = if cfg.realtime.cpu_dma_latency {
@@ -489,11 +490,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         .and_then(|s| Ok((s.create_services()?, s)))
     {
         Ok(s) => s,
-        Err(e) => {
-            drop(watch);
-            acts_kit::ipc::remove_session_entries(&session);
-            return Err(format!("the session's services: {e}"));
-        }
+        Err(e) => return Err(format!("the session's services: {e}")),
     };
     let mut procs: Vec<Proc> = Vec::new();
     let progress = Arc::new(AtomicU64::new(0));
@@ -553,9 +550,6 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
         for p in procs.iter_mut() {
             let _ = p.child.wait();
         }
-        drop(watch);
-        drop(services);
-        acts_kit::ipc::remove_session_entries(&session);
         return Err(format!("{e}; the processes already started were stopped"));
     }
 
@@ -735,8 +729,7 @@ fn run(mut args: Args) -> Result<ExitCode, String> {
     bar.finish_and_clear();
     drop(watch);
     drop(services);
-    let removed = acts_kit::ipc::remove_session_entries(&session);
-    tracing_free_note(removed);
+    tracing_free_note(entries.remove());
     let wall = started.elapsed().as_secs_f64();
 
     let report = out.join("report.txt");
@@ -1075,6 +1068,39 @@ impl RestartLog {
             .and_then(|mut f| f.write_all(line.as_bytes()));
         if let Err(e) = written {
             eprintln!("acts: cannot log the restart to {}: {e}", self.0.display());
+        }
+    }
+}
+
+/// The session's entries in `/dev/shm` and iceoryx2's directories, removed when this is
+/// dropped: on every early return of [`run`] (declared before the stall watch and the
+/// services, it drops after them), or by [`SessionEntries::remove`] at the end.
+struct SessionEntries {
+    session: String,
+    removed: bool,
+}
+
+impl SessionEntries {
+    /// Removes what an earlier session of this id left.
+    fn claim(session: &str) -> Self {
+        acts_kit::ipc::remove_session_entries(session);
+        Self {
+            session: session.to_string(),
+            removed: false,
+        }
+    }
+
+    /// Removes them now; how many there were.
+    fn remove(mut self) -> usize {
+        self.removed = true;
+        acts_kit::ipc::remove_session_entries(&self.session)
+    }
+}
+
+impl Drop for SessionEntries {
+    fn drop(&mut self) {
+        if !self.removed {
+            acts_kit::ipc::remove_session_entries(&self.session);
         }
     }
 }
