@@ -14,6 +14,9 @@ pub struct Marks {
     pub goal_reached: bool,
     /// Every cable and UAV stays at least this far from every obstacle (m; the paper: 0.3).
     pub min_clearance_m: Option<f64>,
+    /// Every two UAVs stay at least this far apart, surface to surface as spheres of
+    /// `system.uav.radius` (m; 0: they never touch).
+    pub min_uav_separation_m: Option<f64>,
     /// Every measured tension stays within `[limits.tension_min, limits.tension_max]` at every
     /// tick (ground truth).
     pub tensions_within_limits: bool,
@@ -40,6 +43,9 @@ impl Marks {
     pub fn validate(&self, goal: &Goal, disturbances: &Disturbances) -> Check {
         if let Some(d) = self.min_clearance_m {
             non_negative("marks.min_clearance_m", d)?;
+        }
+        if let Some(d) = self.min_uav_separation_m {
+            non_negative("marks.min_uav_separation_m", d)?;
         }
         if let Some(d) = self.max_orientation_error_deg {
             positive("marks.max_orientation_error_deg", d)?;

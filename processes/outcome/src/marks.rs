@@ -72,6 +72,15 @@ pub fn judge(cfg: &Config, o: &Value, end_s: f64) -> Vec<Mark> {
             pass: c.is_none_or(|c| c >= d),
         });
     }
+    if let Some(d) = k.min_uav_separation_m {
+        let c = num(o, "min_uav_separation_m");
+        out.push(Mark {
+            name: "UAV separation (m)",
+            value: show(c),
+            limit: format!(">= {d}"),
+            pass: c.is_some_and(|c| c >= d),
+        });
+    }
     if k.tensions_within_limits {
         let (lo, hi) = (cfg.limits.tension_min, cfg.limits.tension_max);
         let (a, b) = (num(o, "tension_min_n"), num(o, "tension_max_n"));
@@ -278,5 +287,25 @@ mod tests {
         // A session too short to hold any phase does not pass.
         o["disturbances"] = json!([]);
         assert!(!judge(&cfg, &o, 66.0)[0].pass);
+    }
+
+    #[test]
+    fn uav_separation_mark_fails_on_overlap() {
+        let mut c = Config::default();
+        c.marks.min_uav_separation_m = Some(0.1);
+        let mut o = outcome();
+        for (sep, pass) in [(0.186, true), (0.1, true), (0.099, false), (-0.21, false)] {
+            o["min_uav_separation_m"] = json!(sep);
+            let m = judge(&c, &o, 100.0);
+            assert_eq!(m.len(), 1);
+            assert_eq!(
+                (m[0].name, m[0].pass),
+                ("UAV separation (m)", pass),
+                "{sep}"
+            );
+        }
+        // Not measured (no report of it): not passed.
+        o["min_uav_separation_m"] = Value::Null;
+        assert!(!judge(&c, &o, 100.0)[0].pass);
     }
 }

@@ -2,8 +2,11 @@
 //!
 //! Pure: fed one sample at a time, in any interleaving of the two streams (states and
 //! references are matched by tick). Position error is |p - p_ref| (m), orientation error the
-//! angle of R_ref^T R (deg). Clearance is the plant's distance to the nearest obstacle.
+//! angle of R_ref^T R (deg). Clearance is the plant's distance to the nearest obstacle; the
+//! separation of the formation from itself (UAV to UAV, cable to cable) is computed here from
+//! the ground truth ([`crate::geometry`]), since the plant lets the UAVs pass through each other.
 
+use crate::geometry::{Closest, Geometry};
 use acts_config::{Config, DisturbancePreset};
 use acts_shm_types::{MAX_UAVS, PlantState, Reference};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -72,6 +75,11 @@ pub struct Outcome {
     pub min_clearance_payload_m: f64,
     pub min_clearance_cable_m: f64,
     pub min_clearance_uav_m: f64,
+    /// The closest approach of two UAVs (surface to surface, m) and of two cables (centre
+    /// lines, m), with the pair and when (s).
+    pub min_uav_separation: Option<(Closest, f64)>,
+    pub min_cable_distance: Option<(Closest, f64)>,
+    geometry: Geometry,
     /// Per obstacle (config order, the first MAX_OBSTACLE_CLEARANCES): its shape and the
     /// minimum clearance of the payload, the cables and the UAVs to it (m).
     pub per_obstacle: Vec<(&'static str, [f64; 3])>,
@@ -134,6 +142,9 @@ impl Outcome {
             min_clearance_payload_m: f64::INFINITY,
             min_clearance_cable_m: f64::INFINITY,
             min_clearance_uav_m: f64::INFINITY,
+            min_uav_separation: None,
+            min_cable_distance: None,
+            geometry: Geometry::from_config(cfg),
             per_obstacle: cfg
                 .obstacles
                 .iter()
@@ -195,6 +206,19 @@ impl Outcome {
         self.min_clearance_cable_m = self.min_clearance_cable_m.min(cc);
         self.min_clearance_uav_m = self.min_clearance_uav_m.min(cu);
         self.min_obstacle_distance_m = self.min_obstacle_distance_m.min(cp.min(cc).min(cu));
+        let pose = self.geometry.pose(t);
+        let keep = |best: &mut Option<(Closest, f64)>, now: Option<Closest>| {
+            if let Some(c) = now
+                && best.is_none_or(|(b, _)| c.distance < b.distance)
+            {
+                *best = Some((c, s.time_s));
+            }
+        };
+        keep(
+            &mut self.min_uav_separation,
+            pose.uav_separation(m, self.geometry.uav_radius),
+        );
+        keep(&mut self.min_cable_distance, pose.cable_distance(m));
         for ((_, mins), now) in self.per_obstacle.iter_mut().zip(&s.clearance_obstacle) {
             for (m, d) in mins.iter_mut().zip(now) {
                 *m = m.min(*d);
@@ -382,6 +406,27 @@ mod tests {
             position: p,
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn the_closest_uavs_are_kept_with_their_pair_and_time() {
+        // Two UAVs of the default radius (0.25 m) drift together and apart again.
+        let cfg = Config::default();
+        let mut o = Outcome::new(&cfg);
+        for (k, x) in [1.0, 0.3, 0.7].into_iter().enumerate() {
+            let mut s = state([0.0, 0.0, 4.0], 2.0, k as f64 * 1e-3);
+            s.truth.uav_position[..8]
+                .iter_mut()
+                .enumerate()
+                .for_each(|(i, p)| *p = [10.0 * i as f64, 0.0, 6.0]);
+            s.truth.uav_position[3] = [20.0 + x, 0.0, 6.0];
+            s.truth.uav_orientation[..8].fill([1.0, 0.0, 0.0, 0.0]);
+            o.on_state(k as u64, &s);
+        }
+        let (c, t) = o.min_uav_separation.unwrap();
+        assert_eq!(c.pair, (2, 3));
+        assert!((c.distance + 0.2).abs() < 1e-12, "{c:?}");
+        assert!((t - 1e-3).abs() < 1e-12);
     }
 
     #[test]

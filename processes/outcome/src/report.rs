@@ -118,6 +118,16 @@ pub fn to_json(r: &ReportInput) -> Value {
             })
         })
         .collect();
+    // The closest pair of the formation's own parts: (distance, {indices, when}).
+    let closest = |c: Option<(crate::geometry::Closest, f64)>, what: &str| match c {
+        Some((c, t)) => (
+            finite_or_null(c.distance),
+            json!({ what: [c.pair.0, c.pair.1], "time_s": t }),
+        ),
+        None => (Value::Null, Value::Null),
+    };
+    let uav_sep = closest(o.min_uav_separation, "uavs");
+    let cable_dist = closest(o.min_cable_distance, "cables");
     let mut report = json!({
         "scenario": r.scenario,
         "mode": r.mode,
@@ -169,6 +179,10 @@ pub fn to_json(r: &ReportInput) -> Value {
         "recording": r.recording,
         "faults": r.faults,
     });
+    // Beside the literal above, which is at the json! macro's recursion limit.
+    let out = &mut report["outcome"];
+    (out["min_uav_separation_m"], out["min_uav_separation_pair"]) = uav_sep;
+    (out["min_cable_distance_m"], out["min_cable_distance_pair"]) = cable_dist;
     if !r.network.is_null() {
         report["network"] = r.network.clone();
     }
@@ -470,6 +484,38 @@ pub fn to_text(j: &Value) -> String {
         ("tank_bound_j", "its passivity bound (J)"),
     ] {
         s.push_str(&format!("  {label:<36} {}\n", f(&o[k])));
+        if k == "min_obstacle_distance_m" {
+            for (k, pair, what, label) in [
+                (
+                    "min_uav_separation_m",
+                    "min_uav_separation_pair",
+                    "uavs",
+                    "min UAV separation (m)",
+                ),
+                (
+                    "min_cable_distance_m",
+                    "min_cable_distance_pair",
+                    "cables",
+                    "min cable distance (m)",
+                ),
+            ] {
+                let p = &o[pair];
+                // A UAV sphere in another is a mid-air collision the plant does not simulate.
+                let overlap = what == "uavs" && o[k].as_f64().is_some_and(|d| d < 0.0);
+                let at = match (
+                    p[what][0].as_u64(),
+                    p[what][1].as_u64(),
+                    p["time_s"].as_f64(),
+                ) {
+                    (Some(i), Some(j), Some(t)) => format!(
+                        "  ({what} {i} and {j} at {t:.1} s{})",
+                        if overlap { ", overlapping" } else { "" }
+                    ),
+                    _ => String::new(),
+                };
+                s.push_str(&format!("  {label:<36} {}{at}\n", f(&o[k])));
+            }
+        }
     }
     if let Some(per) = o["clearance_per_obstacle"].as_array()
         && !per.is_empty()
