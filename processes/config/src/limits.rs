@@ -27,6 +27,11 @@ pub struct Limits {
     pub angular_acceleration_max: f64,
     pub elevation_rate_max: f64,
     pub elevation_acceleration_max: f64,
+    /// How fast a cable the obstacles moved off the desired formation turns back to it by
+    /// itself (rad/s of the cable's direction; not in the paper, whose Eq. 30 returns it at
+    /// `k e`, `inf` restores that). The default, 0.15, is `elevation_rate_max`'s: the
+    /// formation goes back no faster than the operator may reshape it.
+    pub restore_rate_max: f64,
     /// Range of the payload reference's roll and pitch, |angle| <= this (deg, below 90): the
     /// rotational shaping brakes them to rest at it (5.1.2).
     pub roll_max_deg: f64,
@@ -47,6 +52,7 @@ impl Default for Limits {
             angular_acceleration_max: 0.3,
             elevation_rate_max: 0.15,
             elevation_acceleration_max: 0.3,
+            restore_rate_max: 0.15,
             roll_max_deg: 30.0,
             pitch_max_deg: 30.0,
         }
@@ -88,6 +94,13 @@ impl Limits {
             self.angular_acceleration_max,
         )?;
         positive("limits.elevation_rate_max", self.elevation_rate_max)?;
+        if self.restore_rate_max.is_nan() || self.restore_rate_max <= 0.0 {
+            return Err(invalid(
+                "limits.restore_rate_max",
+                self.restore_rate_max,
+                "must be positive (inf: Eq. 30 as printed)",
+            ));
+        }
         positive(
             "limits.elevation_acceleration_max",
             self.elevation_acceleration_max,

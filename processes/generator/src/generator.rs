@@ -285,6 +285,7 @@ impl Generator {
                 derivative_time_constant: g.derivative_time_constant_s,
                 // From rest, a cable turns in no faster than the operator's squeeze may.
                 obstacle_ramp_acceleration: l.elevation_acceleration_max,
+                restore_rate_max: l.restore_rate_max,
                 ..Default::default()
             },
             &formation,

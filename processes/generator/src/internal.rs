@@ -70,6 +70,12 @@ pub struct InternalParams {
     /// A start near an obstacle would otherwise ask the resting UAV for a velocity step (a
     /// 12-cable formation 0.36 m from columns: a cable slack, then 44-166 N).
     pub obstacle_ramp_acceleration: f64,
+    /// Bound (rad/s) on the angular speed of the cable from Eq. 30's feedback terms, `k_eta
+    /// e_eta` and `k_alpha e_alpha` together (the feedforward of `N_des`'s own motion is not
+    /// bounded); `inf`: Eq. 30 as printed. Where an obstacle held a cable far from `N_des`,
+    /// the printed law sends it back at `k e`, growing with how far: 60 deg off, 2 rad/s of
+    /// azimuth, faster than a UAV holding ~1 N of tension can follow.
+    pub restore_rate_max: f64,
 }
 
 impl Default for InternalParams {
@@ -85,6 +91,7 @@ impl Default for InternalParams {
             vertical_angle: 1f64.to_radians(),
             azimuth_feedforward: true,
             obstacle_ramp_acceleration: 0.3,
+            restore_rate_max: f64::INFINITY,
         }
     }
 }
@@ -102,6 +109,9 @@ impl InternalParams {
         positive("k_eta", self.k_eta)?;
         positive("k_alpha", self.k_alpha)?;
         positive("dt", self.dt)?;
+        if self.restore_rate_max.is_nan() || self.restore_rate_max <= 0.0 {
+            return Err(ParamError::new("restore_rate_max", self.restore_rate_max));
+        }
         let tau = self.derivative_time_constant;
         if !(tau.is_finite() && tau >= 0.0) {
             return Err(ParamError::new("derivative_time_constant", tau));
@@ -499,12 +509,17 @@ impl InternalMotions {
 
             let (omega, omega_dot, geodesic) = match polar_des {
                 Some(pd) if h_ref > h_min => {
-                    // Eq. 30, corrected elevation axis (raises the cable for a positive rate).
+                    // Eq. 30, corrected elevation axis (raises the cable for a positive rate),
+                    // its feedback bounded (`restore_rate_max`).
                     let axis = Vector3::new(n.y, -n.x, 0.0) / h_ref;
-                    let u_eta = pd.elevation_rate + prm.k_eta * (pd.elevation - eta_ref);
                     let ff = if prm.azimuth_feedforward { 1.0 } else { 0.0 };
                     let e_alpha = wrap_angle(pd.azimuth - alpha_ref);
-                    let u_alpha = ff * pd.azimuth_rate + prm.k_alpha * e_alpha;
+                    let fb = [prm.k_eta * (pd.elevation - eta_ref), prm.k_alpha * e_alpha];
+                    // The feedback's angular speed: an azimuth rate turns the cable at h times it.
+                    let speed = |fb: [f64; 2], h: f64| fb[0].hypot(h * fb[1]);
+                    let c = restore_scale(speed(fb, h_ref), prm.restore_rate_max);
+                    let u_eta = pd.elevation_rate + c * fb[0];
+                    let u_alpha = ff * pd.azimuth_rate + c * fb[1];
                     let omega = w_obs + axis * u_eta + E3 * u_alpha; // Eq. 29
                     let n_dot = omega.cross(&n); // Eq. 6
                     // h > h_min >= VERTICAL_EPS, so the rates exist.
@@ -513,21 +528,40 @@ impl InternalMotions {
                     let h_dot = (n.x * n_dot.x + n.y * n_dot.y) / h_ref;
                     let axis_dot =
                         Vector3::new(n_dot.y, -n_dot.x, 0.0) / h_ref - axis * (h_dot / h_ref);
-                    let u_eta_dot =
-                        pd.elevation_acc + prm.k_eta * (pd.elevation_rate - eta_dot_ref);
-                    let u_alpha_dot =
-                        ff * pd.azimuth_acc + prm.k_alpha * (pd.azimuth_rate - alpha_dot_ref);
+                    let fb_dot = [
+                        prm.k_eta * (pd.elevation_rate - eta_dot_ref),
+                        prm.k_alpha * (pd.azimuth_rate - alpha_dot_ref),
+                    ];
+                    // d/dt of c fb: c is 1 or restore_rate_max / speed.
+                    let c_dot = if c < 1.0 {
+                        let sp = speed(fb, h_ref);
+                        let sp_dot = (fb[0] * fb_dot[0]
+                            + h_ref * fb[1] * (h_ref * fb_dot[1] + h_dot * fb[1]))
+                            / sp;
+                        -c * sp_dot / sp
+                    } else {
+                        0.0
+                    };
+                    let u_eta_dot = pd.elevation_acc + c * fb_dot[0] + c_dot * fb[0];
+                    let u_alpha_dot = ff * pd.azimuth_acc + c * fb_dot[1] + c_dot * fb[1];
                     let omega_dot =
                         obs_dot[i] + axis * u_eta_dot + axis_dot * u_eta + E3 * u_alpha_dot;
                     (omega, omega_dot, false)
                 }
                 _ => {
-                    // Geodesic fallback near the vertical (module doc).
-                    let omega = w_obs + des.n.cross(&des.n_dot) + n.cross(&des.n) * prm.k_eta;
+                    // Geodesic fallback near the vertical (module doc), its turn toward n_des
+                    // bounded like Eq. 30's feedback.
+                    let fb = n.cross(&des.n) * prm.k_eta;
+                    let c = restore_scale(fb.norm(), prm.restore_rate_max);
+                    let omega = w_obs + des.n.cross(&des.n_dot) + fb * c;
                     let n_dot = omega.cross(&n);
-                    let omega_dot = obs_dot[i]
-                        + des.n.cross(&des.n_ddot)
-                        + (n_dot.cross(&des.n) + n.cross(&des.n_dot)) * prm.k_eta;
+                    let fb_dot = (n_dot.cross(&des.n) + n.cross(&des.n_dot)) * prm.k_eta;
+                    let c_dot = if c < 1.0 {
+                        -c * fb.dot(&fb_dot) / fb.norm_squared()
+                    } else {
+                        0.0
+                    };
+                    let omega_dot = obs_dot[i] + des.n.cross(&des.n_ddot) + fb_dot * c + fb * c_dot;
                     (omega, omega_dot, true)
                 }
             };
@@ -565,6 +599,11 @@ impl InternalMotions {
 }
 
 /// `n_des = R P_n_des` and its world rates: `d/dt (R v) = omega x (R v) + R v_dot`.
+/// The factor (<= 1) that bounds a feedback turning the cable at `speed` (rad/s) to `max`.
+fn restore_scale(speed: f64, max: f64) -> f64 {
+    if speed > max { max / speed } else { 1.0 }
+}
+
 fn desired_direction(
     r: &Matrix3<f64>,
     omega: &Vector3<f64>,
@@ -1131,9 +1170,20 @@ mod tests {
 
     #[test]
     fn omega_dot_is_the_derivative_of_omega() {
+        // As printed, and with the feedback bounded below what the start asks (0.27 rad off
+        // at 2 /s): the bound holds at first, then lets go.
+        for restore_rate_max in [f64::INFINITY, 0.1] {
+            omega_dot_matches_its_finite_difference(InternalParams {
+                restore_rate_max,
+                ..InternalParams::default()
+            });
+        }
+    }
+
+    fn omega_dot_matches_its_finite_difference(params: InternalParams) {
         // Perturbed start, moving payload, reshaping: central differences of omega_i.
         let pm0 = moving_payload(0.0);
-        let mut g = gen_with(InternalParams::default(), &pm0.r);
+        let mut g = gen_with(params, &pm0.r);
         let start: Vec<Vector3<f64>> = g
             .n_ref()
             .iter()
@@ -1154,15 +1204,78 @@ mod tests {
             .collect();
         let mut worst: f64 = 0.0;
         let mut scale: f64 = 0.0;
+        let mut kinks = 0;
         for k in 1..outs.len() - 1 {
             for i in 0..M {
                 let fd = (outs[k + 1].omega[i] - outs[k - 1].omega[i]) / (2.0 * dt);
+                // The bound's kinks (c reaching 1) leave omega_dot a step: skip the difference
+                // across one.
+                if (outs[k + 1].omega_dot[i] - outs[k - 1].omega_dot[i]).norm() > 1e-2 {
+                    kinks += 1;
+                    continue;
+                }
                 worst = worst.max((fd - outs[k].omega_dot[i]).norm());
                 scale = scale.max(outs[k].omega_dot[i].norm());
             }
         }
         assert!(scale > 0.3, "trajectory too tame: {scale}");
-        assert!(worst < 3e-6, "omega_dot vs FD: {worst}");
+        assert!(worst < 3e-6, "omega_dot vs FD: {worst} ({params:?})");
+        // A few switches a cable for the bound, none as printed.
+        let bounded = params.restore_rate_max.is_finite();
+        assert!(
+            if bounded { kinks <= 4 * M } else { kinks == 0 },
+            "{kinks} kinks"
+        );
+    }
+
+    #[test]
+    fn a_cable_far_from_n_des_returns_at_the_bound_then_exponentially() {
+        // An obstacle has just let go of cable 0, 60 deg of azimuth from N_des: Eq. 30 as
+        // printed sends it back at k_alpha e h = 2 x 1.05 x cos 40 = 1.6 rad/s; bounded, at
+        // 0.15 rad/s (a UAV on a 2 m cable at 0.3 m/s) until within 0.15 / k of N_des.
+        let r = Matrix3::identity();
+        let pm = at_rest(r);
+        let sp = hold(40f64.to_radians());
+        let inputs = InternalInputs {
+            payload: &pm,
+            elevation: &sp,
+            omega_obs: &NO_OBS,
+        };
+        let first_speed = |params: InternalParams| {
+            let mut g = gen_with(params, &r);
+            let mut start: Vec<Vector3<f64>> = g.n_ref().to_vec();
+            let (e, a) = angles_from_direction(&start[0]);
+            start[0] = direction_from_angles(e, a + 60f64.to_radians());
+            g.reset(&start).unwrap();
+            let speeds: Vec<f64> = (0..12_000)
+                .map(|_| g.step(&inputs).unwrap().n_dot[0].norm())
+                .collect();
+            let (e, a) = angles_from_direction(&g.n_ref()[0]);
+            let n_des = direction_from_angles(e, a);
+            (speeds, g, n_des)
+        };
+        let (printed, _, _) = first_speed(InternalParams::default());
+        assert!((printed[0] - 2.0 * 60f64.to_radians() * 40f64.to_radians().cos()).abs() < 1e-3);
+        let bound = 0.15;
+        let (bounded, g, _) = first_speed(InternalParams {
+            restore_rate_max: bound,
+            ..InternalParams::default()
+        });
+        assert!(
+            bounded.iter().all(|&v| v <= bound + 1e-9),
+            "{:?}",
+            bounded.iter().cloned().fold(0.0, f64::max)
+        );
+        assert!((bounded[0] - bound).abs() < 1e-9, "{}", bounded[0]);
+        // 1.05 rad of arc at 0.77 h... : back within 0.1 deg in 12 s, the other cables never moved.
+        let out = g.output();
+        let e_alpha = wrap_angle(out.alpha_ref[0] - out.alpha_des[0]);
+        assert!(
+            e_alpha.abs() < 0.1f64.to_radians(),
+            "{}",
+            e_alpha.to_degrees()
+        );
+        assert!(bounded[11_999] < 1e-3);
     }
 
     #[test]
