@@ -271,10 +271,26 @@ impl Generator {
             rate_max: l.elevation_rate_max,
             accel_max: l.elevation_acceleration_max,
         };
+        // The operator's squeeze offsets every elevation alike (4.1.1), so each cable's range is
+        // the common offset's: the squeeze stops for all once one cable reaches a limit, and the
+        // formation keeps its shape (clamped one by one, a 38/42 deg split went to 70/70 and
+        // came back 40/40).
+        let (lo, hi) = formation.elevation[..m]
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| {
+                (a.min(e), b.max(e))
+            });
+        let (down, up) = ((lo - ep.eta_min).max(0.0), (ep.eta_max - hi).max(0.0));
+        let range = |e: f64| ElevationParams {
+            eta_min: e - down,
+            eta_max: e + up,
+            ..ep
+        };
         let mut elevation = [ElevationShaper::new(ep, formation.elevation[0])
             .map_err(param("elevation shaping"))?; MAX_CABLES];
         for i in 0..m {
-            elevation[i] = ElevationShaper::new(ep, formation.elevation[i])
+            let e = formation.elevation[i];
+            elevation[i] = ElevationShaper::new(range(e), e)
                 .map_err(|source| GeneratorError::Elevation { cable: i, source })?;
         }
         let internal = InternalMotions::from_formation(
@@ -774,6 +790,45 @@ mod tests {
         g.rejoin(&x, None, false).unwrap();
         for (i, b) in before.iter().enumerate() {
             assert_eq!(g.elevation[i].elevation(), *b, "cable {i}");
+        }
+    }
+
+    /// The squeeze offsets every elevation alike and stops for all once one cable reaches a
+    /// limit: the default formation's 38/42 deg split, squeezed for longer than it takes,
+    /// ends at 66/70 and opened again at 25/29; clamped cable by cable it went 70/70 and
+    /// came back down together.
+    #[test]
+    fn a_squeeze_keeps_the_formation_s_shape_at_the_limits() {
+        let cfg = Config::default();
+        let mut g = Generator::from_config(&cfg).unwrap();
+        let mut r = Reference::default();
+        let press = |rate: f64| HapticCommand {
+            elevation_rate: rate,
+            ..cmd([0.0; 3])
+        };
+        let deg = |g: &Generator| -> Vec<f64> {
+            (0..8)
+                .map(|i| g.elevation[i].elevation().to_degrees())
+                .collect()
+        };
+        assert_eq!(
+            deg(&g)[..2].iter().map(|e| e.round()).collect::<Vec<_>>(),
+            [38.0, 42.0]
+        );
+        // 0.1 rad/s for 8 s: 46 deg asked, 28 deg of room.
+        for _ in 0..8000 {
+            g.step(&press(0.1), &mut r).unwrap();
+        }
+        for (i, e) in deg(&g).iter().enumerate() {
+            let want = if i % 2 == 0 { 66.0 } else { 70.0 };
+            assert!((e - want).abs() < 1e-6, "cable {i} at {e} deg");
+        }
+        for _ in 0..12_000 {
+            g.step(&press(-0.1), &mut r).unwrap();
+        }
+        for (i, e) in deg(&g).iter().enumerate() {
+            let want = if i % 2 == 0 { 25.0 } else { 29.0 };
+            assert!((e - want).abs() < 1e-6, "cable {i} at {e} deg");
         }
     }
 

@@ -651,6 +651,26 @@ impl VirtualOperator {
     }
 
     /// The formation it sees is squeezed as far as the episode aims.
+    /// How long (s) the squeeze button changes the formation before a cable reaches its
+    /// elevation limit; unbounded without a plan (the formation not known).
+    fn squeeze_time(&self) -> f64 {
+        let Some(plan) = &self.plan else {
+            return f64::INFINITY;
+        };
+        let (down, up) = plan.formation.squeeze_range();
+        let room = if self.squeeze == BUTTON_OPEN {
+            down
+        } else {
+            up
+        };
+        room / self.p.mapping.elevation_rate
+    }
+
+    /// The longest squeeze: `max_shrink_time`, or less where the limit comes first.
+    fn shrink_cap(&self) -> f64 {
+        self.p.max_shrink_time.min(self.squeeze_time())
+    }
+
     fn aim_reached(&self, guide: Option<Guide>) -> bool {
         match (self.aim, guide) {
             (Some(a), Some(g)) if a > 0.0 => g.seen >= a - AIM_TOLERANCE,
@@ -933,7 +953,9 @@ impl VirtualOperator {
                     );
                     self.start_episode(BUTTON_OPEN, Some(x));
                     self.phase = OperatorPhase::Shrinking;
-                } else if (blocked || bent) && self.shrunk < self.p.max_shrink_time {
+                } else if (blocked || bent)
+                    && (self.shrunk == 0.0 || self.shrunk < self.shrink_cap())
+                {
                     if self.shrunk == 0.0 {
                         // A new episode: squeeze the way that frees it from what blocks; the
                         // plan says how far, for the stretch it is on or about to enter.
@@ -983,7 +1005,7 @@ impl VirtualOperator {
                     Some(_) => self.aim_reached(guide),
                     None => pushing && following && self.shrunk >= self.p.min_shrink_time,
                 };
-                if squeezed || self.shrunk >= self.p.max_shrink_time || arrived {
+                if squeezed || self.shrunk >= self.shrink_cap() || arrived {
                     self.phase = OperatorPhase::Steering;
                     self.free_at = now;
                     self.unblocked_for = 0.0;
@@ -1036,7 +1058,9 @@ impl VirtualOperator {
         match self.phase {
             OperatorPhase::Shrinking => {
                 buttons = self.squeeze;
-                self.shrunk += dt;
+                // Held at the limit, the button changes nothing and is not counted: opening
+                // for the time counted restores the formation.
+                self.shrunk = (self.shrunk + dt).min(self.squeeze_time());
                 self.total_shrink += dt;
             }
             OperatorPhase::Opening => {
@@ -1171,11 +1195,15 @@ mod tests {
             if !blocked(&(p + v * 1e-3), delta) {
                 p += v * 1e-3;
             }
-            delta += match a.buttons {
-                BUTTON_SHRINK => 0.1e-3,
-                BUTTON_OPEN => -0.1e-3,
-                _ => 0.0,
-            };
+            // The generator offsets every elevation alike, within the common range.
+            let (down, up) = f.squeeze_range();
+            delta = (delta
+                + match a.buttons {
+                    BUTTON_SHRINK => 0.1e-3,
+                    BUTTON_OPEN => -0.1e-3,
+                    _ => 0.0,
+                })
+            .clamp(-down, up);
             out.push((p, delta, a.buttons));
         }
         out
@@ -1364,6 +1392,48 @@ mod tests {
 
     /// Not blocked, but a cable seen dragged 30 deg out of its place (more than half-way to
     /// its neighbour, 22.5 deg): it squeezes as the stretch ahead needs.
+    /// Blocked past its planned +20 deg, it squeezes on to the formation's limit (+28 deg:
+    /// the 42 deg cables at 70), where the button changes nothing more; past the stretch it
+    /// opens by as much as the squeeze changed the formation. Counting the time it held the
+    /// button (up to `max_shrink_time`, 8 s) it opened 80 deg for 28 and left the formation
+    /// at the lower limit.
+    #[test]
+    fn held_at_the_limit_a_squeeze_is_undone_exactly() {
+        let (mut op, f) = planned(Section {
+            from: 2.0,
+            to: 4.0,
+            offset: 20f64.to_radians(),
+        });
+        let (_, up) = f.squeeze_range();
+        assert!((up - 28f64.to_radians()).abs() < 1e-12);
+        let log = fly(
+            &mut op,
+            &f,
+            60_000,
+            |x, d| (1.8..3.0).contains(&x) && d < 27f64.to_radians(),
+            |_| false,
+        );
+        let top = log.iter().map(|r| r.1).fold(0.0, f64::max);
+        assert!(
+            (top - up).abs() < 1e-9,
+            "squeezed to {} deg",
+            top.to_degrees()
+        );
+        // At the limit it lets go of the button, and gets through.
+        let held = log
+            .iter()
+            .filter(|r| r.1 >= up && r.2 == BUTTON_SHRINK)
+            .count();
+        assert!(held < 10, "{held} ms at the limit");
+        let (x, d, _) = *log.last().unwrap();
+        assert!(x > 11.0, "at x = {x}");
+        assert!(
+            d.abs() < 0.2f64.to_radians(),
+            "left at {} deg",
+            d.to_degrees()
+        );
+    }
+
     #[test]
     fn a_cable_seen_dragged_makes_it_squeeze() {
         let (mut op, f) = planned(Section {

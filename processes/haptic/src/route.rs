@@ -88,9 +88,9 @@ impl FormationModel {
         sum / m as f64
     }
 
-    /// Squeeze offsets to try, smallest first: 0, then +-`step`, +-2 `step`, ... and the
-    /// limits themselves, none taking a cable beyond them.
-    fn offsets(&self, step: f64) -> Vec<f64> {
+    /// How far (rad) every elevation can be offset alike, down and up, before one cable
+    /// reaches a limit: the range of the operator's squeeze.
+    pub fn squeeze_range(&self) -> (f64, f64) {
         let lo = self
             .elevations
             .iter()
@@ -101,10 +101,16 @@ impl FormationModel {
             .iter()
             .cloned()
             .fold(f64::NEG_INFINITY, f64::max);
-        let (up, down) = (
-            (self.elevation_max - hi).max(0.0),
+        (
             (lo - self.elevation_min).max(0.0),
-        );
+            (self.elevation_max - hi).max(0.0),
+        )
+    }
+
+    /// Squeeze offsets to try, smallest first: 0, then +-`step`, +-2 `step`, ... and the
+    /// limits themselves, none taking a cable beyond them.
+    fn offsets(&self, step: f64) -> Vec<f64> {
+        let (down, up) = self.squeeze_range();
         let mut out = vec![0.0];
         let mut k = 1.0;
         while k * step < up.max(down) + step {
