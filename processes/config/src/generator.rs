@@ -4,7 +4,7 @@
 //! Distances in m, rates in m/s, gains in 1/s, time constants in s.
 
 use crate::choice::choice;
-use crate::error::{Check, finite, invalid, positive};
+use crate::error::{Check, finite, invalid, non_negative, positive};
 use serde::{Deserialize, Serialize};
 
 /// Most spheres per cable in the clearance shapes (Fig. 4a).
@@ -29,6 +29,14 @@ pub struct Generator {
     pub delta_max: f64,
     pub potential_gain: f64,
     pub potential_max: f64,
+    /// The UAVs keep apart from each other (beyond the paper): a potential of U's form over
+    /// the surface-to-surface separation of two UAV spheres (`system.uav.radius`), zero beyond
+    /// `separation_max`, unbounded toward `separation_min` (m), with U's gain and cap, turns
+    /// both away from each other. `separation_max = 0` (the default): off, the paper's
+    /// obstacles only; 0.4 m keeps the default formation's neighbours (0.89 m apart) out of
+    /// its range.
+    pub separation_min: f64,
+    pub separation_max: f64,
     /// Shapes of Fig. 4a: payload spheres (radius, m), spheres per cable and their radius.
     pub payload_sphere_radius: f64,
     pub cable_spheres: u32,
@@ -65,6 +73,8 @@ impl Default for Generator {
             delta_max: 1.0,
             potential_gain: 0.02,
             potential_max: 5.0,
+            separation_min: 0.1,
+            separation_max: 0.0,
             payload_sphere_radius: 0.235,
             cable_spheres: 5,
             cable_sphere_radius: 0.05,
@@ -108,6 +118,21 @@ impl Generator {
                 self.delta_min,
                 format!("must be below generator.delta_max = {}", self.delta_max),
             ));
+        }
+        non_negative("generator.separation_max", self.separation_max)?;
+        if self.separation_max > 0.0 {
+            finite("generator.separation_min", self.separation_min)?;
+            if !(0.0 <= self.separation_min && self.separation_min < self.separation_max) {
+                return Err(invalid(
+                    "generator.separation_min",
+                    self.separation_min,
+                    format!(
+                        "must be in [0, generator.separation_max = {}) (separation_max = 0 \
+                         turns the separation off)",
+                        self.separation_max
+                    ),
+                ));
+            }
         }
         positive("generator.potential_gain", self.potential_gain)?;
         positive("generator.potential_max", self.potential_max)?;

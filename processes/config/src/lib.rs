@@ -264,6 +264,33 @@ mod tests {
         assert!(e.to_string().contains("2.5"), "{e}");
         assert!(Config::parse("[limits]\njerk_max = 2.5\n").is_ok());
 
+        for bad in ["0.0", "-0.1", "nan"] {
+            let e = Config::parse(&format!("[limits]\nrestore_rate_max = {bad}\n")).unwrap_err();
+            assert_eq!(e.field(), Some("limits.restore_rate_max"), "{bad}: {e}");
+        }
+        assert!(Config::parse("[limits]\nrestore_rate_max = inf\n").is_ok());
+
+        // The UAVs' separation: off by default, on with a band above its floor.
+        assert_eq!(Config::default().generator.separation_max, 0.0);
+        assert!(Config::parse("[generator]\nseparation_max = 0.4\n").is_ok());
+        for (toml, field) in [
+            ("separation_max = -0.4", "generator.separation_max"),
+            ("separation_max = nan", "generator.separation_max"),
+            (
+                "separation_max = 0.4\nseparation_min = 0.4",
+                "generator.separation_min",
+            ),
+            (
+                "separation_max = 0.4\nseparation_min = -0.1",
+                "generator.separation_min",
+            ),
+        ] {
+            let e = Config::parse(&format!("[generator]\n{toml}\n")).unwrap_err();
+            assert_eq!(e.field(), Some(field), "{toml}: {e}");
+        }
+        let e = Config::parse("[marks]\nmin_uav_separation_m = -0.1\n").unwrap_err();
+        assert_eq!(e.field(), Some("marks.min_uav_separation_m"), "{e}");
+
         assert_eq!(
             field_of("[processes.haptic]\nperiod_us = 1000.0\ndeadline_us = 2000.0\n"),
             "processes.haptic.deadline_us"

@@ -13,6 +13,15 @@
 //!   weights the spheres far from `B_i` (a UAV alone in range on a 2 m cable turns at
 //!   `2 U / |C_i|` rad/s, i.e. moves at `rho_i` times that).
 //!
+//! - Beyond the paper, the UAVs keep apart from each other ([`ObstacleAvoidance::with_separation`]):
+//!   every other UAV is an obstacle to a UAV's sphere, with its own potential `U_s` over the
+//!   surface-to-surface separation `delta_ij`, so a pair closer than `U_s`'s `delta_max` adds
+//!   `U_s(delta_ij) l_i (d_ij x n_i)` to `omega_obs_i` (`d_ij` unit from UAV `i` to UAV `j`) and
+//!   the mirror term to `omega_obs_j`: both turn away from each other. The obstacle potential
+//!   pushes a cable as far as its restoring term allows, which in a dense formation is into
+//!   its neighbour's place (16 cables 22.5 deg apart: a UAV pushed 36 deg, through its
+//!   neighbour).
+//!
 //! The derivative `omega_dot_obs` is not computed here (filtered differentiation elsewhere).
 //! Only the nearest [`crate::obstacles::MAX_HITS_PER_SPHERE`] obstacles of each sphere count.
 
@@ -34,6 +43,9 @@ pub struct Clearance {
     pub cable: PerCable<f64>,
     /// UAV sphere `i` (first `m` active).
     pub uav: PerCable<f64>,
+    /// The smallest surface-to-surface separation between two UAV spheres within the
+    /// separation potential's range (not an obstacle clearance: [`Self::min`] leaves it out).
+    pub uav_separation: f64,
 }
 
 impl Default for Clearance {
@@ -48,6 +60,7 @@ impl Clearance {
         payload: f64::INFINITY,
         cable: [f64::INFINITY; MAX_CABLES],
         uav: [f64::INFINITY; MAX_CABLES],
+        uav_separation: f64::INFINITY,
     };
 
     /// Smallest over the cables and UAVs (what Figs. 13b and 17b plot).
@@ -85,6 +98,8 @@ pub struct ObstacleAvoidance {
     potential: Potential,
     spheres: SystemSpheres,
     hits: QueryResults,
+    /// `U_s` between UAVs; `None`: the paper's obstacles only.
+    separation: Option<Potential>,
 }
 
 impl ObstacleAvoidance {
@@ -95,7 +110,14 @@ impl ObstacleAvoidance {
             potential,
             spheres: SystemSpheres::new(),
             hits: QueryResults::new(MAX_SYSTEM_SPHERES),
+            separation: None,
         }
+    }
+
+    /// Keeps the UAVs apart from each other with the potential `u_s` (module doc).
+    pub fn with_separation(mut self, u_s: Potential) -> Self {
+        self.separation = Some(u_s);
+        self
     }
 
     pub fn obstacles(&self) -> &ObstacleSet {
@@ -165,6 +187,9 @@ impl ObstacleAvoidance {
                 }
             }
         }
+        if let Some(u_s) = &self.separation {
+            self.separate(u_s, n, &mut omega_obs, &mut clearance.uav_separation);
+        }
         p_dot_obs /= self.shapes.payload_count() as f64;
         let per_cable = 1.0 / self.shapes.cable_count() as f64;
         for w in &mut omega_obs[..m] {
@@ -177,6 +202,46 @@ impl ObstacleAvoidance {
             clearance,
             stats,
         })
+    }
+}
+
+impl ObstacleAvoidance {
+    /// The UAVs' repulsion of each other (module doc), added to `omega_obs` before Eq. 28's
+    /// average over `C_i`; `closest` gets the smallest separation in range.
+    fn separate(
+        &self,
+        u_s: &Potential,
+        n: &[Vector3<f64>],
+        omega_obs: &mut PerCable<Vector3<f64>>,
+        closest: &mut f64,
+    ) {
+        let mut uav = [None; MAX_CABLES];
+        for s in self.spheres.as_slice() {
+            if let SphereGroup::Uav(i) = s.group {
+                uav[i] = Some(s);
+            }
+        }
+        for i in 0..n.len() {
+            let Some(a) = uav[i] else { continue };
+            for j in i + 1..n.len() {
+                let Some(b) = uav[j] else { continue };
+                let ab = b.center - a.center;
+                let dist = ab.norm();
+                let delta = dist - a.radius - b.radius;
+                if delta.is_nan() || delta >= u_s.delta_max() {
+                    continue;
+                }
+                *closest = closest.min(delta);
+                // Two UAVs at one point have no direction apart; the obstacles and the
+                // restoring term separate them, and then this does.
+                let Some(d) = ab.try_normalize(1e-9) else {
+                    continue;
+                };
+                let u = u_s.value(delta);
+                omega_obs[i] += n[i].cross(&(-d * u)) * a.l; // away from j
+                omega_obs[j] += n[j].cross(&(d * u)) * b.l; // away from i
+            }
+        }
     }
 }
 
@@ -351,6 +416,61 @@ mod tests {
             after.uav[0]
         );
         assert!(after.cable[0] >= before.cable[0]);
+    }
+
+    /// The separation potential of the config's defaults (surface 0.1 .. 0.4 m).
+    fn separation() -> Potential {
+        Potential::new(PotentialParams {
+            delta_min: 0.1,
+            delta_max: 0.4,
+            ..Default::default()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn two_uavs_pushed_together_turn_away_from_each_other() {
+        // Cable 1 turned in azimuth toward cable 0 (from 45 to 20 deg): the UAV spheres are
+        // 0.24 m apart at the surface, within the separation's range; no obstacle.
+        let mut sys = System::hover(v(0.0, 0.0, 4.0));
+        sys.n[1] = direction_from_angles(40f64.to_radians(), 20f64.to_radians());
+        let gap = |s: &System| (s.anchor(1) - s.anchor(0)).norm() - 0.5;
+        let g0 = gap(&sys);
+        assert!(0.1 < g0 && g0 < 0.4, "{g0}");
+        // The paper's avoidance alone leaves them be.
+        let plain = sys.run(&mut avoidance(&[]));
+        assert!(plain.omega_obs.iter().all(|w| *w == Vector3::zeros()));
+        assert_eq!(plain.clearance.uav_separation, f64::INFINITY);
+
+        let mut av = avoidance(&[]).with_separation(separation());
+        let out = sys.run(&mut av);
+        assert!((out.clearance.uav_separation - g0).abs() < 1e-12);
+        // It is not an obstacle clearance.
+        assert_eq!(out.clearance.min(), f64::INFINITY);
+        // Cable 1's azimuth turns back up, cable 0's down: apart.
+        let rate = |i: usize| {
+            let n_dot = out.omega_obs[i].cross(&sys.n[i]);
+            angle_rates(&sys.n[i], &n_dot).unwrap()
+        };
+        assert!(
+            rate(1).1 > 0.0 && rate(0).1 < 0.0,
+            "{:?} {:?}",
+            rate(0),
+            rate(1)
+        );
+        // Only the pair in range: the rest feel nothing.
+        for i in 2..M {
+            assert_eq!(out.omega_obs[i], Vector3::zeros(), "cable {i}");
+        }
+        // A small explicit step of both widens the gap.
+        let mut next = System::hover(sys.p);
+        for i in 0..2 {
+            next.n[i] = integrate_unit_vector(&sys.n[i], &out.omega_obs[i], 0.01).unwrap();
+        }
+        assert!(gap(&next) > g0, "{} -> {}", g0, gap(&next));
+        // The default formation's neighbours (0.89 m apart at the surface) are out of range.
+        let far = System::hover(sys.p).run(&mut av);
+        assert!(far.omega_obs.iter().all(|w| *w == Vector3::zeros()));
     }
 
     #[test]

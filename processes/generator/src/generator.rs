@@ -214,6 +214,18 @@ impl Generator {
             u_max: g.potential_max,
         })
         .map_err(param("potential"))?;
+        let mut avoidance = ObstacleAvoidance::new(set, shapes, potential);
+        if g.separation_max > 0.0 {
+            avoidance = avoidance.with_separation(
+                Potential::new(PotentialParams {
+                    gain: g.potential_gain,
+                    delta_min: g.separation_min,
+                    delta_max: g.separation_max,
+                    u_max: g.potential_max,
+                })
+                .map_err(param("separation potential"))?,
+            );
+        }
         let dib = Dib::new(DibParams {
             m,
             t_min: l.tension_min,
@@ -320,7 +332,7 @@ impl Generator {
         Ok(Self {
             m,
             formation,
-            avoidance: ObstacleAvoidance::new(set, shapes, potential),
+            avoidance,
             dib,
             position,
             attitude,
@@ -531,6 +543,10 @@ impl Generator {
                 obs.clearance.uav[i] = obs.clearance.uav[i].min(real.clearance.uav[i]);
             }
             obs.clearance.payload = obs.clearance.payload.min(real.clearance.payload);
+            obs.clearance.uav_separation = obs
+                .clearance
+                .uav_separation
+                .min(real.clearance.uav_separation);
         }
         let f = &self.formation;
         self.clearance = obs.clearance;
