@@ -418,7 +418,7 @@ mod tests {
         assert!(after.cable[0] >= before.cable[0]);
     }
 
-    /// The separation potential of the config's defaults (surface 0.1 .. 0.4 m).
+    /// The separation potential of the band the docs measure (surface 0.1 .. 0.4 m).
     fn separation() -> Potential {
         Potential::new(PotentialParams {
             delta_min: 0.1,

@@ -31,6 +31,11 @@
 //! - `omega_dot_hmn` is always the exact time derivative of `omega_hmn` (the printed one
 //!   drops `k_alpha alpha_dot_des`, exact only for a world-fixed `alpha_des`), so that
 //!   `n_ddot` and the anchor accelerations are consistent with `n_dot`.
+//! - The feedback terms of Eq. 30 together turn the cable at no more than
+//!   [`InternalParams::restore_rate_max`] (`c (k_eta e_eta, k_alpha e_alpha)` with `c <= 1`;
+//!   `c = 1` as printed): a cable an obstacle let go of far from `N_des` returns at a bounded
+//!   rate. `omega_dot` includes `c`'s own rate, so it stays exact but for a step where `c`
+//!   reaches 1.
 //! - Singular (near-vertical) cables: the azimuth and `n_xy` are undefined when `n_ref` or
 //!   `n_des` is within [`InternalParams::vertical_angle`] of the vertical. There the law
 //!   switches to geodesic tracking `omega_hmn = n_des x n_des_dot + k_eta (n_ref x n_des)`
