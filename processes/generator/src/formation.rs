@@ -7,6 +7,18 @@
 use acts_config::Config;
 pub use acts_model::formation::{Formation, FormationCable};
 
+/// How far (rad) the operator's squeeze can offset every elevation alike, down and up,
+/// before one cable of `elevations` reaches `eta_min` or `eta_max` (rad): the range of the
+/// generator's elevation shapers and of the route planner's squeeze offsets.
+pub fn squeeze_range(elevations: &[f64], eta_min: f64, eta_max: f64) -> (f64, f64) {
+    let (lo, hi) = elevations
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| {
+            (a.min(e), b.max(e))
+        });
+    ((lo - eta_min).max(0.0), (eta_max - hi).max(0.0))
+}
+
 /// The config's formation (its first [`acts_model::MAX_CABLES`] cables).
 pub fn from_config(cfg: &Config) -> Formation {
     Formation::from(&cfg.system.formation)

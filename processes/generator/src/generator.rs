@@ -287,12 +287,8 @@ impl Generator {
         // the common offset's: the squeeze stops for all once one cable reaches a limit, and the
         // formation keeps its shape (clamped one by one, a 38/42 deg split went to 70/70 and
         // came back 40/40).
-        let (lo, hi) = formation.elevation[..m]
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &e| {
-                (a.min(e), b.max(e))
-            });
-        let (down, up) = ((lo - ep.eta_min).max(0.0), (ep.eta_max - hi).max(0.0));
+        let (down, up) =
+            crate::formation::squeeze_range(&formation.elevation[..m], ep.eta_min, ep.eta_max);
         let range = |e: f64| ElevationParams {
             eta_min: e - down,
             eta_max: e + up,

@@ -521,8 +521,8 @@ impl InternalMotions {
                     let e_alpha = wrap_angle(pd.azimuth - alpha_ref);
                     let fb = [prm.k_eta * (pd.elevation - eta_ref), prm.k_alpha * e_alpha];
                     // The feedback's angular speed: an azimuth rate turns the cable at h times it.
-                    let speed = |fb: [f64; 2], h: f64| fb[0].hypot(h * fb[1]);
-                    let c = restore_scale(speed(fb, h_ref), prm.restore_rate_max);
+                    let speed = fb[0].hypot(h_ref * fb[1]);
+                    let c = restore_scale(speed, prm.restore_rate_max);
                     let u_eta = pd.elevation_rate + c * fb[0];
                     let u_alpha = ff * pd.azimuth_rate + c * fb[1];
                     let omega = w_obs + axis * u_eta + E3 * u_alpha; // Eq. 29
@@ -539,11 +539,10 @@ impl InternalMotions {
                     ];
                     // d/dt of c fb: c is 1 or restore_rate_max / speed.
                     let c_dot = if c < 1.0 {
-                        let sp = speed(fb, h_ref);
                         let sp_dot = (fb[0] * fb_dot[0]
                             + h_ref * fb[1] * (h_ref * fb_dot[1] + h_dot * fb[1]))
-                            / sp;
-                        -c * sp_dot / sp
+                            / speed;
+                        -c * sp_dot / speed
                     } else {
                         0.0
                     };

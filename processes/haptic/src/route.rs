@@ -91,19 +91,10 @@ impl FormationModel {
     /// How far (rad) every elevation can be offset alike, down and up, before one cable
     /// reaches a limit: the range of the operator's squeeze.
     pub fn squeeze_range(&self) -> (f64, f64) {
-        let lo = self
-            .elevations
-            .iter()
-            .cloned()
-            .fold(f64::INFINITY, f64::min);
-        let hi = self
-            .elevations
-            .iter()
-            .cloned()
-            .fold(f64::NEG_INFINITY, f64::max);
-        (
-            (lo - self.elevation_min).max(0.0),
-            (self.elevation_max - hi).max(0.0),
+        acts_generator::formation::squeeze_range(
+            &self.elevations,
+            self.elevation_min,
+            self.elevation_max,
         )
     }
 

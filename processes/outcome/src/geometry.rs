@@ -124,20 +124,17 @@ impl Pose {
     /// The two cables nearest each other among the first `count` and the distance between
     /// their centre lines (m); `None` with fewer than two.
     pub fn cable_distance(&self, count: usize) -> Option<Closest> {
-        use parry3d_f64::math::Vector;
-        use parry3d_f64::query::closest_points::closest_points_segment_segment_with_locations_nD as closest;
-        let g = |v: &Vector3<f64>| Vector::new(v.x, v.y, v.z);
+        use parry3d_f64::math::{Pose as Iso, Vector};
+        use parry3d_f64::query::details::distance_segment_segment;
+        use parry3d_f64::shape::Segment;
+        let cable = |i: usize| {
+            Segment::new(
+                Vector::from(self.attachment[i]),
+                Vector::from(self.anchor[i]),
+            )
+        };
         closest_pair(count, |i, j| {
-            let (a, b) = (
-                (g(&self.attachment[i]), g(&self.anchor[i])),
-                (g(&self.attachment[j]), g(&self.anchor[j])),
-            );
-            let (li, lj) = closest((&a.0, &a.1), (&b.0, &b.1));
-            let at = |(p, q): (Vector, Vector), l: parry3d_f64::shape::SegmentPointLocation| {
-                let [u, v] = l.barycentric_coordinates();
-                p * u + q * v
-            };
-            (at(a, li) - at(b, lj)).length()
+            distance_segment_segment(&Iso::IDENTITY, &cable(i), &cable(j))
         })
     }
 }

@@ -62,6 +62,25 @@ fn pct(p: &Percentiles) -> Value {
     json!({ "p50": p.p50, "p99": p.p99, "p999": p.p999, "max": p.max })
 }
 
+/// `  (uavs 2 and 3 at 14.6 s)` for an outcome key `k` whose `<k>_pair` names the closest
+/// pair (the separation keys), empty for the rest.
+fn closest_pair(o: &Value, k: &str) -> String {
+    let p = &o[format!("{}_pair", k.trim_end_matches("_m"))];
+    for what in ["uavs", "cables"] {
+        if let (Some(i), Some(j), Some(t)) = (
+            p[what][0].as_u64(),
+            p[what][1].as_u64(),
+            p["time_s"].as_f64(),
+        ) {
+            // A UAV sphere in another is a mid-air collision the plant does not simulate.
+            let overlap = what == "uavs" && o[k].as_f64().is_some_and(|d| d < 0.0);
+            let overlap = if overlap { ", overlapping" } else { "" };
+            return format!("  ({what} {i} and {j} at {t:.1} s{overlap})");
+        }
+    }
+    String::new()
+}
+
 fn finite_or_null(x: f64) -> Value {
     if x.is_finite() && x < f64::MAX / 2.0 {
         json!(x)
@@ -476,6 +495,8 @@ pub fn to_text(j: &Value) -> String {
         ),
         ("collisions", "collisions"),
         ("min_obstacle_distance_m", "min obstacle distance (m)"),
+        ("min_uav_separation_m", "min UAV separation (m)"),
+        ("min_cable_distance_m", "min cable distance (m)"),
         ("goal_reached", "goal reached"),
         ("time_to_goal_s", "time to goal (s)"),
         ("dib_active_s", "DIB active (s)"),
@@ -483,39 +504,11 @@ pub fn to_text(j: &Value) -> String {
         ("tank_injected_j", "energy into the device (J)"),
         ("tank_bound_j", "its passivity bound (J)"),
     ] {
-        s.push_str(&format!("  {label:<36} {}\n", f(&o[k])));
-        if k == "min_obstacle_distance_m" {
-            for (k, pair, what, label) in [
-                (
-                    "min_uav_separation_m",
-                    "min_uav_separation_pair",
-                    "uavs",
-                    "min UAV separation (m)",
-                ),
-                (
-                    "min_cable_distance_m",
-                    "min_cable_distance_pair",
-                    "cables",
-                    "min cable distance (m)",
-                ),
-            ] {
-                let p = &o[pair];
-                // A UAV sphere in another is a mid-air collision the plant does not simulate.
-                let overlap = what == "uavs" && o[k].as_f64().is_some_and(|d| d < 0.0);
-                let at = match (
-                    p[what][0].as_u64(),
-                    p[what][1].as_u64(),
-                    p["time_s"].as_f64(),
-                ) {
-                    (Some(i), Some(j), Some(t)) => format!(
-                        "  ({what} {i} and {j} at {t:.1} s{})",
-                        if overlap { ", overlapping" } else { "" }
-                    ),
-                    _ => String::new(),
-                };
-                s.push_str(&format!("  {label:<36} {}{at}\n", f(&o[k])));
-            }
-        }
+        s.push_str(&format!(
+            "  {label:<36} {}{}\n",
+            f(&o[k]),
+            closest_pair(o, k)
+        ));
     }
     if let Some(per) = o["clearance_per_obstacle"].as_array()
         && !per.is_empty()
